@@ -1,0 +1,433 @@
+"""Kinematic model of JPL's Sample Return Rover (thesis §2.2, §2.6, Appendix A).
+
+Frames
+------
+Body frame: origin at the midpoint of the two shoulder (rocker) pivots, x forward,
+y left, z up. World frame: z up. The body's orientation in the world is
+``R = Rz(heading) @ Ry(-pitch) @ Rx(roll)``: positive pitch is nose up, positive roll
+lifts the left side.
+
+Joints
+------
+``joints`` is always the 5-vector ``(psi_left, psi_right, arm_yaw, arm_shoulder, arm_elbow)``
+in radians:
+
+* ``psi`` is the shoulder angle of Appendix A: each side's two legs spread by ``+psi``
+  (front) and ``-psi`` (rear) from straight down, so 135 deg between the legs is psi = 67.5 deg.
+* ``arm_yaw`` turns the manipulator about body z (0 = forward); ``arm_shoulder`` is the upper
+  arm's elevation above the body's xy plane; ``arm_elbow`` bends the forearm down from the
+  upper arm's line, so the forearm's elevation is ``arm_shoulder - arm_elbow``.
+
+The passive differential ``delta`` turns the left rocker by ``+delta`` and the right one by
+``-delta`` about body y (positive = front leg up), so the body pitch is the mean of the rockers.
+
+Wheels are numbered clockwise seen from above, as eq 1 of the thesis requires:
+0 front-left, 1 front-right, 2 rear-right, 3 rear-left.
+
+Each leg is Appendix A's chain: the upper (rocker) link ``a_2`` from the pivot to the knee,
+then the lower link ``a_3``, which the SRR's parallel linkage holds at a fixed tilt
+``theta_10`` to the rocker whatever the shoulder does, to the wheel centre; the contact point
+lies one wheel radius from the centre at the contact angle ``lambda`` (0 = straight below the
+centre, positive toward +x).
+
+This module never imports gymnasium.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numba import njit
+
+N_JOINTS = 5
+N_WHEELS = 4
+WHEEL_NAMES = ("front_left", "front_right", "rear_right", "rear_left")
+JOINT_NAMES = ("shoulder_left", "shoulder_right", "arm_yaw", "arm_shoulder", "arm_elbow")
+# +1 for the left side, -1 for the right, per wheel in clockwise order.
+WHEEL_SIDE = np.array([1.0, -1.0, -1.0, 1.0])
+# +1 for a front leg (spreads by +psi), -1 for a rear one.
+WHEEL_FRONT = np.array([1.0, 1.0, -1.0, -1.0])
+
+
+@dataclasses.dataclass(frozen=True)
+class RoverParams:
+    """Geometry, masses, joint limits and optimizer weights of the SRR.
+
+    Defaults are the thesis's (Appendix B constants and §2.6); masses split the 115.27 N of
+    Appendix B's ``weight`` among body, links and arm so that each leg carries the 7.445 % of
+    the total mass that Appendix B's centre-of-mass coefficients imply.
+    """
+
+    gravity: float = 9.81
+    """Gravitational acceleration, in m/s² (Earth: the thesis's tests ran on Earth)."""
+    wheel_radius: float = 0.1008
+    """Wheel radius r, in m (Appendix B)."""
+    half_width: float = 0.2119
+    """Lateral distance d_2 from the body centre line to each wheel plane, in m."""
+    upper_link: float = 0.2544
+    """Rocker (upper leg) link a_2, from shoulder pivot to knee, in m."""
+    lower_link: float = 0.1555
+    """Lower leg link a_3, from knee to wheel centre, in m."""
+    lower_link_tilt_deg: float = 7.735
+    """Fixed outward tilt theta_10 of the lower link from the rocker's down axis, in deg (0.135 rad)."""
+    shoulder_nominal_deg: float = 67.5
+    """Nominal shoulder angle psi' (half of 135 deg between legs), in deg."""
+    shoulder_range_deg: float = 45.0
+    """Shoulder joint limit either side of nominal, in deg (§2.8: +-45 deg)."""
+    differential_limit_deg: float = 35.0
+    """Travel of the passive differential either way, in deg."""
+    body_mass: float = 6.0
+    """Mass of the body (chassis, electronics, differential), in kg."""
+    body_com: tuple[float, float] = (-0.0485, 0.0252)
+    """Body centre of mass (x, z) in the body frame, in m."""
+    upper_link_mass: float = 0.22
+    """Mass of each rocker link, at its midpoint, in kg."""
+    wheel_mass: float = 0.655
+    """Mass of each lower link with its wheel and motors, at the wheel centre, in kg."""
+    body_half_length: float = 0.20
+    """Half-length of the body box, in m (for belly contact)."""
+    body_half_width: float = 0.15
+    """Half-width of the body box, in m (for belly contact)."""
+    body_bottom: float = -0.06
+    """Height of the body's belly in the body frame, in m."""
+    arm_mount: tuple[float, float] = (0.12, 0.06)
+    """Manipulator base (x, z) in the body frame, in m."""
+    arm_upper_length: float = 0.20
+    """Manipulator upper-arm length, in m."""
+    arm_fore_length: float = 0.30
+    """Manipulator forearm length, in m."""
+    arm_upper_mass: float = 1.15
+    """Manipulator upper-arm mass, at its midpoint, in kg."""
+    arm_fore_mass: float = 1.10
+    """Manipulator forearm mass (with the gripper), at its midpoint, in kg."""
+    arm_nominal_deg: tuple[float, float, float] = (0.0, 90.0, 90.0)
+    """Nominal (yaw, shoulder, elbow) of the manipulator, in deg: upper arm up, forearm forward."""
+    arm_lower_deg: tuple[float, float, float] = (-180.0, 10.0, 0.0)
+    """Lower joint limits of the manipulator (yaw, shoulder, elbow), in deg."""
+    arm_upper_deg: tuple[float, float, float] = (180.0, 170.0, 160.0)
+    """Upper joint limits of the manipulator (yaw, shoulder, elbow), in deg."""
+    stability_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    """K_1..K_4 of eq 12, one per tipover axis (Appendix B: A1..A4 = 1)."""
+    shoulder_weight: float = 10.0
+    """K_5, K_6 of eq 12 on (psi - psi')², per rad² (Appendix B: A5 = 10)."""
+    arm_weight: float = 1.0
+    """Clearance weight on each arm joint's (eta - eta')², per rad² (eq 11's general n-joint form)."""
+
+    def __post_init__(self) -> None:
+        positive = (
+            "gravity wheel_radius half_width upper_link lower_link body_mass upper_link_mass "
+            "wheel_mass body_half_length body_half_width arm_upper_length arm_fore_length "
+            "arm_upper_mass arm_fore_mass"
+        ).split()
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"rover parameter {name!r} must be a positive finite number, got {value!r}")
+        for name, lo, hi in (
+            ("shoulder_nominal_deg", 1.0, 179.0),
+            ("shoulder_range_deg", 0.0, 89.0),
+            ("differential_limit_deg", 0.0, 89.0),
+            ("lower_link_tilt_deg", -45.0, 45.0),
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and lo <= value <= hi):
+                raise ValueError(f"rover parameter {name!r} must lie in [{lo}, {hi}], got {value!r}")
+        lo_s = self.shoulder_nominal_deg - self.shoulder_range_deg
+        hi_s = self.shoulder_nominal_deg + self.shoulder_range_deg
+        if lo_s <= 0.0 or hi_s >= 180.0:
+            raise ValueError(
+                f"shoulder range [{lo_s}, {hi_s}] deg must stay inside (0, 180): "
+                "check 'shoulder_nominal_deg' and 'shoulder_range_deg'"
+            )
+        for name in ("body_com", "arm_mount"):
+            _check_vector(name, getattr(self, name), 2)
+        for name in ("arm_nominal_deg", "arm_lower_deg", "arm_upper_deg"):
+            _check_vector(name, getattr(self, name), 3)
+        _check_vector("stability_weights", self.stability_weights, 4)
+        if any(w <= 0 for w in self.stability_weights):
+            raise ValueError(f"rover parameter 'stability_weights' must be positive, got {self.stability_weights!r}")
+        for name in ("shoulder_weight", "arm_weight"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"rover parameter {name!r} must be a non-negative number, got {value!r}")
+        for k, (lo, nom, hi) in enumerate(zip(self.arm_lower_deg, self.arm_nominal_deg, self.arm_upper_deg)):
+            if not lo <= nom <= hi:
+                raise ValueError(
+                    f"arm joint {JOINT_NAMES[2 + k]!r}: nominal {nom} deg lies outside its limits [{lo}, {hi}]"
+                )
+        if not self.body_bottom < 0:
+            raise ValueError(f"rover parameter 'body_bottom' must be below the pivots (< 0), got {self.body_bottom!r}")
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> RoverParams:
+        """Build from a mapping, refusing unknown keys (a typo must not fall back to a default)."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown rover parameter(s) {unknown}; known: {sorted(known)}")
+        converted = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+        return cls(**converted)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path | None = None) -> RoverParams:
+        """Load a YAML parameter set; ``None`` loads the shipped ``configs/srr_rover.yml``."""
+        if path is None:
+            text = resources.files("configs").joinpath("srr_rover.yml").read_text()
+        else:
+            path = Path(path)
+            if not path.is_file():
+                raise ValueError(f"rover parameter file {str(path)!r} does not exist")
+            text = path.read_text()
+        data = yaml.safe_load(text) or {}
+        if not isinstance(data, dict):
+            raise ValueError("a rover parameter file must hold a mapping of name: value")
+        return cls.from_dict(data)
+
+    def replace(self, **overrides: Any) -> RoverParams:
+        """A copy with some values changed, validated like a fresh load."""
+        merged = dataclasses.asdict(self)
+        known = set(merged)
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise ValueError(f"unknown rover parameter(s) {unknown}")
+        merged.update(overrides)
+        return RoverParams.from_dict(merged)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def total_mass(self) -> float:
+        """Total mass, in kg."""
+        return self.body_mass + 4 * (self.upper_link_mass + self.wheel_mass) + self.arm_upper_mass + self.arm_fore_mass
+
+    @property
+    def weight(self) -> float:
+        """Total weight, in N (Appendix B: 115.27 N)."""
+        return self.total_mass * self.gravity
+
+    @property
+    def joint_lower(self) -> np.ndarray:
+        """Lower joint limits, shape (5,), in rad."""
+        lo = math.radians(self.shoulder_nominal_deg - self.shoulder_range_deg)
+        return np.array([lo, lo, *np.radians(self.arm_lower_deg)])
+
+    @property
+    def joint_upper(self) -> np.ndarray:
+        """Upper joint limits, shape (5,), in rad."""
+        hi = math.radians(self.shoulder_nominal_deg + self.shoulder_range_deg)
+        return np.array([hi, hi, *np.radians(self.arm_upper_deg)])
+
+    @property
+    def joint_nominal(self) -> np.ndarray:
+        """Nominal joints theta', shape (5,), in rad."""
+        s = math.radians(self.shoulder_nominal_deg)
+        return np.array([s, s, *np.radians(self.arm_nominal_deg)])
+
+    @property
+    def clearance_weights(self) -> np.ndarray:
+        """Weights of the clearance terms K (theta - theta')², shape (5,), per rad²."""
+        return np.array([self.shoulder_weight] * 2 + [self.arm_weight] * 3)
+
+    def as_array(self) -> np.ndarray:
+        """The flat float64 vector the compiled kernels read (layout: the ``P_*`` indices)."""
+        v = np.zeros(P_SIZE)
+        v[P_R] = self.wheel_radius
+        v[P_D2] = self.half_width
+        v[P_A2] = self.upper_link
+        v[P_A3] = self.lower_link
+        v[P_TILT] = math.radians(self.lower_link_tilt_deg)
+        v[P_M_BODY] = self.body_mass
+        v[P_BX], v[P_BZ] = self.body_com
+        v[P_M_UPPER] = self.upper_link_mass
+        v[P_M_WHEEL] = self.wheel_mass
+        v[P_MX], v[P_MZ] = self.arm_mount
+        v[P_L_AU] = self.arm_upper_length
+        v[P_L_AF] = self.arm_fore_length
+        v[P_M_AU] = self.arm_upper_mass
+        v[P_M_AF] = self.arm_fore_mass
+        v[P_M_TOTAL] = self.total_mass
+        return v
+
+
+def _check_vector(name: str, value: Any, length: int) -> None:
+    try:
+        values = [float(x) for x in value]
+    except (TypeError, ValueError):
+        raise ValueError(f"rover parameter {name!r} must be a list of {length} numbers, got {value!r}") from None
+    if len(values) != length or not all(math.isfinite(x) for x in values):
+        raise ValueError(f"rover parameter {name!r} must be {length} finite numbers, got {value!r}")
+
+
+# Layout of RoverParams.as_array(), read by the compiled kernels.
+(
+    P_R,
+    P_D2,
+    P_A2,
+    P_A3,
+    P_TILT,
+    P_M_BODY,
+    P_BX,
+    P_BZ,
+    P_M_UPPER,
+    P_M_WHEEL,
+    P_MX,
+    P_MZ,
+    P_L_AU,
+    P_L_AF,
+    P_M_AU,
+    P_M_AF,
+    P_M_TOTAL,
+) = range(17)
+P_SIZE = 17
+
+
+@njit(cache=True)
+def body_frame_geometry(p, joints, delta, contact_angles, wheel_centres, contacts, com):
+    """Wheel centres, contact points and centre of mass in the body frame (compiled kernel).
+
+    :param p: ``RoverParams.as_array()``.
+    :param joints: shape (5,), rad.
+    :param delta: differential angle, rad.
+    :param contact_angles: shape (4,), rad, in the wheel plane from straight down toward +x.
+    :param wheel_centres: out, shape (4, 3), m.
+    :param contacts: out, shape (4, 3), m.
+    :param com: out, shape (3,), m.
+    """
+    r = p[P_R]
+    a2 = p[P_A2]
+    a3 = p[P_A3]
+    tilt = p[P_TILT]
+    m_up = p[P_M_UPPER]
+    m_wh = p[P_M_WHEEL]
+    mx = p[P_M_BODY] * p[P_BX]
+    mz = p[P_M_BODY] * p[P_BZ]
+    my = 0.0
+    for i in range(4):
+        side = 1.0 if (i == 0 or i == 3) else -1.0
+        front = 1.0 if i < 2 else -1.0
+        psi = joints[0] if side > 0 else joints[1]
+        rocker = side * delta
+        # Upper link: spreads by +-psi from straight down, turned with its rocker.
+        ang_u = front * psi + rocker
+        kx = a2 * math.sin(ang_u)
+        kz = -a2 * math.cos(ang_u)
+        # Lower link: the parallel linkage keeps it at +-tilt to the rocker, whatever psi is.
+        ang_l = front * tilt + rocker
+        cx = kx + a3 * math.sin(ang_l)
+        cz = kz - a3 * math.cos(ang_l)
+        cy = side * p[P_D2]
+        wheel_centres[i, 0] = cx
+        wheel_centres[i, 1] = cy
+        wheel_centres[i, 2] = cz
+        lam = contact_angles[i]
+        contacts[i, 0] = cx + r * math.sin(lam)
+        contacts[i, 1] = cy
+        contacts[i, 2] = cz - r * math.cos(lam)
+        mx += m_up * 0.5 * kx + m_wh * cx
+        my += (m_up + m_wh) * cy
+        mz += m_up * 0.5 * kz + m_wh * cz
+    # Manipulator: base yaw, shoulder elevation, elbow.
+    cyaw = math.cos(joints[2])
+    syaw = math.sin(joints[2])
+    e_u = joints[3]
+    e_f = joints[3] - joints[4]
+    hu = p[P_L_AU] * math.cos(e_u)
+    vu = p[P_L_AU] * math.sin(e_u)
+    hf = p[P_L_AF] * math.cos(e_f)
+    vf = p[P_L_AF] * math.sin(e_f)
+    h_up = 0.5 * hu
+    h_fore = hu + 0.5 * hf
+    v_up = 0.5 * vu
+    v_fore = vu + 0.5 * vf
+    m_au = p[P_M_AU]
+    m_af = p[P_M_AF]
+    mx += (m_au + m_af) * p[P_MX] + cyaw * (m_au * h_up + m_af * h_fore)
+    my += syaw * (m_au * h_up + m_af * h_fore)
+    mz += (m_au + m_af) * p[P_MZ] + m_au * v_up + m_af * v_fore
+    m = p[P_M_TOTAL]
+    com[0] = mx / m
+    com[1] = my / m
+    com[2] = mz / m
+
+
+@njit(cache=True)
+def rotation_matrix(roll, pitch, heading, out):
+    """``R = Rz(heading) Ry(-pitch) Rx(roll)`` into ``out`` (3, 3): body to world."""
+    cr = math.cos(roll)
+    sr = math.sin(roll)
+    cp = math.cos(pitch)
+    sp = math.sin(pitch)
+    ch = math.cos(heading)
+    sh = math.sin(heading)
+    # Ry(-pitch) @ Rx(roll)
+    m00, m01, m02 = cp, -sp * sr, -sp * cr
+    m10, m11, m12 = 0.0, cr, -sr
+    m20, m21, m22 = sp, cp * sr, cp * cr
+    out[0, 0] = ch * m00 - sh * m10
+    out[0, 1] = ch * m01 - sh * m11
+    out[0, 2] = ch * m02 - sh * m12
+    out[1, 0] = sh * m00 + ch * m10
+    out[1, 1] = sh * m01 + ch * m11
+    out[1, 2] = sh * m02 + ch * m12
+    out[2, 0] = m20
+    out[2, 1] = m21
+    out[2, 2] = m22
+
+
+@dataclasses.dataclass(frozen=True)
+class RoverGeometry:
+    """Forward-kinematics result; all arrays in metres.
+
+    :ivar wheel_centres: shape (4, 3).
+    :ivar contacts: shape (4, 3), wheel–ground contact points.
+    :ivar com: shape (3,), centre of mass.
+    """
+
+    wheel_centres: np.ndarray
+    contacts: np.ndarray
+    com: np.ndarray
+
+
+def forward_kinematics(
+    params: RoverParams,
+    joints: np.ndarray,
+    delta: float = 0.0,
+    contact_angles: np.ndarray | None = None,
+    *,
+    position: np.ndarray | None = None,
+    roll: float = 0.0,
+    pitch: float = 0.0,
+    heading: float = 0.0,
+) -> RoverGeometry:
+    """Wheel centres, contact points and centre of mass.
+
+    With the default pose arguments the result is in the body frame; give ``position``
+    (the pivot midpoint in the world, shape (3,)) and the attitude for the world frame.
+
+    :param joints: shape (5,), rad (see the module docstring for their order).
+    :param delta: differential angle, rad.
+    :param contact_angles: shape (4,), rad; default 0 (contact straight below each centre).
+    """
+    joints = np.asarray(joints, dtype=np.float64)
+    if joints.shape != (N_JOINTS,):
+        raise ValueError(f"joints must have shape (5,), got {joints.shape}")
+    lam = np.zeros(N_WHEELS) if contact_angles is None else np.asarray(contact_angles, dtype=np.float64)
+    if lam.shape != (N_WHEELS,):
+        raise ValueError(f"contact_angles must have shape (4,), got {lam.shape}")
+    centres = np.empty((4, 3))
+    contacts = np.empty((4, 3))
+    com = np.empty(3)
+    body_frame_geometry(params.as_array(), joints, float(delta), lam, centres, contacts, com)
+    if position is None and roll == 0.0 and pitch == 0.0 and heading == 0.0:
+        return RoverGeometry(centres, contacts, com)
+    rot = np.empty((3, 3))
+    rotation_matrix(float(roll), float(pitch), float(heading), rot)
+    origin = np.zeros(3) if position is None else np.asarray(position, dtype=np.float64)
+    return RoverGeometry(centres @ rot.T + origin, contacts @ rot.T + origin, rot @ com + origin)

@@ -1,0 +1,237 @@
+"""3D heightmap terrain for the SRR: seeded rough fields and the thesis's named scenarios.
+
+The rover drives along the x axis from ``x = 0`` at ``y = 0``; a heightmap covers
+``x`` in ``[-MARGIN, length + MARGIN]`` and ``y`` in ``[-half_width, half_width]``. Every
+random terrain is a pure function of its seed and difficulty, so an episode's terrain can be
+replayed from the ``terrain`` entry of the env's ``info``.
+
+This module never imports gymnasium.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from importlib import resources
+from typing import Any
+
+import numpy as np
+import yaml
+from numba import njit
+
+MARGIN = 1.0
+"""Terrain beyond the path's ends, in m, so that every wheel stays on the map."""
+RESOLUTION = 0.02
+"""Heightmap cell size, in m (a fifth of the wheel radius)."""
+HALF_WIDTH = 1.5
+"""Half-width of the map across the path, in m."""
+
+TRAIN_SEEDS = range(0, 1_000_000)
+"""Terrain seeds that training draws from."""
+TEST_SEEDS = range(1_000_000, 2_000_000)
+"""Held-out terrain seeds for evaluation; disjoint from ``TRAIN_SEEDS``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Heightmap:
+    """A regular grid of terrain heights.
+
+    :ivar heights: shape (ny, nx), in m; ``heights[j, i]`` is at ``(x0 + i*res, y0 + j*res)``.
+    :ivar x0: x of the first column, in m.
+    :ivar y0: y of the first row, in m.
+    :ivar resolution: cell size, in m.
+    :ivar name: a label that replays the terrain (a scenario name or ``random:SEED:DIFFICULTY``).
+    """
+
+    heights: np.ndarray
+    x0: float
+    y0: float
+    resolution: float
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        h = np.ascontiguousarray(self.heights, dtype=np.float64)
+        if h.ndim != 2 or min(h.shape) < 2:
+            raise ValueError(f"terrain heights must be a 2D grid of at least 2x2, got shape {h.shape}")
+        if not np.all(np.isfinite(h)):
+            raise ValueError("terrain heights contain NaN or infinite values")
+        if not (math.isfinite(self.resolution) and self.resolution > 0):
+            raise ValueError(f"terrain resolution must be positive, got {self.resolution!r}")
+        object.__setattr__(self, "heights", h)
+
+    @property
+    def x_max(self) -> float:
+        return self.x0 + (self.heights.shape[1] - 1) * self.resolution
+
+    def height(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
+        """Bilinear height at world ``(x, y)``, in m (clamped to the map's edges)."""
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        out = np.empty(np.broadcast(x, y).shape)
+        xb, yb = np.broadcast_arrays(x, y)
+        flat = out.reshape(-1)
+        for k, (xi, yi) in enumerate(zip(xb.reshape(-1), yb.reshape(-1))):
+            flat[k] = terrain_height(self.heights, self.x0, self.y0, 1.0 / self.resolution, xi, yi)
+        return out
+
+
+@njit(cache=True)
+def terrain_height(heights, x0, y0, inv_res, x, y):
+    """Bilinear interpolation of ``heights`` at ``(x, y)``, clamped at the edges (compiled)."""
+    ny, nx = heights.shape
+    u = (x - x0) * inv_res
+    v = (y - y0) * inv_res
+    if u < 0.0:
+        u = 0.0
+    elif u > nx - 1.000001:
+        u = nx - 1.000001
+    if v < 0.0:
+        v = 0.0
+    elif v > ny - 1.000001:
+        v = ny - 1.000001
+    i = int(u)
+    j = int(v)
+    fu = u - i
+    fv = v - j
+    h00 = heights[j, i]
+    h01 = heights[j, i + 1]
+    h10 = heights[j + 1, i]
+    h11 = heights[j + 1, i + 1]
+    return (h00 * (1.0 - fu) + h01 * fu) * (1.0 - fv) + (h10 * (1.0 - fu) + h11 * fu) * fv
+
+
+def _grid(length: float) -> tuple[np.ndarray, np.ndarray]:
+    xs = np.arange(-MARGIN, length + MARGIN + 0.5 * RESOLUTION, RESOLUTION)
+    ys = np.arange(-HALF_WIDTH, HALF_WIDTH + 0.5 * RESOLUTION, RESOLUTION)
+    return np.meshgrid(xs, ys)
+
+
+def _smoothstep(t: np.ndarray) -> np.ndarray:
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def _integrate_slope(xs: np.ndarray, slope_deg: np.ndarray) -> np.ndarray:
+    """Height along x whose local slope is ``slope_deg`` (positive = rising), 0 at x = 0."""
+    grad = np.tan(np.radians(slope_deg))
+    h = np.concatenate([[0.0], np.cumsum(0.5 * (grad[1:] + grad[:-1]) * np.diff(xs))])
+    return h - np.interp(0.0, xs, h)
+
+
+def _bumps(X: np.ndarray, Y: np.ndarray, rng: np.random.Generator, count: int, height: tuple[float, float],
+           sigma: tuple[float, float], length: float) -> np.ndarray:
+    h = np.zeros_like(X)
+    for _ in range(count):
+        cx = rng.uniform(-0.5, length + 0.5)
+        cy = rng.uniform(-0.8, 0.8)
+        s = rng.uniform(*sigma)
+        a = rng.uniform(*height) * rng.choice([-1.0, 1.0])
+        h += a * np.exp(-((X - cx) ** 2 + (Y - cy) ** 2) / (2.0 * s * s))
+    return h
+
+
+def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> Heightmap:
+    """A random rough field: slopes, bumps, rocks and ditches, all scaled by ``difficulty``.
+
+    :param seed: any non-negative int; the same seed and difficulty give the same map.
+    :param difficulty: 0 (gentle rolling ground) to 1 (steep cross-slopes, big rocks, ditches).
+    :param length: path length, in m.
+    """
+    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
+        raise ValueError(f"terrain seed must be a non-negative int, got {seed!r}")
+    if not (isinstance(difficulty, (int, float)) and 0.0 <= difficulty <= 1.0):
+        raise ValueError(f"terrain difficulty must lie in [0, 1], got {difficulty!r}")
+    if not (isinstance(length, (int, float)) and 1.0 <= length <= 200.0):
+        raise ValueError(f"terrain length must lie in [1, 200] m, got {length!r}")
+    rng = np.random.default_rng(seed)
+    X, Y = _grid(length)
+    xs = X[0]
+    d = float(difficulty)
+    # Cross-slope (hillside) and along-path slope, varying smoothly along the path.
+    knots = np.linspace(-MARGIN, length + MARGIN, 6)
+    cross = np.interp(xs, knots, rng.uniform(-1.0, 1.0, knots.size) * (6.0 + 22.0 * d))
+    along = np.interp(xs, knots, rng.uniform(-1.0, 1.0, knots.size) * (4.0 + 12.0 * d))
+    h = _integrate_slope(xs, along)[None, :] + np.tan(np.radians(cross))[None, :] * Y
+    # Mounds and hollows the size of the rover, then rocks the size of a wheel.
+    h += _bumps(X, Y, rng, int(8 + 12 * d), (0.02, 0.04 + 0.10 * d), (0.25, 0.6), length)
+    h += _bumps(X, Y, rng, int(30 * d), (0.01, 0.02 + 0.05 * d), (0.04, 0.08), length)
+    # A transverse ditch across the path, more likely and deeper the harder the terrain.
+    if rng.uniform() < d:
+        cx = rng.uniform(1.5, length - 1.5)
+        depth = rng.uniform(0.05, 0.05 + 0.15 * d)
+        width = rng.uniform(0.3, 0.6)
+        h -= depth * np.exp(-((X - cx) ** 2) / (2.0 * (width / 2.0) ** 2))
+    return Heightmap(h, float(xs[0]), float(Y[0, 0]), RESOLUTION, name=f"random:{int(seed)}:{d:g}")
+
+
+def _scenario_specs() -> dict[str, dict[str, Any]]:
+    text = resources.files("configs").joinpath("srr_terrain.yml").read_text()
+    return yaml.safe_load(text)
+
+
+SCENARIOS = ("flat", "hillside", "ditch_hill", "forward_descent")
+"""The named scenarios: flat ground and the thesis's Figs 9, 11 and 19."""
+
+
+def scenario(name: str) -> Heightmap:
+    """A named terrain whose parameters live in ``configs/srr_terrain.yml``.
+
+    * ``flat``: level ground.
+    * ``hillside`` (Fig 9): a cross-slope that rises to its steepest and eases off again.
+    * ``ditch_hill`` (Fig 11): a ditch across the path, then a hill; one calls for closing
+      the shoulders and the other for opening them.
+    * ``forward_descent`` (Fig 19): a descent that steepens beyond the fixed rover's
+      forward tipover angle.
+    """
+    specs = _scenario_specs()
+    if name not in specs:
+        raise ValueError(f"unknown SRR terrain scenario {name!r}; known: {sorted(specs)}")
+    spec = dict(specs[name])
+    length = float(spec.pop("length", 10.0))
+    X, Y = _grid(length)
+    xs = X[0]
+    if name == "flat":
+        h = np.zeros_like(X)
+    elif name == "hillside":
+        ramp = _smoothstep((xs - spec["ramp_start"]) / (spec["peak_start"] - spec["ramp_start"]))
+        ramp *= 1.0 - _smoothstep((xs - spec["peak_end"]) / (spec["ramp_end"] - spec["peak_end"]))
+        cross = spec["max_cross_slope_deg"] * ramp
+        h = np.tan(np.radians(cross))[None, :] * Y
+        h = h + spec["bump_height"] * np.sin(2 * np.pi * X / spec["bump_wavelength"]) * np.cos(
+            2 * np.pi * Y / spec["bump_wavelength"]
+        )
+    elif name == "ditch_hill":
+        ditch = -spec["ditch_depth"] * np.exp(-((X - spec["ditch_x"]) ** 2) / (2 * spec["ditch_sigma"] ** 2))
+        hill = spec["hill_height"] * np.exp(-((X - spec["hill_x"]) ** 2) / (2 * spec["hill_sigma"] ** 2))
+        h = ditch + hill + np.tan(np.radians(spec["cross_slope_deg"])) * Y
+    elif name == "forward_descent":
+        slope = -spec["max_slope_deg"] * _smoothstep((xs - spec["start"]) / (spec["full"] - spec["start"]))
+        h = np.broadcast_to(_integrate_slope(xs, slope)[None, :], X.shape).copy()
+    else:  # a scenario listed in the YAML but without a generator
+        raise ValueError(f"SRR terrain scenario {name!r} has no generator")
+    return Heightmap(h, float(xs[0]), float(Y[0, 0]), RESOLUTION, name=name)
+
+
+def make_terrain(spec: str | Mapping[str, Any] | Heightmap, default_difficulty: float = 0.5,
+                 length: float = 10.0) -> Heightmap:
+    """Resolve a terrain spec: a :class:`Heightmap`, a scenario name, ``"random:SEED[:DIFFICULTY]"``
+    or a mapping ``{"seed": int, "difficulty": float}``."""
+    if isinstance(spec, Heightmap):
+        return spec
+    if isinstance(spec, str):
+        if spec.startswith("random:"):
+            parts = spec.split(":")
+            try:
+                seed = int(parts[1])
+                difficulty = float(parts[2]) if len(parts) > 2 else default_difficulty
+            except (IndexError, ValueError):
+                raise ValueError(f"malformed random terrain spec {spec!r}; use 'random:SEED[:DIFFICULTY]'") from None
+            return rough_terrain(seed, difficulty, length)
+        return scenario(spec)
+    if isinstance(spec, Mapping):
+        unknown = sorted(set(spec) - {"seed", "difficulty"})
+        if unknown or "seed" not in spec:
+            raise ValueError(f"a terrain mapping takes 'seed' and optional 'difficulty', got keys {sorted(spec)}")
+        return rough_terrain(spec["seed"], spec.get("difficulty", default_difficulty), length)
+    raise ValueError(f"cannot make a terrain from {spec!r}")
