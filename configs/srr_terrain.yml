@@ -3,11 +3,11 @@ flat:
   length: 10.0
 hillside:            # Fig 9: a hillside that steepens to its worst and eases off again
   length: 10.0
-  ramp_start: 0.5
-  peak_start: 4.0
-  peak_end: 6.5
-  ramp_end: 9.0
-  max_cross_slope_deg: 30.0
+  ramp_start: 0.3
+  peak_start: 2.5
+  peak_end: 7.5
+  ramp_end: 9.7
+  max_cross_slope_deg: 31.0
   bump_height: 0.02
   bump_wavelength: 1.3
 ditch_hill:          # Fig 11: a ditch across the path, then a hill, on a gentle cross-slope

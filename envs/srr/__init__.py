@@ -1,0 +1,28 @@
+"""The SRR model: kinematics, force–angle stability, terrain and settling (no gymnasium here).
+
+The environment class lives in :mod:`envs.srr.env`.
+"""
+
+from envs.srr.rover import JOINT_NAMES, MODES, WHEEL_NAMES, RoverGeometry, RoverParams, forward_kinematics
+from envs.srr.settle import SettledPose, settle_on_terrain
+from envs.srr.stability import force_angle_stability
+from envs.srr.terrain import SCENARIOS, TEST_SEEDS, TRAIN_SEEDS, Heightmap, make_terrain, rough_terrain, scenario
+
+__all__ = [
+    "JOINT_NAMES",
+    "MODES",
+    "SCENARIOS",
+    "TEST_SEEDS",
+    "TRAIN_SEEDS",
+    "WHEEL_NAMES",
+    "Heightmap",
+    "RoverGeometry",
+    "RoverParams",
+    "SettledPose",
+    "force_angle_stability",
+    "forward_kinematics",
+    "make_terrain",
+    "rough_terrain",
+    "scenario",
+    "settle_on_terrain",
+]

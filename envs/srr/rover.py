@@ -54,6 +54,8 @@ JOINT_NAMES = ("shoulder_left", "shoulder_right", "arm_yaw", "arm_shoulder", "ar
 WHEEL_SIDE = np.array([1.0, -1.0, -1.0, 1.0])
 # +1 for a front leg (spreads by +psi), -1 for a rear one.
 WHEEL_FRONT = np.array([1.0, 1.0, -1.0, -1.0])
+MODES = {"shoulders": (0, 1), "arm": (2, 3, 4), "both": (0, 1, 2, 3, 4)}
+"""Joints (indices into ``JOINT_NAMES``) that each reconfiguration mode moves."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -31,12 +31,17 @@ from envs.srr.terrain import Heightmap, terrain_height
 ENVELOPE_SAMPLES = 15
 """Samples across the wheel's width for its envelope (a 1.4 cm spacing at r = 0.1008 m)."""
 
+_GOLDEN = 0.6180339887498949
+_GOLDEN_STEPS = 12  # shrinks the bracket of two samples to 0.3 % of it
+_REFINE_WINDOW = 2e-3  # m: local maxima this close to the best sample are refined too
+
 STATUS_OK = 0
 STATUS_WHEEL_LIFTED = 1
 STATUS_NOT_CONVERGED = 2
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_WHEEL_LIFTED: "wheel_lifted", STATUS_NOT_CONVERGED: "not_converged"}
 
-_TOL = 1e-9  # m: residual at which a wheel counts as touching
+_TOL = 1e-9  # m: residual at which Newton stops
+_ACCEPT = 1e-4  # m: residual still counted as touching when Newton cycles on a kink (the envelope's own sampling error)
 _FD = 1e-7  # step of the finite-difference Jacobian
 
 
@@ -46,25 +51,41 @@ def _envelope(heights, x0, y0, inv_res, cx, cy, ch, sh, r, contact):
     n = ENVELOPE_SAMPLES
     ds = 2.0 * r / (n - 1)
     vals = np.empty(n)
-    best = -1e300
-    kb = 0
     for k in range(n):
         s = -r + k * ds
-        v = terrain_height(heights, x0, y0, inv_res, cx + s * ch, cy + s * sh) + math.sqrt(max(r * r - s * s, 0.0))
-        vals[k] = v
-        if v > best:
-            best = v
-            kb = k
-    s_best = -r + kb * ds
-    # Parabolic refinement between samples keeps the residual smooth enough for Newton.
-    if 0 < kb < n - 1:
-        y0_, y1_, y2_ = vals[kb - 1], vals[kb], vals[kb + 1]
-        denom = y0_ - 2.0 * y1_ + y2_
-        if denom < 0.0:
-            off = 0.5 * (y0_ - y2_) / denom
-            off = min(max(off, -0.5), 0.5)
-            s_best += off * ds
-            best = y1_ - 0.25 * (y0_ - y2_) * off
+        vals[k] = terrain_height(heights, x0, y0, inv_res, cx + s * ch, cy + s * sh) + math.sqrt(max(r * r - s * s, 0.0))
+    raw_best = vals[0]
+    for k in range(1, n):
+        raw_best = max(raw_best, vals[k])
+    # Refine every sampled local maximum near the best one by golden-section search: the true
+    # envelope is continuous, while refining only the raw argmax (or fitting parabolas) jumps
+    # when two bumps under the wheel swap rank, and Newton cannot cross a jump.
+    best = -1e300
+    s_best = 0.0
+    for k in range(n):
+        if vals[k] < raw_best - _REFINE_WINDOW:
+            continue
+        if (k > 0 and vals[k - 1] > vals[k]) or (k < n - 1 and vals[k + 1] > vals[k]):
+            continue
+        lo = -r + max(k - 1, 0) * ds
+        hi = -r + min(k + 1, n - 1) * ds
+        for _ in range(_GOLDEN_STEPS):
+            m1 = hi - _GOLDEN * (hi - lo)
+            m2 = lo + _GOLDEN * (hi - lo)
+            f1 = terrain_height(heights, x0, y0, inv_res, cx + m1 * ch, cy + m1 * sh) + math.sqrt(max(r * r - m1 * m1, 0.0))
+            f2 = terrain_height(heights, x0, y0, inv_res, cx + m2 * ch, cy + m2 * sh) + math.sqrt(max(r * r - m2 * m2, 0.0))
+            if f1 >= f2:
+                hi = m2
+            else:
+                lo = m1
+        sm = 0.5 * (lo + hi)
+        value = terrain_height(heights, x0, y0, inv_res, cx + sm * ch, cy + sm * sh) + math.sqrt(max(r * r - sm * sm, 0.0))
+        if vals[k] > value:
+            value = vals[k]
+            sm = -r + k * ds
+        if value > best:
+            best = value
+            s_best = sm
     contact[0] = cx + s_best * ch
     contact[1] = cy + s_best * sh
     contact[2] = best - math.sqrt(max(r * r - s_best * s_best, 0.0))
@@ -133,7 +154,8 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
                 jac[m, col] = (res2[wheels[m]] - res[wheels[m]]) / _FD
             col += 1
         step = np.linalg.solve(jac, rhs)
-        # Damp large steps: the residual is only piecewise smooth over rough ground.
+        # Damp large steps, then backtrack on the worst residual: the envelope of a wheel over
+        # rocks has kinks where its contact jumps, and a full Newton step can cycle across them.
         scale = 1.0
         col = 0
         for k in range(4):
@@ -143,12 +165,28 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
             if abs(step[col]) * scale > limit:
                 scale = limit / abs(step[col])
             col += 1
-        col = 0
-        for k in range(4):
-            if free[k]:
-                u[k] += scale * step[col]
-                col += 1
-    return False
+        trial = u.copy()
+        for _bt in range(12):
+            col = 0
+            for k in range(4):
+                if free[k]:
+                    trial[k] = u[k] + scale * step[col]
+                    col += 1
+            _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, trial[0], trial[1], trial[2], trial[3],
+                       res2, cw, ctr, com)
+            worst_new = 0.0
+            for m in range(n):
+                worst_new = max(worst_new, abs(res2[wheels[m]]))
+            if worst_new < worst:
+                break
+            scale *= 0.5
+        u[:] = trial
+    # Out of iterations: accept a pose whose wheels all lie within the contact tolerance.
+    _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res, cw, ctr, com)
+    worst = 0.0
+    for m in range(n):
+        worst = max(worst, abs(res[wheels[m]]))
+    return worst < _ACCEPT
 
 
 @njit(cache=True)

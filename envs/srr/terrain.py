@@ -149,9 +149,11 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
     xs = X[0]
     d = float(difficulty)
     # Cross-slope (hillside) and along-path slope, varying smoothly along the path.
+    # Slopes keep one sign for a stretch and then may turn: hillsides, not noise.
     knots = np.linspace(-MARGIN, length + MARGIN, 6)
-    cross = np.interp(xs, knots, rng.uniform(-1.0, 1.0, knots.size) * (6.0 + 22.0 * d))
-    along = np.interp(xs, knots, rng.uniform(-1.0, 1.0, knots.size) * (4.0 + 12.0 * d))
+    signs = np.where(rng.uniform(size=knots.size) < 0.75, 1.0, -1.0).cumprod() * rng.choice([-1.0, 1.0])
+    cross = np.interp(xs, knots, signs * rng.uniform(0.6, 1.0, knots.size) * (5.0 + 25.0 * d))
+    along = np.interp(xs, knots, rng.uniform(-1.0, 1.0, knots.size) * (4.0 + 14.0 * d))
     h = _integrate_slope(xs, along)[None, :] + np.tan(np.radians(cross))[None, :] * Y
     # Mounds and hollows the size of the rover, then rocks the size of a wheel.
     h += _bumps(X, Y, rng, int(8 + 12 * d), (0.02, 0.04 + 0.10 * d), (0.25, 0.6), length)

@@ -1,0 +1,422 @@
+"""``SRRReconfig-v0``: the Sample Return Rover reconfiguring its pose over rough 3D terrain."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numba import njit
+
+from envs.srr.index import nominal_stability_angles, stability_terms
+from envs.srr.rover import JOINT_NAMES, MODES, RoverParams
+from envs.srr.settle import (
+    STATUS_NAMES,
+    STATUS_OK,
+    STATUS_WHEEL_LIFTED,
+    belly_points,
+    contact_angles_from,
+    settle_kernel,
+)
+from envs.srr.stability import stability_angles_kernel
+from envs.srr.terrain import TEST_SEEDS, TRAIN_SEEDS, Heightmap, make_terrain, terrain_height
+
+LOOKAHEAD_AHEAD = (0.3, 0.4, 0.5, 0.6, 0.7)
+"""Distances ahead of the pivot midpoint of the terrain samples in the observation, in m
+(the front wheels touch about 0.26 m ahead)."""
+LOOKAHEAD_LATERAL = (1.0, 0.0, -1.0)
+"""Lateral positions of the terrain samples, in units of the wheel half-width (left, centre, right)."""
+N_LOOKAHEAD = len(LOOKAHEAD_AHEAD) * len(LOOKAHEAD_LATERAL)
+OBS_SIZE = 3 + 5 + 4 + 4 + N_LOOKAHEAD
+
+# Observation layout (see the class docstring).
+OBS_ROLL, OBS_PITCH, OBS_DELTA = 0, 1, 2
+OBS_JOINTS = slice(3, 8)
+OBS_CONTACT_ANGLES = slice(8, 12)
+OBS_STABILITY = slice(12, 16)
+OBS_LOOKAHEAD = slice(16, OBS_SIZE)
+
+HEIGHT_OBS_LIMIT = 1.0
+"""Terrain samples are clipped to +-this, in m, relative to the mean contact height."""
+
+
+def joint_centre_and_half_range(params: RoverParams) -> tuple[np.ndarray, np.ndarray]:
+    """The affine map from normalized actions to joint targets: ``target = centre + a * half``, rad."""
+    lo, hi = params.joint_lower, params.joint_upper
+    return 0.5 * (lo + hi), 0.5 * (hi - lo)
+
+
+def joints_to_action(params: RoverParams, mode: str, joints: np.ndarray) -> np.ndarray:
+    """The action that commands ``joints`` (shape (..., 5), rad) in ``mode``, float32 in [-1, 1]."""
+    centre, half = joint_centre_and_half_range(params)
+    idx = list(MODES[mode])
+    action = (np.asarray(joints)[..., idx] - centre[idx]) / half[idx]
+    return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+
+@njit(cache=True)
+def _lookahead(heights, x0, y0, inv_res, px, py, heading, half_width, ref, out):
+    ch = math.cos(heading)
+    sh = math.sin(heading)
+    k = 0
+    for d in LOOKAHEAD_AHEAD:
+        for s in LOOKAHEAD_LATERAL:
+            lat = s * half_width
+            h = terrain_height(heights, x0, y0, inv_res, px + d * ch - lat * sh, py + d * sh + lat * ch) - ref
+            out[k] = min(max(h, -HEIGHT_OBS_LIMIT), HEIGHT_OBS_LIMIT)
+            k += 1
+
+
+class SRRReconfigEnv(gym.Env):
+    """
+    ## Description
+
+    JPL's Sample Return Rover (thesis Chapter 2) drives a straight 10 m path over rough 3D
+    terrain at its field speed of 6 cm/s and reconfigures every 10 cm (§2.6, §2.8). Each step
+    the agent sets targets for the two active shoulder joints, the three manipulator joints, or
+    both; the rover moves toward them under joint rate limits, drives 10 cm, and settles on the
+    terrain with its passive differential so that all four wheels touch. The aim is the
+    thesis's: keep the Papadopoulos–Rey force–angle stability margin high (§2.4) while keeping
+    ground clearance (joints near nominal). Dynamics are quasi-static, as in the thesis: at
+    6 cm/s inertial effects are negligible (§2.6).
+
+    ## Action Space
+
+    ``Box(-1, 1, (n,), float32)``, ``n`` = 2, 3 or 5 by ``reconfigure``. Action ``a`` sets the
+    target ``centre + a * half_range`` of each commanded joint over its limits; each joint then
+    moves toward its target by at most its rate limit times the step's duration (1.67 s).
+
+    | Num | Action (``reconfigure="both"``) | Min | Max | Maps to (deg) |
+    |-----|---------------------------------|-----|-----|---------------|
+    | 0 | left shoulder psi_l target | -1 | 1 | 22.5 to 112.5 |
+    | 1 | right shoulder psi_r target | -1 | 1 | 22.5 to 112.5 |
+    | 2 | arm base yaw target | -1 | 1 | -180 to 180 |
+    | 3 | arm shoulder elevation target | -1 | 1 | 10 to 170 |
+    | 4 | arm elbow target | -1 | 1 | 0 to 160 |
+
+    ``"shoulders"`` keeps rows 0–1, ``"arm"`` rows 2–4; the other joints hold their nominal values.
+
+    ## Observation Space
+
+    ``Box(float32, (31,))``; angles in rad, heights in m.
+
+    | Num | Observation | Min | Max | Unit |
+    |-----|-------------|-----|-----|------|
+    | 0 | body roll (left side up positive) | -pi | pi | rad |
+    | 1 | body pitch (nose up positive) | -pi | pi | rad |
+    | 2 | differential angle delta | -pi | pi | rad |
+    | 3–7 | joints: psi_l, psi_r, arm yaw, arm shoulder, arm elbow | -pi | pi | rad |
+    | 8–11 | wheel–ground contact angles (FL, FR, RR, RL) | -pi | pi | rad |
+    | 12–15 | stability angles gamma_1..4 (axes FL-FR, FR-RR, RR-RL, RL-FL) | -pi | pi | rad |
+    | 16–30 | terrain height 0.3, 0.4, ..., 0.7 m ahead (left, centre, right at each), relative to the mean contact height | -1 | 1 | m |
+
+    ## Rewards
+
+    ``reward = alive + stability + clearance + effort + failure``, each term in ``info``
+    as ``reward_<name>``:
+
+    * ``stability = -sum_j K_j / g(gamma_j / gamma'_j)``: eq 12's stability terms, with the
+      normalization by the nominal angles of Appendix B and the barrier continuation ``g`` of
+      :mod:`envs.srr.index` (each term capped at ``STABILITY_TERM_CAP``);
+    * ``clearance = -sum_i K_i (theta_i - theta'_i)^2``: eq 12's clearance terms;
+    * ``effort = -EFFORT_WEIGHT * sum_i (dtheta_i / rate_i)^2``: joint motion per step,
+      normalized by the rate limits;
+    * ``alive = ALIVE_BONUS`` on every step that does not fail;
+    * ``failure = -FAILURE_PENALTY`` on the step that tips over or loses contact.
+
+    So ``alive - reward`` is the thesis's index Phi plus effort, and a policy that minimizes
+    Phi greedily (the CG reference policy) maximizes the step reward.
+
+    ## Starting State
+
+    The rover stands at the start of the path (x = 0, y = 0, heading 0) with every joint at
+    its nominal value plus uniform noise of +-1 deg, settled on a terrain drawn from
+    ``np_random`` (random terrains take their seed from the ``terrain_split`` range).
+
+    ## Episode End
+
+    * Termination: tipover (the minimum stability angle is <= 0), lost contact (a wheel off
+      the ground: four contacts would need more differential travel than it has), the belly
+      touching the terrain, or a settle that failed to converge. ``info["failure"]`` names it:
+      ``"tipover"``, ``"wheel_lifted"``, ``"body_contact"`` or ``"numerical"``.
+    * Truncation: the registered time limit, 100 steps (the 10 m path). The env itself never
+      truncates.
+
+    ## Arguments
+
+    | Parameter | Type | Default | Description |
+    |-----------|------|---------|-------------|
+    | ``reconfigure`` | str | ``"both"`` | ``"shoulders"``, ``"arm"`` or ``"both"``: the joints the action commands |
+    | ``terrain`` | str, dict or Heightmap | ``"random"`` | ``"random"`` (seeded rough field), a scenario (``"flat"``, ``"hillside"``, ``"ditch_hill"``, ``"forward_descent"``), ``"random:SEED[:DIFFICULTY]"``, ``{"seed": s, "difficulty": d}`` |
+    | ``difficulty`` | float | 0.7 | difficulty of random terrains, 0 to 1 |
+    | ``terrain_split`` | str | ``"train"`` | seed range of random terrains: ``"train"`` or held-out ``"test"`` |
+    | ``rover`` | dict or None | None | overrides of ``configs/srr_rover.yml`` values |
+    | ``manipulation_force`` | 3 floats or None | None | external force on the rover, world frame, N (eq 8) |
+    | ``manipulation_moment`` | 3 floats or None | None | external moment about the CoM, world frame, N m (eqs 9–10) |
+    | ``shoulder_rate_deg_s`` | float | 6.0 | shoulder rate limit, deg/s (10 deg per 10 cm step) |
+    | ``arm_rate_deg_s`` | float | 12.0 | manipulator rate limit, deg/s (20 deg per step) |
+    | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
+
+    ``reset(options={"terrain": ...})`` replays a terrain (same forms as ``terrain``);
+    ``info["terrain"]`` holds the spec that replays the current one.
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+
+    STEP_LENGTH = 0.10
+    """Distance driven between reconfigurations, in m (§2.8)."""
+    SPEED = 0.06
+    """Driving speed, in m/s (§2.6: operator-limited to 6 cm/s in rough terrain)."""
+    ALIVE_BONUS = 8.0
+    """Reward per surviving step: twice the index's stability terms in the nominal pose on flat ground."""
+    FAILURE_PENALTY = 100.0
+    """Reward lost on the step that fails."""
+    EFFORT_WEIGHT = 0.1
+    """Weight of the normalized joint-motion term."""
+    STABILITY_TERM_CAP = 100.0
+    """Largest value of one axis's K_j / g(gamma_j / gamma'_j) term."""
+    START_NOISE_DEG = 1.0
+    """Half-width of the uniform noise on the starting joints, in deg."""
+
+    def __init__(
+        self,
+        reconfigure: str = "both",
+        terrain: str | dict | Heightmap = "random",
+        difficulty: float = 0.7,
+        terrain_split: str = "train",
+        rover: dict | None = None,
+        manipulation_force: Any = None,
+        manipulation_moment: Any = None,
+        shoulder_rate_deg_s: float = 6.0,
+        arm_rate_deg_s: float = 12.0,
+        render_mode: str | None = None,
+    ) -> None:
+        if reconfigure not in MODES:
+            raise ValueError(f"reconfigure must be one of {sorted(MODES)}, got {reconfigure!r}")
+        if terrain_split not in ("train", "test"):
+            raise ValueError(f"terrain_split must be 'train' or 'test', got {terrain_split!r}")
+        if not (isinstance(difficulty, (int, float)) and 0.0 <= difficulty <= 1.0):
+            raise ValueError(f"difficulty must lie in [0, 1], got {difficulty!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        for name, rate in (("shoulder_rate_deg_s", shoulder_rate_deg_s), ("arm_rate_deg_s", arm_rate_deg_s)):
+            if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
+                raise ValueError(f"{name} must be a positive number, got {rate!r}")
+        self.params = RoverParams.from_yaml() if not rover else RoverParams.from_yaml().replace(**rover)
+        self.reconfigure = reconfigure
+        self.terrain_spec = terrain
+        self.difficulty = float(difficulty)
+        self.terrain_split = terrain_split
+        if terrain != "random":
+            make_terrain(terrain, self.difficulty)  # fail now, not at the first reset
+        self.force = np.array([0.0, 0.0, -self.params.weight]) + self._vector("manipulation_force", manipulation_force)
+        self.moment = self._vector("manipulation_moment", manipulation_moment)
+        self.render_mode = render_mode
+
+        self.active = np.array(MODES[reconfigure], dtype=np.int64)
+        dt = self.STEP_LENGTH / self.SPEED
+        self.max_step = np.radians([shoulder_rate_deg_s] * 2 + [arm_rate_deg_s] * 3) * dt
+        self._centre, self._half = joint_centre_and_half_range(self.params)
+        self._p = self.params.as_array()
+        self._belly = belly_points(self.params)
+        self._delta_limit = math.radians(self.params.differential_limit_deg)
+        self._gamma_nom = nominal_stability_angles(self.params)
+        self._k_stab = np.asarray(self.params.stability_weights, dtype=np.float64)
+        self._k_clear = self.params.clearance_weights
+        self._theta_nom = self.params.joint_nominal
+
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(len(self.active),), dtype=np.float32)
+        low = np.full(OBS_SIZE, -np.pi, dtype=np.float32)
+        high = np.full(OBS_SIZE, np.pi, dtype=np.float32)
+        low[OBS_LOOKAHEAD] = -HEIGHT_OBS_LIMIT
+        high[OBS_LOOKAHEAD] = HEIGHT_OBS_LIMIT
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._obs_low = low
+        self._obs_high = high
+
+        self.terrain: Heightmap | None = None
+        self._contacts = np.empty((4, 3))
+        self._centres = np.empty((4, 3))
+        self._com = np.empty(3)
+        self._rot = np.empty((3, 3))
+        self._gamma = np.empty(4)
+        self._lookahead_buf = np.empty(N_LOOKAHEAD)
+        self._renderer = None
+
+    @staticmethod
+    def _vector(name: str, value: Any) -> np.ndarray:
+        if value is None:
+            return np.zeros(3)
+        try:
+            v = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be 3 numbers, got {value!r}") from None
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
+        return v
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = sorted(set(options) - {"terrain"})
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; SRRReconfig takes 'terrain'")
+        spec = options.get("terrain", self.terrain_spec)
+        if spec == "random":
+            seeds = TRAIN_SEEDS if self.terrain_split == "train" else TEST_SEEDS
+            spec = {"seed": int(self.np_random.integers(seeds.start, seeds.stop)), "difficulty": self.difficulty}
+        self.terrain = make_terrain(spec, self.difficulty)
+        self._hm = (self.terrain.heights, self.terrain.x0, self.terrain.y0, 1.0 / self.terrain.resolution)
+        noise = np.radians(self.START_NOISE_DEG) * self.np_random.uniform(-1.0, 1.0, size=5)
+        self.joints = np.clip(self._theta_nom + noise, self.params.joint_lower, self.params.joint_upper)
+        self.x = 0.0
+        self.y = 0.0
+        self.heading = 0.0
+        z0 = terrain_height(*self._hm, 0.0, 0.0) + 0.35
+        self._u = np.array([z0, 0.0, 0.0, 0.0])
+        self.steps = 0
+        failure = self._settle()
+        obs = self._observation()
+        info = self._info(failure, dict.fromkeys(("alive", "stability", "clearance", "effort", "failure"), 0.0))
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action):
+        if self.terrain is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {np.asarray(action)!r}")
+        a = np.clip(a, -1.0, 1.0)
+        idx = self.active
+        target = self._centre[idx] + a * self._half[idx]
+        move = np.clip(target - self.joints[idx], -self.max_step[idx], self.max_step[idx])
+        self.joints[idx] += move
+        self.x += self.STEP_LENGTH * math.cos(self.heading)
+        self.y += self.STEP_LENGTH * math.sin(self.heading)
+        self.steps += 1
+        failure = self._settle()
+        terms = self._reward_terms(move / self.max_step[idx], failure)
+        reward = float(sum(terms.values()))
+        obs = self._observation()
+        info = self._info(failure, terms)
+        if self.render_mode == "human":
+            self.render()
+        # The time limit is the registry's TimeLimit wrapper's to report: never truncate here.
+        return obs, reward, failure is not None, False, info
+
+    # ------------------------------------------------------------------ model
+    def _settle(self) -> str | None:
+        status, lifted, belly = settle_kernel(
+            self._p, *self._hm, self.x, self.y, self.heading, self.joints, self._u, self._delta_limit, self._belly,
+            self._contacts, self._centres, self._com, self._rot,
+        )
+        self._lifted = int(lifted)
+        self._status = STATUS_NAMES[int(status)]
+        stability_angles_kernel(self._contacts, self._com, self.force, self.moment, self._gamma)
+        if not (np.all(np.isfinite(self._u)) and np.all(np.isfinite(self._gamma))):
+            self._u[:] = np.nan_to_num(self._u)
+            self._gamma[:] = np.nan_to_num(self._gamma)
+            return "numerical"
+        if status == STATUS_OK and self._gamma.min() <= 0.0:
+            return "tipover"
+        if status == STATUS_WHEEL_LIFTED:
+            return "wheel_lifted"
+        if status != STATUS_OK:
+            return "numerical"
+        if belly:
+            return "body_contact"
+        return None
+
+    def _reward_terms(self, normalized_move: np.ndarray, failure: str | None) -> dict[str, float]:
+        stability = -stability_terms(self._gamma, self._gamma_nom, self._k_stab, self.STABILITY_TERM_CAP)
+        dev = self.joints - self._theta_nom
+        return {
+            "alive": 0.0 if failure else self.ALIVE_BONUS,
+            "stability": float(stability),
+            "clearance": -float(np.dot(self._k_clear, dev * dev)),
+            "effort": -self.EFFORT_WEIGHT * float(np.dot(normalized_move, normalized_move)),
+            "failure": -self.FAILURE_PENALTY if failure else 0.0,
+        }
+
+    def _observation(self) -> np.ndarray:
+        obs = np.empty(OBS_SIZE, dtype=np.float64)
+        obs[OBS_ROLL] = self._u[1]
+        obs[OBS_PITCH] = self._u[2]
+        obs[OBS_DELTA] = self._u[3]
+        obs[OBS_JOINTS] = self.joints
+        obs[OBS_CONTACT_ANGLES] = contact_angles_from(self._rot, self._centres, self._contacts)
+        obs[OBS_STABILITY] = self._gamma
+        ref = float(self._contacts[:, 2].mean())
+        _lookahead(*self._hm, self.x, self.y, self.heading, self.params.half_width, ref, self._lookahead_buf)
+        obs[OBS_LOOKAHEAD] = self._lookahead_buf
+        return np.clip(obs, self._obs_low, self._obs_high).astype(np.float32)
+
+    def _info(self, failure: str | None, terms: dict[str, float]) -> dict[str, Any]:
+        info = {
+            "x": self.x,
+            "roll": float(self._u[1]),
+            "pitch": float(self._u[2]),
+            "delta": float(self._u[3]),
+            "joints": self.joints.copy(),
+            "stability_angles": self._gamma.copy(),
+            "min_stability_deg": math.degrees(float(self._gamma.min())),
+            "lifted_wheel": None if self._lifted < 0 else self._lifted,
+            "failure": failure,
+            "terrain": self.terrain.name,
+        }
+        for name, value in terms.items():
+            info[f"reward_{name}"] = value
+        return info
+
+    # ------------------------------------------------------------------ state for renderers and planners
+    def pose(self) -> dict[str, Any]:
+        """The current settled pose (world frame): for renderers, planners and tests."""
+        return {
+            "position": np.array([self.x, self.y, self._u[0]]),
+            "rotation": self._rot.copy(),
+            "contacts": self._contacts.copy(),
+            "wheel_centres": self._centres.copy(),
+            "com": self._com.copy(),
+            "joints": self.joints.copy(),
+            "stability_angles": self._gamma.copy(),
+            "delta": float(self._u[3]),
+            "lifted_wheel": None if self._lifted < 0 else self._lifted,
+        }
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self.terrain is None:
+            raise RuntimeError("call reset() before render()")
+        from envs.srr.render import SRRRenderer
+
+        if self._renderer is None:
+            self._renderer = SRRRenderer(self.params, human=self.render_mode == "human",
+                                         fps=self.metadata["render_fps"])
+        frame = self._renderer.draw(self.terrain, self.pose(), self.force)
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # a pygame window does not pickle; a copy opens its own
+        return state
+
+
+__all__ = ["JOINT_NAMES", "MODES", "SRRReconfigEnv", "joints_to_action"]

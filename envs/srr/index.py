@@ -1,0 +1,47 @@
+"""The stability terms of the thesis's performance index (eq 11/12), shared by the env's reward
+and the CG reference policy so that both score a pose the same way.
+
+Each stability angle is divided by its value in the nominal pose on level ground, as
+Appendix B's ``theta_k_nom`` does, so that the weights compare like with like. The thesis's
+1/gamma has a pole at gamma = 0; below ``BARRIER_EPS`` it is continued by its second-order
+Taylor expansion, so that the index stays finite and smooth through a tipover and the
+optimizer's line search never sees infinity.
+
+This module never imports gymnasium.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from envs.srr.rover import RoverParams, forward_kinematics
+from envs.srr.stability import force_angle_stability
+
+BARRIER_EPS = 0.05
+"""Normalized stability angle below which 1/gamma is continued quadratically."""
+
+
+def nominal_stability_angles(params: RoverParams) -> np.ndarray:
+    """gamma'_j: stability angles of the nominal pose on level ground, shape (4,), rad."""
+    geo = forward_kinematics(params, params.joint_nominal)
+    return force_angle_stability(geo.contacts, geo.com, np.array([0.0, 0.0, -params.weight]))
+
+
+@njit(cache=True)
+def barrier(g):
+    """1/g above ``BARRIER_EPS``; its quadratic Taylor continuation below."""
+    if g >= BARRIER_EPS:
+        return 1.0 / g
+    e = BARRIER_EPS
+    d = g - e
+    return 1.0 / e - d / (e * e) + d * d / (e * e * e)
+
+
+@njit(cache=True)
+def stability_terms(gamma, gamma_nom, weights, cap):
+    """sum_j K_j * min(barrier(gamma_j / gamma'_j), cap): the stability part of Phi."""
+    total = 0.0
+    for j in range(gamma.shape[0]):
+        total += weights[j] * min(barrier(gamma[j] / gamma_nom[j]), cap)
+    return total
