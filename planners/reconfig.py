@@ -13,15 +13,17 @@ joints and contact angles. The SRR is externally reconfigurable: moving a should
 wheels along the ground and turns the body, so each wheel centre is held on the plane through
 it normal to its contact direction (the local terrain the contact angle describes), and the
 body's height, roll, pitch and differential follow the joints through those four contact
-constraints. They are solved by a first-order prediction from the constraint Jacobians at the
-measured pose plus chord-Newton corrections. (Holding the attitude fixed instead, as
+constraints, to first order: ``u = u0 + S (theta - theta0)`` with ``S`` from the constraint
+Jacobians at the measured pose (chord-Newton corrections on top changed no result of the
+reproduction table at its printed precision, and tripled the cost). (Holding the attitude fixed instead, as
 Appendix B's sample code does with its level-body constants, misjudges a hillside: opening
 the uphill shoulder would only lift those wheels, not level the body.) The candidate joints
 are boxed to small changes from the current ones as well as to the joint limits.
 
-The box-constrained minimum is found by a projected Polak–Ribière conjugate-gradient method
-with forward-difference gradients (Appendix B's ``dfunc`` also differentiates numerically),
-compiled with numba.
+The box-constrained minimum is found by a projected Polak–Ribière conjugate-gradient method,
+compiled with numba. Appendix B's ``dfunc`` differentiates by finite differences of the whole
+model; here the geometry's derivatives are analytic and only the stability angles are
+differenced, along the geometry's tangents, which is what makes a call take microseconds.
 """
 
 from __future__ import annotations
@@ -30,26 +32,21 @@ import numpy as np
 from numba import njit
 
 from envs.srr.index import nominal_stability_angles, stability_terms
-from envs.srr.rover import MODES, P_R, RoverParams, body_frame_geometry, rotation_matrix
+from envs.srr.rover import MODES, P_R, RoverParams, attitude_partials, body_geometry_partials, rotation_matrix
 from envs.srr.stability import stability_angles_kernel
 
-_FD = 1e-7  # rad, forward-difference step of the gradient
-_FD_POSE = 1e-7  # step of the contact-constraint Jacobians
+_FD_STAB = 1e-7  # step along the analytic geometry tangents for the stability angles' derivative
 _ARMIJO = 1e-4
 _NO_CAP = 1e300
-CHORD_ITERATIONS = 2
-"""Chord-Newton corrections of the predicted pose per evaluation of Phi."""
 
 # Layout of the per-pose local model (one float64 vector, built by ``local_model``).
 M_THETA0 = 0  # (5,) joints at the measured pose
 M_U0 = 5  # (4,) z (= 0), roll, pitch, delta
-M_W0 = 9  # (4, 3) wheel centres, pivot-midpoint frame with world orientation
-M_N = 21  # (4, 3) unit contact normals (contact -> centre)
-M_JINV = 33  # (4, 4) inverse of d(residual)/d(u)
-M_S = 49  # (4, 5) d(u)/d(theta) = -Jinv @ d(residual)/d(theta)
-M_FORCE = 69  # (3,) net force, world, N
-M_MOMENT = 72  # (3,) net moment, world, N m
-M_SIZE = 75
+M_N = 9  # (4, 3) unit contact normals (contact -> centre), world orientation
+M_S = 21  # (4, 5) d(u)/d(theta) = -(d res/d u)^-1 (d res/d theta)
+M_FORCE = 41  # (3,) net force, world, N
+M_MOMENT = 44  # (3,) net moment, world, N m
+M_SIZE = 47
 
 # Layout of the problem constants (``PoseOptimizer._c``).
 C_GNOM = 0  # (4,) nominal stability angles
@@ -60,127 +57,141 @@ C_SIZE = 18
 
 
 @njit(cache=True)
-def _centres_world(p, joints, u, rot, centres, contacts, com):
-    """Wheel centres (into ``centres``) and CoM (into ``com``), pivot-midpoint frame, world orientation."""
-    rotation_matrix(u[1], u[2], 0.0, rot)
-    lam = np.zeros(4)
-    body_frame_geometry(p, joints, u[3], lam, contacts, centres, com)  # contacts: scratch
-    for i in range(4):
-        x = rot[0, 0] * contacts[i, 0] + rot[0, 1] * contacts[i, 1] + rot[0, 2] * contacts[i, 2]
-        y = rot[1, 0] * contacts[i, 0] + rot[1, 1] * contacts[i, 1] + rot[1, 2] * contacts[i, 2]
-        z = rot[2, 0] * contacts[i, 0] + rot[2, 1] * contacts[i, 1] + rot[2, 2] * contacts[i, 2] + u[0]
-        centres[i, 0] = x
-        centres[i, 1] = y
-        centres[i, 2] = z
-    cx = rot[0, 0] * com[0] + rot[0, 1] * com[1] + rot[0, 2] * com[2]
-    cy = rot[1, 0] * com[0] + rot[1, 1] * com[1] + rot[1, 2] * com[2]
-    cz = rot[2, 0] * com[0] + rot[2, 1] * com[1] + rot[2, 2] * com[2] + u[0]
-    com[0] = cx
-    com[1] = cy
-    com[2] = cz
+def workspace():
+    """Scratch arrays for :func:`evaluate`, allocated once per optimization."""
+    return (np.empty((4, 3)), np.empty((4, 2)), np.empty((4, 2)), np.empty(3), np.empty((3, 6)), np.empty((3, 3)),
+            np.empty((3, 3)), np.empty((3, 3)), np.empty((4, 3)), np.empty(3), np.empty((4, 3)), np.empty(3),
+            np.empty(4))
 
 
 @njit(cache=True)
-def _constraint_residual(p, m, joints, u, rot, centres, contacts, com, res):
-    _centres_world(p, joints, u, rot, centres, contacts, com)
-    for i in range(4):
-        r = 0.0
-        for a in range(3):
-            r += (centres[i, a] - m[M_W0 + 3 * i + a]) * m[M_N + 3 * i + a]
-        res[i] = r
+def _dot_rot(rot, x, y, z, a):
+    return rot[a, 0] * x + rot[a, 1] * y + rot[a, 2] * z
 
 
 @njit(cache=True)
 def local_model(p, joints, roll, pitch, delta, lam, force, moment, m):
-    """Build the local model ``m`` (``M_SIZE``,) of the measured pose."""
-    rot = np.empty((3, 3))
-    centres = np.empty((4, 3))
-    contacts = np.empty((4, 3))
-    com = np.empty(3)
-    u = np.array([0.0, roll, pitch, delta])
+    """Build the local model ``m`` (``M_SIZE``,) of one measured pose.
+
+    Wheel i's centre W_i must stay on the plane through it with normal n_i, so the residual is
+    ``(W_i(u, theta) - W_i(u0, theta0)) . n_i``; S = -(dres/du)^-1 dres/dtheta from the
+    analytic partials. The arm does not move the wheels, so its columns of S are zero.
+    """
+    bc, dpsi, ddel, com, dcom, rot, drr, drp, _c, _m, _tc, _tm, _g = workspace()
+    body_geometry_partials(p, joints, delta, bc, dpsi, ddel, com, dcom)
+    attitude_partials(roll, pitch, rot, drr, drp)
     m[M_THETA0:M_THETA0 + 5] = joints
-    m[M_U0:M_U0 + 4] = u
-    _centres_world(p, joints, u, rot, centres, contacts, com)
+    m[M_U0] = 0.0
+    m[M_U0 + 1] = roll
+    m[M_U0 + 2] = pitch
+    m[M_U0 + 3] = delta
+    ju = np.empty((4, 4))
+    jt = np.zeros((4, 5))
     for i in range(4):
-        # Contact direction in the body's wheel plane, (sin lam, 0, -cos lam); the normal is its opposite.
+        # Contact direction in the body's wheel plane is (sin lam, 0, -cos lam); the normal is its opposite.
         bx = -np.sin(lam[i])
         bz = np.cos(lam[i])
+        n = np.empty(3)
         for a in range(3):
-            m[M_W0 + 3 * i + a] = centres[i, a]
-            m[M_N + 3 * i + a] = rot[a, 0] * bx + rot[a, 2] * bz
-    m[M_FORCE:M_FORCE + 3] = force
-    m[M_MOMENT:M_MOMENT + 3] = moment
-    res0 = np.zeros(4)
-    res = np.empty(4)
-    ju = np.empty((4, 4))
-    for k in range(4):
-        u[k] += _FD_POSE
-        _constraint_residual(p, m, joints, u, rot, centres, contacts, com, res)
-        u[k] -= _FD_POSE
-        for i in range(4):
-            ju[i, k] = (res[i] - res0[i]) / _FD_POSE
-    jinv = np.linalg.inv(ju)
-    jt = np.empty((4, 5))
-    q = joints.copy()
-    for k in range(5):
-        q[k] += _FD_POSE
-        _constraint_residual(p, m, q, u, rot, centres, contacts, com, res)
-        q[k] -= _FD_POSE
-        for i in range(4):
-            jt[i, k] = (res[i] - res0[i]) / _FD_POSE
-    s = -jinv @ jt
+            n[a] = rot[a, 0] * bx + rot[a, 2] * bz
+            m[M_N + 3 * i + a] = n[a]
+        x, y, z = bc[i, 0], bc[i, 1], bc[i, 2]
+        ju[i, 0] = n[2]
+        ju[i, 1] = 0.0
+        ju[i, 2] = 0.0
+        ju[i, 3] = 0.0
+        own = 0 if (i == 0 or i == 3) else 1
+        for a in range(3):
+            ju[i, 1] += n[a] * _dot_rot(drr, x, y, z, a)
+            ju[i, 2] += n[a] * _dot_rot(drp, x, y, z, a)
+            ju[i, 3] += n[a] * _dot_rot(rot, ddel[i, 0], 0.0, ddel[i, 1], a)
+            jt[i, own] += n[a] * _dot_rot(rot, dpsi[i, 0], 0.0, dpsi[i, 1], a)
+    s = -np.linalg.solve(ju, jt)
     for i in range(4):
-        for j in range(4):
-            m[M_JINV + 4 * i + j] = jinv[i, j]
         for k in range(5):
             m[M_S + 5 * i + k] = s[i, k]
+    m[M_FORCE:M_FORCE + 3] = force
+    m[M_MOMENT:M_MOMENT + 3] = moment
 
 
 @njit(cache=True)
-def predicted_pose(p, m, joints, u, rot, centres, contacts, com, res):
-    """Pose ``u`` that keeps the contacts on their local planes at ``joints``; fills the geometry."""
+def evaluate(p, c, m, joints, want_grad, active, grad, ws):
+    """Phi at ``joints``; with ``want_grad`` also its gradient over ``active`` into ``grad``.
+
+    The pose follows the joints to first order, ``u = u0 + S (theta - theta0)``. The geometry's
+    derivatives are analytic; the stability angles are differentiated along those tangents by
+    a forward difference, which costs four ``atan2`` per joint instead of a whole model.
+    """
+    bc, dpsi, ddel, bcom, dcom, rot, drr, drp, contacts, com, tc, tm, gamma = ws
+    u = np.empty(4)
     for i in range(4):
         v = m[M_U0 + i]
         for k in range(5):
             v += m[M_S + 5 * i + k] * (joints[k] - m[M_THETA0 + k])
         u[i] = v
-    for _ in range(CHORD_ITERATIONS):
-        _constraint_residual(p, m, joints, u, rot, centres, contacts, com, res)
-        for i in range(4):
-            v = 0.0
-            for j in range(4):
-                v += m[M_JINV + 4 * i + j] * res[j]
-            u[i] -= v
-    _centres_world(p, joints, u, rot, centres, contacts, com)
-    r = p[P_R]
+    body_geometry_partials(p, joints, u[3], bc, dpsi, ddel, bcom, dcom)
+    attitude_partials(u[1], u[2], rot, drr, drp)
+    r_w = p[P_R]
     for i in range(4):
         for a in range(3):
-            contacts[i, a] = centres[i, a] - r * m[M_N + 3 * i + a]
-
-
-@njit(cache=True)
-def index_value(p, c, m, joints, u, rot, centres, contacts, com, res, gamma):
-    """Phi of eq 11/12 at ``joints`` under the local model ``m`` (scratch arrays passed in)."""
-    predicted_pose(p, m, joints, u, rot, centres, contacts, com, res)
-    stability_angles_kernel(contacts, com, m[M_FORCE:M_FORCE + 3], m[M_MOMENT:M_MOMENT + 3], gamma)
-    phi = stability_terms(gamma, c[C_GNOM:C_GNOM + 4], c[C_KSTAB:C_KSTAB + 4], _NO_CAP)
+            contacts[i, a] = _dot_rot(rot, bc[i, 0], bc[i, 1], bc[i, 2], a) - r_w * m[M_N + 3 * i + a]
+        contacts[i, 2] += u[0]
+    for a in range(3):
+        com[a] = _dot_rot(rot, bcom[0], bcom[1], bcom[2], a)
+    com[2] += u[0]
+    force = m[M_FORCE:M_FORCE + 3]
+    moment = m[M_MOMENT:M_MOMENT + 3]
+    stability_angles_kernel(contacts, com, force, moment, gamma)
+    gnom = c[C_GNOM:C_GNOM + 4]
+    kstab = c[C_KSTAB:C_KSTAB + 4]
+    phi_stab = stability_terms(gamma, gnom, kstab, _NO_CAP)
+    phi = phi_stab
     for i in range(5):
         d = joints[i] - c[C_TNOM + i]
         phi += c[C_KCLEAR + i] * d * d
+    if not want_grad:
+        return phi
+    for k in active:
+        dz = m[M_S + k]
+        dr = m[M_S + 5 + k]
+        dp = m[M_S + 10 + k]
+        dd = m[M_S + 15 + k]
+        # Tangents of the contacts and the CoM: joint k directly, and through the pose it moves.
+        for i in range(4):
+            own = (k == 0 and (i == 0 or i == 3)) or (k == 1 and (i == 1 or i == 2))
+            tx = ddel[i, 0] * dd + (dpsi[i, 0] if own else 0.0)
+            tz = ddel[i, 1] * dd + (dpsi[i, 1] if own else 0.0)
+            x, y, z = bc[i, 0], bc[i, 1], bc[i, 2]
+            for a in range(3):
+                tc[i, a] = contacts[i, a] + _FD_STAB * (
+                    _dot_rot(rot, tx, 0.0, tz, a) + dr * _dot_rot(drr, x, y, z, a) + dp * _dot_rot(drp, x, y, z, a))
+            tc[i, 2] += _FD_STAB * dz
+        jk = k if k < 2 else k + 1  # dcom's columns: (psi_l, psi_r, delta, yaw, e_u, elbow)
+        tmx = dcom[0, jk] + dcom[0, 2] * dd
+        tmy = dcom[1, jk] + dcom[1, 2] * dd
+        tmz = dcom[2, jk] + dcom[2, 2] * dd
+        for a in range(3):
+            tm[a] = com[a] + _FD_STAB * (_dot_rot(rot, tmx, tmy, tmz, a) + dr * _dot_rot(drr, bcom[0], bcom[1], bcom[2], a)
+                                         + dp * _dot_rot(drp, bcom[0], bcom[1], bcom[2], a))
+        tm[2] += _FD_STAB * dz
+        stability_angles_kernel(tc, tm, force, moment, gamma)
+        grad[k] = (stability_terms(gamma, gnom, kstab, _NO_CAP) - phi_stab) / _FD_STAB + 2.0 * c[C_KCLEAR + k] * (
+            joints[k] - c[C_TNOM + k])
     return phi
 
 
 @njit(cache=True)
-def _value_grad(x, active, p, c, m, u, rot, centres, contacts, com, res, gamma, grad):
-    f0 = index_value(p, c, m, x, u, rot, centres, contacts, com, res, gamma)
-    for i in range(grad.shape[0]):
-        grad[i] = 0.0
-    for a in active:
-        saved = x[a]
-        x[a] = saved + _FD
-        grad[a] = (index_value(p, c, m, x, u, rot, centres, contacts, com, res, gamma) - f0) / _FD
-        x[a] = saved
-    return f0
+def index_value(p, c, m, joints):
+    """Phi of eq 11/12 at ``joints`` under the local model ``m``."""
+    return evaluate(p, c, m, joints, False, np.zeros(0, dtype=np.int64), np.empty(5), workspace())
+
+
+@njit(cache=True)
+def index_gradient(p, c, m, joints, active):
+    """The gradient of Phi over ``active`` (the others are zero), shape (5,), per rad."""
+    grad = np.zeros(5)
+    evaluate(p, c, m, joints, True, active, grad, workspace())
+    return grad
 
 
 @njit(cache=True)
@@ -190,21 +201,16 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol):
     Returns ``(phi, iterations, converged)``.
     """
     n = x.shape[0]
-    centres = np.empty((4, 3))
-    contacts = np.empty((4, 3))
-    com = np.empty(3)
-    gamma = np.empty(4)
-    u = np.empty(4)
-    rot = np.empty((3, 3))
-    res = np.empty(4)
-    g = np.empty(n)
+    ws = workspace()
+    g = np.zeros(n)
     gp_old = np.zeros(n)
+    g_ls = np.empty(n)
     gp = np.zeros(n)
     d = np.zeros(n)
     trial = np.empty(n)
     for i in range(n):
         x[i] = min(max(x[i], lo[i]), hi[i])
-    f = _value_grad(x, active, p, c, m, u, rot, centres, contacts, com, res, gamma, g)
+    f = evaluate(p, c, m, x, True, active, g, ws)
     gp_sq_old = 0.0
     f_prev = f + 1.0
     for it in range(max_iter):
@@ -242,14 +248,10 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol):
         for a in active:
             gp_old[a] = gp[a]  # keep this iteration's projected gradient for the next beta
         gp_sq_old = gp_sq
-        # Longest step before the first free joint meets a bound.
-        t_max = 1e300
+        # Projected backtracking line search along P(x + t d): a joint that reaches its bound
+        # stops there while the others go on (the next iteration then restarts the conjugacy).
         dmax = 0.0
         for a in active:
-            if d[a] > 0.0:
-                t_max = min(t_max, (hi[a] - x[a]) / d[a])
-            elif d[a] < 0.0:
-                t_max = min(t_max, (lo[a] - x[a]) / d[a])
             dmax = max(dmax, abs(d[a]))
         if dmax == 0.0:
             return f, it, True
@@ -257,27 +259,26 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol):
         if it == 0 or f_prev <= f:
             t = 0.05 / dmax
         else:
-            t = 2.0 * (f - f_prev) / slope
-            t = min(max(t, 1e-3 / dmax), 1.0 / dmax)
-        t = min(t, t_max) if t_max > 0.0 else t
+            t = min(max(2.0 * (f - f_prev) / slope, 1e-3 / dmax), 1.0 / dmax)
         f_best = f
         t_best = 0.0
-        for _ls in range(30):
+        for _ls in range(40):
+            pred = 0.0
             for i in range(n):
                 trial[i] = min(max(x[i] + t * d[i], lo[i]), hi[i])
-            ft = index_value(p, c, m, trial, u, rot, centres, contacts, com, res, gamma)
-            if ft <= f + _ARMIJO * t * slope:
+                pred += g[i] * (trial[i] - x[i])
+            ft = evaluate(p, c, m, trial, False, active, g_ls, ws)
+            if ft <= f + _ARMIJO * pred and pred < 0.0:
                 f_best = ft
                 t_best = t
                 # One quadratic-interpolation refinement toward the line minimum.
                 curv = ft - f - slope * t
                 if curv > 0.0:
-                    tq = -slope * t * t / (2.0 * curv)
-                    tq = min(tq, t_max, 4.0 * t)
+                    tq = min(-slope * t * t / (2.0 * curv), 4.0 * t)
                     if tq > 0.0 and abs(tq - t) > 1e-3 * t:
                         for i in range(n):
                             trial[i] = min(max(x[i] + tq * d[i], lo[i]), hi[i])
-                        fq = index_value(p, c, m, trial, u, rot, centres, contacts, com, res, gamma)
+                        fq = evaluate(p, c, m, trial, False, active, g_ls, ws)
                         if fq < f_best:
                             f_best = fq
                             t_best = tq
@@ -286,11 +287,15 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol):
             tq = -slope * t * t / (2.0 * curv) if curv > 0.0 else 0.5 * t
             t = min(max(tq, 0.1 * t), 0.5 * t)
         if t_best == 0.0:
-            return f, it, True  # no decrease along a descent direction: at the minimum to FD precision
+            if beta == 0.0:
+                return f, it, True  # not even steepest descent decreases Phi: a minimum to rounding
+            d[:] = 0.0  # retry from steepest descent
+            gp_sq_old = 0.0
+            continue
         for i in range(n):
             x[i] = min(max(x[i] + t_best * d[i], lo[i]), hi[i])
         f_prev = f
-        f = _value_grad(x, active, p, c, m, u, rot, centres, contacts, com, res, gamma, g)
+        f = evaluate(p, c, m, x, True, active, g, ws)
         if f_prev - f <= 1e-13 * (1.0 + abs(f)):
             return f, it + 1, True
     return f, max_iter, False
@@ -369,9 +374,11 @@ class PoseOptimizer:
 
     def index(self, model: np.ndarray, joints: np.ndarray) -> float:
         """Phi at ``joints`` under a :meth:`local_model` (a plain function, for checking the optimizer)."""
-        return float(index_value(self._p, self._c, model, np.asarray(joints, dtype=np.float64), np.empty(4),
-                                 np.empty((3, 3)), np.empty((4, 3)), np.empty((4, 3)), np.empty(3), np.empty(4),
-                                 np.empty(4)))
+        return float(index_value(self._p, self._c, model, np.asarray(joints, dtype=np.float64)))
+
+    def gradient(self, model: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """dPhi/dtheta over this optimizer's joints (zeros elsewhere), shape (5,), per rad."""
+        return index_gradient(self._p, self._c, model, np.asarray(joints, dtype=np.float64), self.active)
 
     def bounds(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The box of one call: joint limits intersected with ``max_step`` of the current joints."""

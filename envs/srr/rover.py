@@ -433,3 +433,138 @@ def forward_kinematics(
     rotation_matrix(float(roll), float(pitch), float(heading), rot)
     origin = np.zeros(3) if position is None else np.asarray(position, dtype=np.float64)
     return RoverGeometry(centres @ rot.T + origin, contacts @ rot.T + origin, rot @ com + origin)
+
+
+def link_points(params: RoverParams, joints: np.ndarray, delta: float = 0.0) -> dict[str, np.ndarray]:
+    """Joint positions for drawing, in the body frame, m.
+
+    :return: ``pivots`` (2, 3) left then right, ``knees`` (4, 3), ``wheel_centres`` (4, 3),
+        ``arm`` (3, 3): base, elbow, tip.
+    """
+    joints = np.asarray(joints, dtype=np.float64)
+    geo = forward_kinematics(params, joints, delta)
+    d2 = params.half_width
+    knees = np.empty((4, 3))
+    for i in range(4):
+        side, front = WHEEL_SIDE[i], WHEEL_FRONT[i]
+        psi = joints[0] if side > 0 else joints[1]
+        ang = front * psi + side * delta
+        knees[i] = [params.upper_link * math.sin(ang), side * d2, -params.upper_link * math.cos(ang)]
+    yaw, e_u, e_f = joints[2], joints[3], joints[3] - joints[4]
+    direction_u = np.array([math.cos(e_u) * math.cos(yaw), math.cos(e_u) * math.sin(yaw), math.sin(e_u)])
+    direction_f = np.array([math.cos(e_f) * math.cos(yaw), math.cos(e_f) * math.sin(yaw), math.sin(e_f)])
+    base = np.array([params.arm_mount[0], 0.0, params.arm_mount[1]])
+    elbow = base + params.arm_upper_length * direction_u
+    tip = elbow + params.arm_fore_length * direction_f
+    return {
+        "pivots": np.array([[0.0, d2, 0.0], [0.0, -d2, 0.0]]),
+        "knees": knees,
+        "wheel_centres": geo.wheel_centres,
+        "arm": np.array([base, elbow, tip]),
+    }
+
+
+@njit(cache=True)
+def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_delta, com, d_com):
+    """Body-frame wheel centres and CoM with their partial derivatives (compiled kernel).
+
+    Contact points are not included: the optimizer places them from the contact normals.
+
+    :param centres: out (4, 3), m. :param d_centres_psi: out (4, 2): d(x, z)/d(own psi), m/rad.
+    :param d_centres_delta: out (4, 2): d(x, z)/d(delta), m/rad. :param com: out (3,), m.
+    :param d_com: out (3, 6): dCoM/d(psi_l, psi_r, delta, arm_yaw, arm_shoulder, arm_elbow), m/rad.
+    """
+    a2 = p[P_A2]
+    a3 = p[P_A3]
+    m_up = p[P_M_UPPER]
+    m_wh = p[P_M_WHEEL]
+    mtot = p[P_M_TOTAL]
+    cd = math.cos(delta)
+    sd = math.sin(delta)
+    ct = math.cos(p[P_TILT])
+    st = math.sin(p[P_TILT])
+    mx = p[P_M_BODY] * p[P_BX]
+    my = 0.0
+    mz = p[P_M_BODY] * p[P_BZ]
+    for r in range(3):
+        for k in range(6):
+            d_com[r, k] = 0.0
+    for i in range(4):
+        side = 1.0 if (i == 0 or i == 3) else -1.0
+        front = 1.0 if i < 2 else -1.0
+        jp = 0 if side > 0 else 1
+        psi = joints[jp]
+        cps = math.cos(psi)
+        sps = math.sin(psi)
+        # sin/cos of (front*psi + side*delta) and (front*tilt + side*delta) by angle addition.
+        s_u = front * sps * cd + side * cps * sd
+        c_u = cps * cd - front * side * sps * sd
+        s_l = front * st * cd + side * ct * sd
+        c_l = ct * cd - front * side * st * sd
+        kx = a2 * s_u
+        kz = -a2 * c_u
+        centres[i, 0] = kx + a3 * s_l
+        centres[i, 1] = side * p[P_D2]
+        centres[i, 2] = kz - a3 * c_l
+        d_centres_psi[i, 0] = front * a2 * c_u
+        d_centres_psi[i, 1] = front * a2 * s_u
+        d_centres_delta[i, 0] = side * (a2 * c_u + a3 * c_l)
+        d_centres_delta[i, 1] = side * (a2 * s_u + a3 * s_l)
+        mx += 0.5 * m_up * kx + m_wh * centres[i, 0]
+        my += (m_up + m_wh) * centres[i, 1]
+        mz += 0.5 * m_up * kz + m_wh * centres[i, 2]
+        d_com[0, jp] += (0.5 * m_up * front * a2 * c_u + m_wh * d_centres_psi[i, 0]) / mtot
+        d_com[2, jp] += (0.5 * m_up * front * a2 * s_u + m_wh * d_centres_psi[i, 1]) / mtot
+        d_com[0, 2] += (0.5 * m_up * side * a2 * c_u + m_wh * d_centres_delta[i, 0]) / mtot
+        d_com[2, 2] += (0.5 * m_up * side * a2 * s_u + m_wh * d_centres_delta[i, 1]) / mtot
+    cyaw = math.cos(joints[2])
+    syaw = math.sin(joints[2])
+    e_u = joints[3]
+    e_f = joints[3] - joints[4]
+    ceu = math.cos(e_u)
+    seu = math.sin(e_u)
+    cef = math.cos(e_f)
+    sef = math.sin(e_f)
+    lu = p[P_L_AU]
+    lf = p[P_L_AF]
+    m_au = p[P_M_AU]
+    m_af = p[P_M_AF]
+    # Horizontal reach and height of the arm's mass moment, and their partials.
+    horiz = m_au * 0.5 * lu * ceu + m_af * (lu * ceu + 0.5 * lf * cef)
+    vert = m_au * 0.5 * lu * seu + m_af * (lu * seu + 0.5 * lf * sef)
+    dh_eu = -(m_au * 0.5 * lu * seu + m_af * (lu * seu + 0.5 * lf * sef))
+    dh_el = m_af * 0.5 * lf * sef
+    dv_eu = m_au * 0.5 * lu * ceu + m_af * (lu * ceu + 0.5 * lf * cef)
+    dv_el = -m_af * 0.5 * lf * cef
+    mx += (m_au + m_af) * p[P_MX] + cyaw * horiz
+    my += syaw * horiz
+    mz += (m_au + m_af) * p[P_MZ] + vert
+    com[0] = mx / mtot
+    com[1] = my / mtot
+    com[2] = mz / mtot
+    d_com[0, 3] = -syaw * horiz / mtot
+    d_com[1, 3] = cyaw * horiz / mtot
+    d_com[0, 4] = cyaw * dh_eu / mtot
+    d_com[1, 4] = syaw * dh_eu / mtot
+    d_com[2, 4] = dv_eu / mtot
+    d_com[0, 5] = cyaw * dh_el / mtot
+    d_com[1, 5] = syaw * dh_el / mtot
+    d_com[2, 5] = dv_el / mtot
+
+
+@njit(cache=True)
+def attitude_partials(roll, pitch, rot, d_roll, d_pitch):
+    """``R = Ry(-pitch) Rx(roll)`` (heading 0) and its partials over roll and pitch, each (3, 3)."""
+    cr = math.cos(roll)
+    sr = math.sin(roll)
+    cp = math.cos(pitch)
+    sp = math.sin(pitch)
+    rot[0, 0], rot[0, 1], rot[0, 2] = cp, -sp * sr, -sp * cr
+    rot[1, 0], rot[1, 1], rot[1, 2] = 0.0, cr, -sr
+    rot[2, 0], rot[2, 1], rot[2, 2] = sp, cp * sr, cp * cr
+    d_roll[0, 0], d_roll[0, 1], d_roll[0, 2] = 0.0, -sp * cr, sp * sr
+    d_roll[1, 0], d_roll[1, 1], d_roll[1, 2] = 0.0, -sr, -cr
+    d_roll[2, 0], d_roll[2, 1], d_roll[2, 2] = 0.0, cp * cr, -cp * sr
+    d_pitch[0, 0], d_pitch[0, 1], d_pitch[0, 2] = -sp, -cp * sr, -cp * cr
+    d_pitch[1, 0], d_pitch[1, 1], d_pitch[1, 2] = 0.0, 0.0, 0.0
+    d_pitch[2, 0], d_pitch[2, 1], d_pitch[2, 2] = cp, -sp * sr, -sp * cr

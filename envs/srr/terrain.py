@@ -119,16 +119,26 @@ def _integrate_slope(xs: np.ndarray, slope_deg: np.ndarray) -> np.ndarray:
     return h - np.interp(0.0, xs, h)
 
 
-def _bumps(X: np.ndarray, Y: np.ndarray, rng: np.random.Generator, count: int, height: tuple[float, float],
-           sigma: tuple[float, float], length: float) -> np.ndarray:
-    h = np.zeros_like(X)
+def _add_bumps(h: np.ndarray, xs: np.ndarray, ys: np.ndarray, rng: np.random.Generator, count: int,
+               height: tuple[float, float], sigma: tuple[float, float], length: float) -> None:
+    """Add ``count`` Gaussian bumps (or hollows) to ``h`` in place.
+
+    Each is separable, exp(-dx²/2s²)·exp(-dy²/2s²), and cut off at 4 sigma (3e-4 of its
+    height), so a terrain costs a few outer products instead of a full-grid ``exp`` per bump.
+    """
+    res = xs[1] - xs[0]
     for _ in range(count):
         cx = rng.uniform(-0.5, length + 0.5)
         cy = rng.uniform(-0.8, 0.8)
         s = rng.uniform(*sigma)
         a = rng.uniform(*height) * rng.choice([-1.0, 1.0])
-        h += a * np.exp(-((X - cx) ** 2 + (Y - cy) ** 2) / (2.0 * s * s))
-    return h
+        i0 = max(int((cx - 4 * s - xs[0]) / res), 0)
+        i1 = min(int((cx + 4 * s - xs[0]) / res) + 2, xs.size)
+        j0 = max(int((cy - 4 * s - ys[0]) / res), 0)
+        j1 = min(int((cy + 4 * s - ys[0]) / res) + 2, ys.size)
+        gx = np.exp(-((xs[i0:i1] - cx) ** 2) / (2.0 * s * s))
+        gy = np.exp(-((ys[j0:j1] - cy) ** 2) / (2.0 * s * s))
+        h[j0:j1, i0:i1] += a * np.outer(gy, gx)
 
 
 def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> Heightmap:
@@ -147,6 +157,7 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
     rng = np.random.default_rng(seed)
     X, Y = _grid(length)
     xs = X[0]
+    ys = Y[:, 0]
     d = float(difficulty)
     # Cross-slope (hillside) and along-path slope, varying smoothly along the path.
     # Slopes keep one sign for a stretch and then may turn: hillsides, not noise.
@@ -156,14 +167,14 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
     along = np.interp(xs, knots, rng.uniform(-1.0, 1.0, knots.size) * (4.0 + 14.0 * d))
     h = _integrate_slope(xs, along)[None, :] + np.tan(np.radians(cross))[None, :] * Y
     # Mounds and hollows the size of the rover, then rocks the size of a wheel.
-    h += _bumps(X, Y, rng, int(8 + 12 * d), (0.02, 0.04 + 0.10 * d), (0.25, 0.6), length)
-    h += _bumps(X, Y, rng, int(30 * d), (0.01, 0.02 + 0.05 * d), (0.04, 0.08), length)
+    _add_bumps(h, xs, ys, rng, int(8 + 12 * d), (0.02, 0.04 + 0.10 * d), (0.25, 0.6), length)
+    _add_bumps(h, xs, ys, rng, int(30 * d), (0.01, 0.02 + 0.05 * d), (0.04, 0.08), length)
     # A transverse ditch across the path, more likely and deeper the harder the terrain.
     if rng.uniform() < d:
         cx = rng.uniform(1.5, length - 1.5)
         depth = rng.uniform(0.05, 0.05 + 0.15 * d)
         width = rng.uniform(0.3, 0.6)
-        h -= depth * np.exp(-((X - cx) ** 2) / (2.0 * (width / 2.0) ** 2))
+        h -= depth * np.exp(-((xs - cx) ** 2) / (2.0 * (width / 2.0) ** 2))[None, :]
     return Heightmap(h, float(xs[0]), float(Y[0, 0]), RESOLUTION, name=f"random:{int(seed)}:{d:g}")
 
 

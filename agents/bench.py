@@ -1,0 +1,85 @@
+"""Speed benchmarks behind ``rtg bench`` (timed here, never in unit tests)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import envs  # noqa: F401  (registers the ids)
+from envs.srr.env import OBS_CONTACT_ANGLES, OBS_DELTA, OBS_JOINTS, OBS_PITCH, OBS_ROLL
+
+
+def measured_poses(count: int, seed: int = 0, difficulty: float = 1.0) -> dict[str, np.ndarray]:
+    """Poses the rover really meets: random reconfigurations over held-out rough terrain."""
+    env = gym.make("SRRReconfig-v0", difficulty=difficulty, terrain_split="test")
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    rows = []
+    while len(rows) < count:
+        obs, _r, terminated, truncated, _info = env.step(0.3 * env.action_space.sample())
+        rows.append(obs.astype(np.float64))
+        if terminated or truncated:
+            obs, _ = env.reset()
+    env.close()
+    o = np.array(rows)
+    return {
+        "joints": o[:, OBS_JOINTS].copy(),
+        "roll": o[:, OBS_ROLL].copy(),
+        "pitch": o[:, OBS_PITCH].copy(),
+        "delta": o[:, OBS_DELTA].copy(),
+        "contact_angles": o[:, OBS_CONTACT_ANGLES].copy(),
+    }
+
+
+def bench_reconfig(mode: str = "both", poses: int = 1024, env_steps: int = 5000) -> dict[str, Any]:
+    """Time one CG optimization, a batched one, and the env.
+
+    :return: ``{"cg_single_us", "cg_batched_us_per_pose", "env_steps_per_s"}`` plus the settings.
+    """
+    from envs.srr.rover import RoverParams
+    from planners.reconfig import PoseOptimizer
+
+    params = RoverParams.from_yaml()
+    env = gym.make("SRRReconfig-v0", reconfigure=mode)
+    optimizer = PoseOptimizer(params, mode, max_step=env.unwrapped.max_step)
+    force = np.array([0.0, 0.0, -params.weight])
+    env.close()
+    data = measured_poses(poses)
+    args = [data[k] for k in ("joints", "roll", "pitch", "delta", "contact_angles")]
+    optimizer.optimize_batch(*(a[:2] for a in args), force)  # compile outside the timing
+
+    single = []
+    for _repeat in range(3):
+        start = time.perf_counter()
+        for k in range(poses):
+            optimizer.optimize(data["joints"][k], data["roll"][k], data["pitch"][k], data["delta"][k],
+                               data["contact_angles"][k], force)
+        single.append((time.perf_counter() - start) / poses)
+    batched = []
+    for _repeat in range(3):
+        start = time.perf_counter()
+        optimizer.optimize_batch(*args, force)
+        batched.append((time.perf_counter() - start) / poses)
+
+    env = gym.make("SRRReconfig-v0", reconfigure=mode)
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    actions = [env.action_space.sample() for _ in range(env_steps)]
+    start = time.perf_counter()
+    for action in actions:
+        _obs, _r, terminated, truncated, _info = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    steps_per_s = env_steps / (time.perf_counter() - start)
+    env.close()
+    return {
+        "cg_single_us": round(min(single) * 1e6, 2),
+        "cg_batched_us_per_pose": round(min(batched) * 1e6, 2),
+        "env_steps_per_s": round(steps_per_s, 1),
+        "mode": mode,
+        "poses": poses,
+        "env_steps": env_steps,
+    }

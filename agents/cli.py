@@ -1,0 +1,163 @@
+"""``rtg``: the one command line of rough-terrain-gym.
+
+Every subcommand has ``--help``; long work shows a progress bar on stderr; ``--json`` prints
+exactly one JSON object on stdout. Bad input ends with a one-line error and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+
+class CLIError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def _progress(total: int, desc: str, enabled: bool = True):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, file=sys.stderr, disable=not enabled, leave=False)
+
+
+def _parse_env_kwargs(text: str | None) -> dict[str, Any]:
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise CLIError(f"--env-kwargs is not valid JSON: {err.msg} at column {err.colno}") from None
+    if not isinstance(value, dict):
+        raise CLIError("--env-kwargs must be a JSON object, e.g. '{\"reconfigure\": \"arm\"}'")
+    return value
+
+
+def _check_env_id(env_id: str) -> None:
+    import envs
+
+    if env_id not in envs.ENV_IDS:
+        raise CLIError(f"unknown environment id {env_id!r}; choose from {list(envs.ENV_IDS)}")
+
+
+def _emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
+    if args.json:
+        print(json.dumps(payload, default=_json_default))
+    else:
+        print(text)
+
+
+def _json_default(value: Any) -> Any:
+    import numpy as np
+
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
+
+
+# ---------------------------------------------------------------------- check
+def cmd_check(args: argparse.Namespace) -> int:
+    from agents.checks import check_all, format_check_table
+
+    rows = check_all(progress=lambda total: _progress(total, "check_env", not args.json))
+    failed = [r for r in rows if not r["ok"]]
+    _emit(args, {"ok": not failed, "results": rows}, format_check_table(rows))
+    return 1 if failed else 0
+
+
+# ---------------------------------------------------------------------- evaluate
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from agents.evaluation import POLICIES_BY_ENV, evaluate, markdown_table
+
+    _check_env_id(args.env_id)
+    policies = args.policy or list(POLICIES_BY_ENV.get(args.env_id, ()))
+    allowed = POLICIES_BY_ENV.get(args.env_id, ())
+    for name in policies:
+        if name not in allowed:
+            raise CLIError(f"unknown policy {name!r} for {args.env_id}; choose from {list(allowed)}")
+    if args.episodes < 1:
+        raise CLIError(f"--episodes must be at least 1, got {args.episodes}")
+    kwargs = _parse_env_kwargs(args.env_kwargs)
+    with _progress(args.episodes * len(policies), "episodes", not args.json) as bar:
+        try:
+            report = evaluate(args.env_id, policies, args.episodes, args.seed, kwargs, progress=bar.update)
+        except (TypeError, ValueError) as err:
+            raise CLIError(str(err).splitlines()[0]) from None
+    _emit(args, report, markdown_table(report))
+    return 0
+
+
+# ---------------------------------------------------------------------- bench
+def cmd_bench(args: argparse.Namespace) -> int:
+    from agents import bench
+
+    if args.target == "reconfig":
+        result = bench.bench_reconfig(mode=args.mode, poses=args.poses)
+        text = "\n".join(f"{k}: {v}" for k, v in result.items())
+    else:  # argparse restricts the choices
+        raise CLIError(f"unknown benchmark {args.target!r}")
+    _emit(args, result, text)
+    return 0
+
+
+# ---------------------------------------------------------------------- reproduce
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from agents.reproduce import format_reproduction, reproduce_srr
+
+    with _progress(1, "reproduce", not args.json) as bar:
+        result = reproduce_srr(episodes=args.episodes, plot_dir=args.plot_dir, progress=bar)
+    _emit(args, result, format_reproduction(result))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rtg", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("check", help="run Gymnasium's and stable-baselines3's check_env on every id and variant")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("evaluate", help="evaluate policies on held-out terrain")
+    p.add_argument("env_id", help="e.g. SRRReconfig-v0")
+    p.add_argument("--policy", action="append", help="policy name (repeat); default: all references of the env")
+    p.add_argument("--episodes", type=int, default=10, help="episodes per policy (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
+    p.add_argument("--env-kwargs", help="JSON object of keyword arguments for gymnasium.make")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("bench", help="speed benchmarks")
+    p.add_argument("target", choices=["reconfig"], help="what to time")
+    p.add_argument("--mode", default="both", choices=["shoulders", "arm", "both"], help="CG reconfiguration mode")
+    p.add_argument("--poses", type=int, default=1024, help="measured poses to optimize (default 1024)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("reproduce", help="the main job: the thesis's SRR results on our terrain suite")
+    p.add_argument("--episodes", type=int, default=20, help="held-out random terrains (default 20)")
+    p.add_argument("--plot-dir", help="write stability-against-distance plots here (needs matplotlib)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_reproduce)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except CLIError as err:
+        print(f"rtg: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rtg: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

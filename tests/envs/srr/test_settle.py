@@ -1,0 +1,92 @@
+"""Settling on terrain, checked against geometry worked out by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+from envs.srr import Heightmap, RoverParams, force_angle_stability, settle_on_terrain
+from envs.srr.terrain import RESOLUTION
+
+
+@pytest.fixture(scope="module")
+def params():
+    return RoverParams.from_yaml()
+
+
+def plane(slope_x=0.0, slope_y=0.0, extra=None):
+    xs = np.arange(-2, 4, RESOLUTION)
+    ys = np.arange(-1.5, 1.5 + 1e-9, RESOLUTION)
+    X, Y = np.meshgrid(xs, ys)
+    h = slope_x * X + slope_y * Y
+    if extra is not None:
+        h = h + extra(X, Y)
+    return Heightmap(h, float(xs[0]), float(ys[0]), RESOLUTION)
+
+
+def test_flat_ground_height_is_the_leg_chain(params):
+    pose = settle_on_terrain(params, plane(), 0.5, 0.0, 0.0, params.joint_nominal)
+    psi = params.joint_nominal[0]
+    tilt = math.radians(params.lower_link_tilt_deg)
+    expected = params.upper_link * math.cos(psi) + params.lower_link * math.cos(tilt) + params.wheel_radius
+    assert pose.four_contact and pose.status == "ok" and pose.lifted_wheel is None
+    assert pose.position[2] == pytest.approx(expected, abs=1e-7)
+    assert abs(pose.roll) < 1e-9 and abs(pose.pitch) < 1e-9 and abs(pose.delta) < 1e-9
+    np.testing.assert_allclose(pose.contacts[:, 2], 0.0, atol=1e-7)
+    np.testing.assert_allclose(pose.contact_angles, 0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("roll_deg, pitch_deg", [(20.0, 0.0), (0.0, -25.0), (12.0, 15.0)])
+def test_on_a_tilted_plane_the_body_takes_the_plane_attitude(params, roll_deg, pitch_deg):
+    # A plane z = x tan(p) + y tan(r) (heading 0): the rover's body lies parallel to it.
+    tp, tr = math.tan(math.radians(pitch_deg)), math.tan(math.radians(roll_deg))
+    pose = settle_on_terrain(params, plane(tp, tr), 0.5, 0.0, 0.0, params.joint_nominal)
+    assert pose.four_contact
+    normal = np.array([-tp, -tr, 1.0]) / math.sqrt(1 + tp * tp + tr * tr)
+    body_up = np.array([-math.sin(pose.pitch) * math.cos(pose.roll), -math.sin(pose.roll),
+                        math.cos(pose.pitch) * math.cos(pose.roll)])
+    assert math.degrees(math.acos(min(1.0, normal @ body_up))) < 0.3  # the disk-in-vertical-plane approximation
+    assert abs(pose.delta) < 1e-6
+    on_plane = pose.contacts[:, 2] - (pose.contacts[:, 0] * tp + pose.contacts[:, 1] * tr)
+    np.testing.assert_allclose(on_plane, 0.0, atol=2e-4)
+
+
+def test_a_step_under_one_wheel_is_taken_by_the_differential(params):
+    step = plane(extra=lambda X, Y: 0.08 * ((X > 0.6) & (Y > 0.0)))
+    pose = settle_on_terrain(params, step, 0.5, 0.0, 0.0, params.joint_nominal)
+    assert pose.four_contact
+    assert pose.delta > 0.02  # the left rocker turns nose up over its front wheel's step
+    assert pose.contacts[0, 2] == pytest.approx(0.08, abs=1e-4)
+    np.testing.assert_allclose(pose.contacts[1:, 2], 0.0, atol=1e-4)
+
+
+def test_past_the_differential_limit_a_wheel_lifts_and_says_so(params):
+    tight = params.replace(differential_limit_deg=2.0)
+    step = plane(extra=lambda X, Y: 0.12 * ((X > 0.6) & (Y > 0.0)))
+    pose = settle_on_terrain(tight, step, 0.5, 0.0, 0.0, tight.joint_nominal)
+    assert not pose.four_contact and pose.status == "wheel_lifted"
+    assert pose.lifted_wheel is not None
+    assert abs(pose.delta) == pytest.approx(math.radians(2.0))
+    lifted = pose.lifted_wheel
+    below = pose.wheel_centres[:, 2] - params.wheel_radius - step.height(pose.wheel_centres[:, 0],
+                                                                         pose.wheel_centres[:, 1])
+    others = [i for i in range(4) if i != lifted]
+    assert below[lifted] > 1e-3  # off the ground
+    np.testing.assert_allclose(below[others], 0.0, atol=2e-3)  # the other three carry it
+    # The three that carry it hold the CoM's gravity line inside their triangle.
+    tri = pose.contacts[others]
+    gamma = force_angle_stability(tri, pose.com, np.array([0.0, 0.0, -1.0]))
+    assert np.all(gamma > 0)
+
+
+def test_a_ridge_under_the_belly_is_reported(params):
+    ridge = plane(extra=lambda X, Y: 0.3 * np.exp(-((X - 0.5) ** 2) / (2 * 0.05 ** 2)) * (np.abs(Y) < 0.1))
+    pose = settle_on_terrain(params, ridge, 0.5, 0.0, 0.0, params.joint_nominal)
+    assert pose.belly_contact
+
+
+def test_bad_input_raises(params):
+    with pytest.raises(ValueError, match="joints"):
+        settle_on_terrain(params, plane(), 0.5, 0.0, 0.0, np.zeros(3))
+    with pytest.raises(ValueError, match="x must be finite"):
+        settle_on_terrain(params, plane(), float("nan"), 0.0, 0.0, params.joint_nominal)
