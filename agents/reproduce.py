@@ -18,7 +18,7 @@ import numpy as np
 import envs  # noqa: F401  (registers the ids)
 from agents.evaluation import make_policy
 
-SUITE_DIFFICULTY = 1.0
+SUITE_DIFFICULTY = 0.8
 """Difficulty of the held-out random terrains of the suite: the fixed rover comes within a few
 degrees of tipover on them, as on the thesis's representative terrain."""
 

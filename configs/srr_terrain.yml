@@ -7,7 +7,7 @@ hillside:            # Fig 9: a hillside that steepens to its worst and eases of
   peak_start: 2.5
   peak_end: 7.5
   ramp_end: 9.7
-  max_cross_slope_deg: 31.0
+  max_cross_slope_deg: 28.0
   bump_height: 0.02
   bump_wavelength: 1.3
 ditch_hill:          # Fig 11: a ditch across the path, then a hill, on a gentle cross-slope

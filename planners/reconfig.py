@@ -10,9 +10,9 @@ compare like with like), and theta' the nominal joints (:mod:`envs.srr.index`).
 
 The model is local (§2.2). It knows only what the rover senses: roll, pitch, differential,
 joints and contact angles. The SRR is externally reconfigurable: moving a shoulder slides its
-wheels along the ground and turns the body, so each wheel centre is held on the plane through
-it normal to its contact direction (the local terrain the contact angle describes), and the
-body's height, roll, pitch and differential follow the joints through those four contact
+wheels along the ground and turns the body, so each wheel is held touching the plane through
+its contact normal to its contact direction (the local terrain the contact angle describes),
+its rim a disk in the body's wheel plane, and the body's height, roll, pitch and differential follow the joints through those four contact
 constraints, to first order: ``u = u0 + S (theta - theta0)`` with ``S`` from the constraint
 Jacobians at the measured pose (chord-Newton corrections on top changed no result of the
 reproduction table at its printed precision, and tripled the cost). (Holding the attitude fixed instead, as
@@ -73,11 +73,14 @@ def _dot_rot(rot, x, y, z, a):
 def local_model(p, joints, roll, pitch, delta, lam, force, moment, m):
     """Build the local model ``m`` (``M_SIZE``,) of one measured pose.
 
-    Wheel i's centre W_i must stay on the plane through it with normal n_i, so the residual is
-    ``(W_i(u, theta) - W_i(u0, theta0)) . n_i``; S = -(dres/du)^-1 dres/dtheta from the
-    analytic partials. The arm does not move the wheels, so its columns of S are zero.
+    Wheel i must keep touching the plane through its contact with normal n_i. Its rim is a disk
+    in the body's xz plane, whose centre stands ``r |v|`` off that plane, v = n - (n.e_y) e_y
+    (e_y the body's y axis), so the residual is ``(W_i - W_i0).n_i - r (|v| - |v_0|)``;
+    S = -(dres/du)^-1 dres/dtheta from the analytic partials. The arm does not move the
+    wheels, so its columns of S are zero.
     """
     bc, dpsi, ddel, com, dcom, rot, drr, drp, _c, _m, _tc, _tm, _g = workspace()
+    r_w = p[P_R]
     body_geometry_partials(p, joints, delta, bc, dpsi, ddel, com, dcom)
     attitude_partials(roll, pitch, rot, drr, drp)
     m[M_THETA0:M_THETA0 + 5] = joints
@@ -96,9 +99,15 @@ def local_model(p, joints, roll, pitch, delta, lam, force, moment, m):
             n[a] = rot[a, 0] * bx + rot[a, 2] * bz
             m[M_N + 3 * i + a] = n[a]
         x, y, z = bc[i, 0], bc[i, 1], bc[i, 2]
+        # The wheel is a disk in the body's xz plane: its centre stands r*|v| off the plane,
+        # v the normal's part in the wheel plane, so turning the body about x lowers it.
+        ny = n[0] * rot[0, 1] + n[1] * rot[1, 1] + n[2] * rot[2, 1]
+        v_len = np.sqrt(max(1.0 - ny * ny, 1e-12))
+        ny_roll = n[0] * drr[0, 1] + n[1] * drr[1, 1] + n[2] * drr[2, 1]
+        ny_pitch = n[0] * drp[0, 1] + n[1] * drp[1, 1] + n[2] * drp[2, 1]
         ju[i, 0] = n[2]
-        ju[i, 1] = 0.0
-        ju[i, 2] = 0.0
+        ju[i, 1] = r_w * ny * ny_roll / v_len
+        ju[i, 2] = r_w * ny * ny_pitch / v_len
         ju[i, 3] = 0.0
         own = 0 if (i == 0 or i == 3) else 1
         for a in range(3):
@@ -133,8 +142,12 @@ def evaluate(p, c, m, joints, want_grad, active, grad, ws):
     attitude_partials(u[1], u[2], rot, drr, drp)
     r_w = p[P_R]
     for i in range(4):
+        # Lowest rim point on the local plane: along v = n - (n.e_y) e_y, normalized.
+        ny = m[M_N + 3 * i] * rot[0, 1] + m[M_N + 3 * i + 1] * rot[1, 1] + m[M_N + 3 * i + 2] * rot[2, 1]
+        v_len = np.sqrt(max(1.0 - ny * ny, 1e-12))
         for a in range(3):
-            contacts[i, a] = _dot_rot(rot, bc[i, 0], bc[i, 1], bc[i, 2], a) - r_w * m[M_N + 3 * i + a]
+            contacts[i, a] = _dot_rot(rot, bc[i, 0], bc[i, 1], bc[i, 2], a) - r_w * (
+                m[M_N + 3 * i + a] - ny * rot[a, 1]) / v_len
         contacts[i, 2] += u[0]
     for a in range(3):
         com[a] = _dot_rot(rot, bcom[0], bcom[1], bcom[2], a)
@@ -162,9 +175,23 @@ def evaluate(p, c, m, joints, want_grad, active, grad, ws):
             tx = ddel[i, 0] * dd + (dpsi[i, 0] if own else 0.0)
             tz = ddel[i, 1] * dd + (dpsi[i, 1] if own else 0.0)
             x, y, z = bc[i, 0], bc[i, 1], bc[i, 2]
+            # The rim direction turns with the body's y axis: d(v/|v|) = (dv - w (w.dv)) / |v|.
+            ny = 0.0
+            dny = 0.0
             for a in range(3):
+                ny += m[M_N + 3 * i + a] * rot[a, 1]
+                dny += m[M_N + 3 * i + a] * (dr * drr[a, 1] + dp * drp[a, 1])
+            v_len = np.sqrt(max(1.0 - ny * ny, 1e-12))
+            w_dv = 0.0
+            for a in range(3):
+                dv = -dny * rot[a, 1] - ny * (dr * drr[a, 1] + dp * drp[a, 1])
+                w_dv += (m[M_N + 3 * i + a] - ny * rot[a, 1]) / v_len * dv
+            for a in range(3):
+                w = (m[M_N + 3 * i + a] - ny * rot[a, 1]) / v_len
+                dv = -dny * rot[a, 1] - ny * (dr * drr[a, 1] + dp * drp[a, 1])
                 tc[i, a] = contacts[i, a] + _FD_STAB * (
-                    _dot_rot(rot, tx, 0.0, tz, a) + dr * _dot_rot(drr, x, y, z, a) + dp * _dot_rot(drp, x, y, z, a))
+                    _dot_rot(rot, tx, 0.0, tz, a) + dr * _dot_rot(drr, x, y, z, a) + dp * _dot_rot(drp, x, y, z, a)
+                    - r_w * (dv - w * w_dv) / v_len)
             tc[i, 2] += _FD_STAB * dz
         jk = k if k < 2 else k + 1  # dcom's columns: (psi_l, psi_r, delta, yaw, e_u, elbow)
         tmx = dcom[0, jk] + dcom[0, 2] * dd

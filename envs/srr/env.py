@@ -17,7 +17,6 @@ from envs.srr.settle import (
     STATUS_OK,
     STATUS_WHEEL_LIFTED,
     belly_points,
-    contact_angles_from,
     settle_kernel,
 )
 from envs.srr.stability import stability_angles_kernel
@@ -246,6 +245,7 @@ class SRRReconfigEnv(gym.Env):
         self._com = np.empty(3)
         self._rot = np.empty((3, 3))
         self._gamma = np.empty(4)
+        self._angles = np.empty(4)
         self._lookahead_buf = np.empty(N_LOOKAHEAD)
         self._renderer = None
 
@@ -319,7 +319,7 @@ class SRRReconfigEnv(gym.Env):
     def _settle(self) -> str | None:
         status, lifted, belly = settle_kernel(
             self._p, *self._hm, self.x, self.y, self.heading, self.joints, self._u, self._delta_limit, self._belly,
-            self._contacts, self._centres, self._com, self._rot,
+            self._contacts, self._centres, self._com, self._rot, self._angles,
         )
         self._lifted = int(lifted)
         self._status = STATUS_NAMES[int(status)]
@@ -355,7 +355,7 @@ class SRRReconfigEnv(gym.Env):
         obs[OBS_PITCH] = self._u[2]
         obs[OBS_DELTA] = self._u[3]
         obs[OBS_JOINTS] = self.joints
-        obs[OBS_CONTACT_ANGLES] = contact_angles_from(self._rot, self._centres, self._contacts)
+        obs[OBS_CONTACT_ANGLES] = self._angles
         obs[OBS_STABILITY] = self._gamma
         ref = float(self._contacts[:, 2].mean())
         _lookahead(*self._hm, self.x, self.y, self.heading, self.params.half_width, ref, self._lookahead_buf)

@@ -5,11 +5,12 @@ body height, roll, pitch and passive differential angle that put all four wheels
 ground. Moving a shoulder moves its contact points, so this is solved again after every
 reconfiguration.
 
-Each wheel is a disk of radius r in the vertical plane along the heading (the roll tilt of
-the wheel plane, at most r·sin(roll) of lateral shift, is neglected). Its centre rests at the
-height of the disk's envelope over the terrain, ``max_s h(c + s·t) + sqrt(r² - s²)`` for s in
-[-r, r] along the heading t; the maximizing s gives the contact point. Four such residuals in
-four unknowns are solved by Newton's method. Where the solution would need more differential
+Each wheel is a disk of radius r in the body's xz plane (the rocker plane), so it tilts with
+the roll: on a 30 deg cross-slope its contact lies r·sin(30 deg) = 5 cm uphill of the point
+below its centre, which narrows the support on the downhill side. A wheel's residual is the
+smallest height of its rim above the terrain (zero in contact); the lowest rim point is the
+contact point, and its rim angle the contact angle. Four such residuals in four unknowns are
+solved by Newton's method. Where the solution would need more differential
 travel than the joint allows, the rover cannot keep four contacts: the differential is held
 at its limit, the three-contact pose that carries the weight is solved, and the lifted wheel
 is reported. A pose is never returned as four-contact unless it is one.
@@ -28,8 +29,10 @@ from numba import njit
 from envs.srr.rover import N_JOINTS, P_R, RoverParams, body_frame_geometry, rotation_matrix
 from envs.srr.terrain import Heightmap, terrain_height
 
-ENVELOPE_SAMPLES = 15
-"""Samples across the wheel's width for its envelope (a 1.4 cm spacing at r = 0.1008 m)."""
+RIM_SAMPLES = 25
+"""Samples of the wheel rim's lower half (7 deg apart: 1.2 cm of rim at r = 0.1008 m)."""
+RIM_HALF_ANGLE = math.radians(84.0)
+"""Rim angles searched either side of the body's down axis."""
 
 _GOLDEN = 0.6180339887498949
 _GOLDEN_STEPS = 12  # shrinks the bracket of two samples to 0.3 % of it
@@ -46,55 +49,67 @@ _FD = 1e-7  # step of the finite-difference Jacobian
 
 
 @njit(cache=True)
-def _envelope(heights, x0, y0, inv_res, cx, cy, ch, sh, r, contact):
-    """Height of a wheel centre resting on the terrain at plan (cx, cy); writes the contact point."""
-    n = ENVELOPE_SAMPLES
-    ds = 2.0 * r / (n - 1)
+def _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, phi, point):
+    """Height of the rim point at angle ``phi`` above the terrain; writes the point."""
+    s = math.sin(phi)
+    k = math.cos(phi)
+    for a in range(3):
+        point[a] = c[a] + r * (s * ex[a] - k * ez[a])
+    return point[2] - terrain_height(heights, x0, y0, inv_res, point[0], point[1])
+
+
+@njit(cache=True)
+def rim_clearance(heights, x0, y0, inv_res, c, ex, ez, r, contact):
+    """Smallest height of a wheel's rim above the terrain, and the rim angle where it occurs.
+
+    The wheel is the disk of radius ``r`` about ``c`` in the plane of the body's x and z axes
+    (``ex``, ``ez``, world frame): it tilts with the body's roll, so on a cross-slope its
+    contact moves uphill of the point below the centre. Rim angle 0 is straight down the
+    body's -z, positive toward +x. Writes the contact point (the lowest rim point).
+    """
+    n = RIM_SAMPLES
+    dphi = 2.0 * RIM_HALF_ANGLE / (n - 1)
+    point = np.empty(3)
     vals = np.empty(n)
+    raw_best = 1e300
     for k in range(n):
-        s = -r + k * ds
-        vals[k] = terrain_height(heights, x0, y0, inv_res, cx + s * ch, cy + s * sh) + math.sqrt(max(r * r - s * s, 0.0))
-    raw_best = vals[0]
-    for k in range(1, n):
-        raw_best = max(raw_best, vals[k])
-    # Refine every sampled local maximum near the best one by golden-section search: the true
-    # envelope is continuous, while refining only the raw argmax (or fitting parabolas) jumps
-    # when two bumps under the wheel swap rank, and Newton cannot cross a jump.
-    best = -1e300
-    s_best = 0.0
+        vals[k] = _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, -RIM_HALF_ANGLE + k * dphi, point)
+        raw_best = min(raw_best, vals[k])
+    # Refine every sampled local minimum near the lowest by golden-section search: the true
+    # clearance is continuous, while refining only the raw argmin jumps when two bumps under
+    # the wheel swap rank, and Newton cannot cross a jump.
+    best = 1e300
+    phi_best = 0.0
     for k in range(n):
-        if vals[k] < raw_best - _REFINE_WINDOW:
+        if vals[k] > raw_best + _REFINE_WINDOW:
             continue
-        if (k > 0 and vals[k - 1] > vals[k]) or (k < n - 1 and vals[k + 1] > vals[k]):
+        if (k > 0 and vals[k - 1] < vals[k]) or (k < n - 1 and vals[k + 1] < vals[k]):
             continue
-        lo = -r + max(k - 1, 0) * ds
-        hi = -r + min(k + 1, n - 1) * ds
+        lo = -RIM_HALF_ANGLE + max(k - 1, 0) * dphi
+        hi = -RIM_HALF_ANGLE + min(k + 1, n - 1) * dphi
         for _ in range(_GOLDEN_STEPS):
             m1 = hi - _GOLDEN * (hi - lo)
             m2 = lo + _GOLDEN * (hi - lo)
-            f1 = terrain_height(heights, x0, y0, inv_res, cx + m1 * ch, cy + m1 * sh) + math.sqrt(max(r * r - m1 * m1, 0.0))
-            f2 = terrain_height(heights, x0, y0, inv_res, cx + m2 * ch, cy + m2 * sh) + math.sqrt(max(r * r - m2 * m2, 0.0))
-            if f1 >= f2:
+            if (_rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, m1, point)
+                    <= _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, m2, point)):
                 hi = m2
             else:
                 lo = m1
-        sm = 0.5 * (lo + hi)
-        value = terrain_height(heights, x0, y0, inv_res, cx + sm * ch, cy + sm * sh) + math.sqrt(max(r * r - sm * sm, 0.0))
-        if vals[k] > value:
+        phi = 0.5 * (lo + hi)
+        value = _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, phi, point)
+        if vals[k] < value:
             value = vals[k]
-            sm = -r + k * ds
-        if value > best:
+            phi = -RIM_HALF_ANGLE + k * dphi
+        if value < best:
             best = value
-            s_best = sm
-    contact[0] = cx + s_best * ch
-    contact[1] = cy + s_best * sh
-    contact[2] = best - math.sqrt(max(r * r - s_best * s_best, 0.0))
-    return best
+            phi_best = phi
+    _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, phi_best, contact)
+    return best, phi_best
 
 
 @njit(cache=True)
 def _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, z, roll, pitch, delta, res, contacts_w,
-               centres_w, com_w):
+               centres_w, com_w, angles):
     rot = np.empty((3, 3))
     rotation_matrix(roll, pitch, heading, rot)
     lam = np.zeros(4)
@@ -102,15 +117,16 @@ def _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, z, roll, pi
     contacts = np.empty((4, 3))
     com = np.empty(3)
     body_frame_geometry(p, joints, delta, lam, centres, contacts, com)
-    ch = math.cos(heading)
-    sh = math.sin(heading)
     pos = np.array([px, py, z])
+    ex = np.array([rot[0, 0], rot[1, 0], rot[2, 0]])
+    ez = np.array([rot[0, 2], rot[1, 2], rot[2, 2]])
     contact = np.empty(3)
+    centre = np.empty(3)
     for i in range(4):
         for a in range(3):
-            centres_w[i, a] = pos[a] + rot[a, 0] * centres[i, 0] + rot[a, 1] * centres[i, 1] + rot[a, 2] * centres[i, 2]
-        env = _envelope(heights, x0, y0, inv_res, centres_w[i, 0], centres_w[i, 1], ch, sh, p[P_R], contact)
-        res[i] = centres_w[i, 2] - env
+            centre[a] = pos[a] + rot[a, 0] * centres[i, 0] + rot[a, 1] * centres[i, 1] + rot[a, 2] * centres[i, 2]
+            centres_w[i, a] = centre[a]
+        res[i], angles[i] = rim_clearance(heights, x0, y0, inv_res, centre, ex, ez, p[P_R], contact)
         contacts_w[i, 0] = contact[0]
         contacts_w[i, 1] = contact[1]
         contacts_w[i, 2] = contact[2]
@@ -131,10 +147,11 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
     cw = np.empty((4, 3))
     ctr = np.empty((4, 3))
     com = np.empty(3)
+    ang = np.empty(4)
     jac = np.empty((n, n))
     rhs = np.empty(n)
     for _ in range(max_iter):
-        _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res, cw, ctr, com)
+        _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res, cw, ctr, com, ang)
         worst = 0.0
         for m in range(n):
             worst = max(worst, abs(res[wheels[m]]))
@@ -148,7 +165,7 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
             saved = u[k]
             u[k] = saved + _FD
             _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res2, cw, ctr,
-                       com)
+                       com, ang)
             u[k] = saved
             for m in range(n):
                 jac[m, col] = (res2[wheels[m]] - res[wheels[m]]) / _FD
@@ -173,7 +190,7 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
                     trial[k] = u[k] + scale * step[col]
                     col += 1
             _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, trial[0], trial[1], trial[2], trial[3],
-                       res2, cw, ctr, com)
+                       res2, cw, ctr, com, ang)
             worst_new = 0.0
             for m in range(n):
                 worst_new = max(worst_new, abs(res2[wheels[m]]))
@@ -182,7 +199,7 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
             scale *= 0.5
         u[:] = trial
     # Out of iterations: accept a pose whose wheels all lie within the contact tolerance.
-    _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res, cw, ctr, com)
+    _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res, cw, ctr, com, ang)
     worst = 0.0
     for m in range(n):
         worst = max(worst, abs(res[wheels[m]]))
@@ -191,8 +208,9 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
 
 @njit(cache=True)
 def settle_kernel(p, heights, x0, y0, inv_res, px, py, heading, joints, u, delta_limit, belly, out_contacts,
-                  out_centres, out_com, out_rot):
-    """Compiled settle. ``u`` (z, roll, pitch, delta) is the warm start, overwritten with the pose.
+                  out_centres, out_com, out_rot, out_angles):
+    """Compiled settle. ``u`` (z, roll, pitch, delta) is the warm start, overwritten with the pose;
+    the contact points, wheel centres, CoM, attitude and contact angles are written out.
 
     Returns ``(status, lifted_wheel, belly_contact)``; ``lifted_wheel`` is -1 when all four touch.
     """
@@ -225,7 +243,7 @@ def settle_kernel(p, heights, x0, y0, inv_res, px, py, heading, joints, u, delta
             if not _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, trial, free3, wheels, 40):
                 continue
             _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, trial[0], trial[1], trial[2], trial[3],
-                       res, out_contacts, out_centres, out_com)
+                       res, out_contacts, out_centres, out_com, out_angles)
             if res[omit] < -_TOL:
                 continue  # the omitted wheel would be underground: not this triangle
             # Of the admissible triangles, the one whose edges the gravity line falls inside
@@ -248,7 +266,7 @@ def settle_kernel(p, heights, x0, y0, inv_res, px, py, heading, joints, u, delta
         u[:] = best_u
     res = np.empty(4)
     rot = _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res,
-                     out_contacts, out_centres, out_com)
+                     out_contacts, out_centres, out_com, out_angles)
     out_rot[:, :] = rot
     belly_contact = False
     for k in range(belly.shape[0]):
@@ -295,12 +313,6 @@ class SettledPose:
     status: str
 
 
-def contact_angles_from(rotation: np.ndarray, centres: np.ndarray, contacts: np.ndarray) -> np.ndarray:
-    """Contact angles in the body's wheel planes, shape (4,), rad (0 = straight below the centre)."""
-    v = (contacts - centres) @ rotation  # world -> body: R^T v
-    return np.arctan2(v[:, 0], -v[:, 2])
-
-
 def settle_on_terrain(
     params: RoverParams,
     terrain: Heightmap,
@@ -330,9 +342,11 @@ def settle_on_terrain(
     centres = np.empty((4, 3))
     com = np.empty(3)
     rot = np.empty((3, 3))
+    angles = np.empty(4)
     status, lifted, belly = settle_kernel(
         p, terrain.heights, terrain.x0, terrain.y0, 1.0 / terrain.resolution, float(x), float(y), float(heading),
         joints, u, math.radians(params.differential_limit_deg), belly_points(params), contacts, centres, com, rot,
+        angles,
     )
     return SettledPose(
         position=np.array([x, y, u[0]]),
@@ -342,7 +356,7 @@ def settle_on_terrain(
         contacts=contacts,
         wheel_centres=centres,
         com=com,
-        contact_angles=contact_angles_from(rot, centres, contacts),
+        contact_angles=angles,
         four_contact=status == STATUS_OK,
         lifted_wheel=None if lifted < 0 else int(lifted),
         belly_contact=bool(belly),

@@ -45,10 +45,12 @@ def test_on_a_tilted_plane_the_body_takes_the_plane_attitude(params, roll_deg, p
     normal = np.array([-tp, -tr, 1.0]) / math.sqrt(1 + tp * tp + tr * tr)
     body_up = np.array([-math.sin(pose.pitch) * math.cos(pose.roll), -math.sin(pose.roll),
                         math.cos(pose.pitch) * math.cos(pose.roll)])
-    assert math.degrees(math.acos(min(1.0, normal @ body_up))) < 0.3  # the disk-in-vertical-plane approximation
+    assert math.degrees(math.acos(min(1.0, normal @ body_up))) < 0.01
+    # Each wheel touches where its rim meets the plane: straight down the body's axis.
+    np.testing.assert_allclose(pose.contact_angles, 0.0, atol=1e-3)
     assert abs(pose.delta) < 1e-6
     on_plane = pose.contacts[:, 2] - (pose.contacts[:, 0] * tp + pose.contacts[:, 1] * tr)
-    np.testing.assert_allclose(on_plane, 0.0, atol=2e-4)
+    np.testing.assert_allclose(on_plane, 0.0, atol=1e-6)
 
 
 def test_a_step_under_one_wheel_is_taken_by_the_differential(params):
@@ -68,11 +70,11 @@ def test_past_the_differential_limit_a_wheel_lifts_and_says_so(params):
     assert pose.lifted_wheel is not None
     assert abs(pose.delta) == pytest.approx(math.radians(2.0))
     lifted = pose.lifted_wheel
-    below = pose.wheel_centres[:, 2] - params.wheel_radius - step.height(pose.wheel_centres[:, 0],
-                                                                         pose.wheel_centres[:, 1])
+    # Each wheel's lowest rim point against the ground under it.
+    gap = pose.contacts[:, 2] - step.height(pose.contacts[:, 0], pose.contacts[:, 1])
     others = [i for i in range(4) if i != lifted]
-    assert below[lifted] > 1e-3  # off the ground
-    np.testing.assert_allclose(below[others], 0.0, atol=2e-3)  # the other three carry it
+    assert gap[lifted] > 1e-3  # off the ground
+    np.testing.assert_allclose(gap[others], 0.0, atol=1e-4)  # the other three carry it
     # The three that carry it hold the CoM's gravity line inside their triangle.
     tri = pose.contacts[others]
     gamma = force_angle_stability(tri, pose.com, np.array([0.0, 0.0, -1.0]))

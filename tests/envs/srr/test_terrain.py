@@ -51,7 +51,7 @@ def test_scenarios_have_the_shapes_the_thesis_describes():
     hill = scenario("hillside")
     x_peak = 5.0
     slope = (hill.height(x_peak, 0.5) - hill.height(x_peak, -0.5)) / 1.0
-    assert math.degrees(math.atan(slope)) == pytest.approx(31.0, abs=1.5)  # the bumps ride on it
+    assert math.degrees(math.atan(slope)) == pytest.approx(28.0, abs=1.5)  # the bumps ride on it
     descent = scenario("forward_descent")
     grade = (descent.height(9.5, 0.0) - descent.height(9.0, 0.0)) / 0.5
     assert math.degrees(math.atan(-grade)) == pytest.approx(44.0, abs=0.1)

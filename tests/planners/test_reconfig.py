@@ -1,0 +1,90 @@
+"""The CG pose optimizer: its optimum, its gradient and its local model."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from agents.bench import measured_poses
+from envs.srr import RoverParams, settle_on_terrain, scenario
+from planners.reconfig import PoseOptimizer
+
+TOL_JOINT = 1e-4
+"""rad: CG and scipy's L-BFGS-B agree on every joint of the optimum within this."""
+TOL_PHI = 1e-9
+"""CG's Phi is no more than this above scipy's."""
+
+
+@pytest.fixture(scope="module")
+def setup():
+    params = RoverParams.from_yaml()
+    step = gym.make("SRRReconfig-v0").unwrapped.max_step
+    return params, step, measured_poses(60, seed=3), np.array([0.0, 0.0, -params.weight])
+
+
+@pytest.mark.parametrize("mode", ["both", "shoulders", "arm"])
+def test_cg_finds_scipys_optimum(setup, mode):
+    params, step, data, force = setup
+    opt = PoseOptimizer(params, mode, max_step=step)
+    for k in range(0, 60, 3):
+        args = [data[n][k] for n in ("joints", "roll", "pitch", "delta", "contact_angles")]
+        x, phi = opt.optimize(*args, force)
+        model = opt.local_model(*args, force)
+        lo, hi = opt.bounds(args[0])
+        ref = minimize(lambda z, m=model: opt.index(m, z), args[0], jac=lambda z, m=model: opt.gradient(m, z),
+                       method="L-BFGS-B", bounds=list(zip(lo, hi)),
+                       options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 2000})
+        assert phi <= ref.fun + TOL_PHI
+        np.testing.assert_allclose(x, ref.x, atol=TOL_JOINT)
+        assert np.all(x >= lo - 1e-12) and np.all(x <= hi + 1e-12)
+        frozen = [i for i in range(5) if i not in opt.active]
+        np.testing.assert_array_equal(x[frozen], args[0][frozen])
+
+
+def test_gradient_matches_central_differences(setup):
+    params, step, data, force = setup
+    opt = PoseOptimizer(params, "both", max_step=step)
+    for k in range(0, 60, 6):
+        args = [data[n][k] for n in ("joints", "roll", "pitch", "delta", "contact_angles")]
+        model = opt.local_model(*args, force)
+        x = args[0] + np.radians([3.0, -2.0, 5.0, 4.0, -3.0])
+        h = 1e-6
+        fd = np.array([(opt.index(model, x + h * e) - opt.index(model, x - h * e)) / (2 * h) for e in np.eye(5)])
+        np.testing.assert_allclose(opt.gradient(model, x), fd, rtol=1e-5, atol=1e-5)
+
+
+def test_local_model_predicts_the_settled_pose():
+    """The first-order contact model against a real re-settle after the optimizer's move."""
+    params = RoverParams.from_yaml()
+    terrain = scenario("hillside")
+    opt = PoseOptimizer(params, "shoulders")
+    pose = settle_on_terrain(params, terrain, 5.0, 0.0, 0.0, params.joint_nominal)
+    force = np.array([0.0, 0.0, -params.weight])
+    model = opt.local_model(params.joint_nominal, pose.roll, pose.pitch, pose.delta, pose.contact_angles, force)
+    moved = params.joint_nominal + np.radians([10.0, -10.0, 0.0, 0.0, 0.0])
+    predicted = opt.index(model, moved)
+    after = settle_on_terrain(params, terrain, 5.0, 0.0, 0.0, moved,
+                              initial=(pose.position[2], pose.roll, pose.pitch, pose.delta))
+    from envs.srr.index import nominal_stability_angles, stability_terms
+    from envs.srr.stability import force_angle_stability
+
+    gamma = force_angle_stability(after.contacts, after.com, force)
+    dev = moved - params.joint_nominal
+    actual = stability_terms(gamma, nominal_stability_angles(params), np.ones(4), 1e300) + float(
+        params.clearance_weights @ (dev * dev))
+    before = opt.index(model, params.joint_nominal)
+    # Opening the uphill shoulder and closing the downhill one levels the body: both agree it helps,
+    # and the prediction lands within 5 % of the re-settled index.
+    assert predicted < before and actual < before
+    assert predicted == pytest.approx(actual, rel=0.05)
+    assert math.degrees(pose.roll - after.roll) > 3.0
+
+
+def test_bad_mode_and_step_raise():
+    params = RoverParams.from_yaml()
+    with pytest.raises(ValueError, match="mode"):
+        PoseOptimizer(params, "legs")
+    with pytest.raises(ValueError, match="max_step"):
+        PoseOptimizer(params, "both", max_step=np.ones(3))
