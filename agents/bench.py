@@ -55,8 +55,9 @@ def bench_reconfig(mode: str = "both", poses: int = 1024, env_steps: int = 5000)
     for _repeat in range(3):
         start = time.perf_counter()
         for k in range(poses):
-            optimizer.optimize(data["joints"][k], data["roll"][k], data["pitch"][k], data["delta"][k],
-                               data["contact_angles"][k], force)
+            optimizer.optimize(
+                data["joints"][k], data["roll"][k], data["pitch"][k], data["delta"][k], data["contact_angles"][k], force
+            )
         single.append((time.perf_counter() - start) / poses)
     batched = []
     for _repeat in range(3):

@@ -31,7 +31,7 @@ def _parse_env_kwargs(text: str | None) -> dict[str, Any]:
     except json.JSONDecodeError as err:
         raise CLIError(f"--env-kwargs is not valid JSON: {err.msg} at column {err.colno}") from None
     if not isinstance(value, dict):
-        raise CLIError("--env-kwargs must be a JSON object, e.g. '{\"reconfigure\": \"arm\"}'")
+        raise CLIError('--env-kwargs must be a JSON object, e.g. \'{"reconfigure": "arm"}\'')
     return value
 
 

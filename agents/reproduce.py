@@ -61,9 +61,13 @@ def reproduce_srr(episodes: int = 20, plot_dir: str | None = None, progress: Any
         "hillside, arm only": ({"terrain": "hillside", "reconfigure": "arm"}, [0]),
         "ditch then hill, shoulders+arm": ({"terrain": "ditch_hill", "reconfigure": "both"}, [0]),
         "rough (held out), shoulders+arm": (
-            {"difficulty": SUITE_DIFFICULTY, "terrain_split": "test", "reconfigure": "both"}, list(range(episodes))),
+            {"difficulty": SUITE_DIFFICULTY, "terrain_split": "test", "reconfigure": "both"},
+            list(range(episodes)),
+        ),
         "rough (held out), arm only": (
-            {"difficulty": SUITE_DIFFICULTY, "terrain_split": "test", "reconfigure": "arm"}, list(range(episodes))),
+            {"difficulty": SUITE_DIFFICULTY, "terrain_split": "test", "reconfigure": "arm"},
+            list(range(episodes)),
+        ),
         "forward descent, shoulders+arm": ({"terrain": "forward_descent", "reconfigure": "both"}, [0]),
     }
     if progress is not None:
@@ -82,7 +86,7 @@ def reproduce_srr(episodes: int = 20, plot_dir: str | None = None, progress: Any
         entry["env_kwargs"] = kwargs
         if label.startswith("forward descent"):
             final = traces["cg"][0]["joints_deg"][-1]
-            entry["cg_final_joints_deg"] = [round(v, 1) for v in final]
+            entry["cg_final_joints_deg"] = [round(v, 1) + 0.0 for v in final]  # + 0.0: no "-0"
         result["cases"][label] = entry
         kept[label] = traces
     if plot_dir is not None:
@@ -98,8 +102,11 @@ def _plots(kept: dict[str, dict[str, list[dict[str, Any]]]], out: Path) -> list[
 
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    panels = [("hillside, shoulders+arm", "Fig 17: shoulders and arm"), ("hillside, arm only", "Fig 18: arm only"),
-              ("forward descent, shoulders+arm", "Fig 19: forward descent")]
+    panels = [
+        ("hillside, shoulders+arm", "Fig 17: shoulders and arm, hillside"),
+        ("hillside, arm only", "Fig 18: arm only, hillside"),
+        ("forward descent, shoulders+arm", "Fig 19: steepening forward descent"),
+    ]
     fig, axes = plt.subplots(1, 3, figsize=(14, 4), sharey=True)
     for ax, (label, title) in zip(axes, panels):
         for policy, style, name in (("cg", "-", "reconfiguring (CG)"), ("fixed", ":", "fixed configuration")):
@@ -107,10 +114,15 @@ def _plots(kept: dict[str, dict[str, list[dict[str, Any]]]], out: Path) -> list[
             ax.plot(run["x"], run["min_stability_deg"], style, lw=2, label=name)
             if run["failure"]:
                 ax.plot(run["x"][-1], run["min_stability_deg"][-1], "rx", ms=10, mew=2)
-                ax.annotate(run["failure"], (run["x"][-1], run["min_stability_deg"][-1]), textcoords="offset points",
-                            xytext=(5, 8), color="r")
+                ax.annotate(
+                    run["failure"],
+                    (run["x"][-1], run["min_stability_deg"][-1]),
+                    textcoords="offset points",
+                    xytext=(5, 8),
+                    color="r",
+                )
         ax.axhline(0.0, color="k", lw=0.8)
-        ax.set_title(f"{title} ({label.split(',')[0]})")
+        ax.set_title(title)
         ax.set_xlabel("distance along path (m)")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("stability margin: min force-angle (deg)")

@@ -32,8 +32,9 @@ class FixedConfigurationPolicy:
         base = env.unwrapped
         return cls(base.params, base.reconfigure)
 
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, None]:
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
         obs, batched = _batch(observation)
         actions = np.tile(self.action, (obs.shape[0], 1))
         return (actions if batched else actions[0]), None
@@ -51,8 +52,14 @@ class CGReconfigPolicy:
         including gravity, world frame, N. :param moment: external moment, world frame, N m.
     """
 
-    def __init__(self, params: RoverParams, mode: str, max_step: np.ndarray, force: np.ndarray | None = None,
-                 moment: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        params: RoverParams,
+        mode: str,
+        max_step: np.ndarray,
+        force: np.ndarray | None = None,
+        moment: np.ndarray | None = None,
+    ) -> None:
         self.params = params
         self.mode = mode
         self.optimizer = PoseOptimizer(params, mode, max_step=max_step)
@@ -64,11 +71,18 @@ class CGReconfigPolicy:
         base = env.unwrapped
         return cls(base.params, base.reconfigure, base.max_step, base.force, base.moment)
 
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, None]:
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
         obs, batched = _batch(observation)
-        joints, _phi = self.optimizer.optimize_batch(obs[:, OBS_JOINTS], obs[:, OBS_ROLL], obs[:, OBS_PITCH],
-                                                     obs[:, OBS_DELTA], obs[:, OBS_CONTACT_ANGLES], self.force,
-                                                     self.moment)
+        joints, _phi = self.optimizer.optimize_batch(
+            obs[:, OBS_JOINTS],
+            obs[:, OBS_ROLL],
+            obs[:, OBS_PITCH],
+            obs[:, OBS_DELTA],
+            obs[:, OBS_CONTACT_ANGLES],
+            self.force,
+            self.moment,
+        )
         actions = joints_to_action(self.params, self.mode, joints)
         return (actions if batched else actions[0]), None

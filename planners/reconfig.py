@@ -12,13 +12,14 @@ The model is local (§2.2). It knows only what the rover senses: roll, pitch, di
 joints and contact angles. The SRR is externally reconfigurable: moving a shoulder slides its
 wheels along the ground and turns the body, so each wheel is held touching the plane through
 its contact normal to its contact direction (the local terrain the contact angle describes),
-its rim a disk in the body's wheel plane, and the body's height, roll, pitch and differential follow the joints through those four contact
-constraints, to first order: ``u = u0 + S (theta - theta0)`` with ``S`` from the constraint
-Jacobians at the measured pose (chord-Newton corrections on top changed no result of the
-reproduction table at its printed precision, and tripled the cost). (Holding the attitude fixed instead, as
-Appendix B's sample code does with its level-body constants, misjudges a hillside: opening
-the uphill shoulder would only lift those wheels, not level the body.) The candidate joints
-are boxed to small changes from the current ones as well as to the joint limits.
+its rim a disk in the body's wheel plane, and the body's height, roll, pitch and differential
+follow the joints through those four contact constraints, to first order:
+``u = u0 + S (theta - theta0)`` with ``S`` from the constraint Jacobians at the measured pose
+(within 1 % of a full re-settle of Phi for 15 deg shoulder moves). Holding the attitude fixed
+instead, as Appendix B's sample code does with its level-body constants, misjudges a
+hillside: opening the uphill shoulder would only lift those wheels, not level the body. The
+candidate joints are boxed to small changes from the current ones as well as to the joint
+limits.
 
 The box-constrained minimum is found by a projected Polak–Ribière conjugate-gradient method,
 compiled with numba. Appendix B's ``dfunc`` differentiates by finite differences of the whole
@@ -32,12 +33,16 @@ import numpy as np
 from numba import njit
 
 from envs.srr.index import nominal_stability_angles, stability_terms
-from envs.srr.rover import MODES, P_R, RoverParams, attitude_partials, body_geometry_partials, rotation_matrix
+from envs.srr.rover import MODES, P_R, RoverParams, attitude_partials, body_geometry_partials
 from envs.srr.stability import stability_angles_kernel
 
 _FD_STAB = 1e-7  # step along the analytic geometry tangents for the stability angles' derivative
 _ARMIJO = 1e-4
 _NO_CAP = 1e300
+
+PRECONDITIONER = np.array([1.0, 1.0, 8.0, 8.0, 8.0])
+"""Diagonal of the CG preconditioner: the arm joints' clearance weight is a tenth of the
+shoulders' and their curvature correspondingly smaller, so their steps are scaled up."""
 
 # Layout of the per-pose local model (one float64 vector, built by ``local_model``).
 M_THETA0 = 0  # (5,) joints at the measured pose
@@ -59,9 +64,21 @@ C_SIZE = 18
 @njit(cache=True)
 def workspace():
     """Scratch arrays for :func:`evaluate`, allocated once per optimization."""
-    return (np.empty((4, 3)), np.empty((4, 2)), np.empty((4, 2)), np.empty(3), np.empty((3, 6)), np.empty((3, 3)),
-            np.empty((3, 3)), np.empty((3, 3)), np.empty((4, 3)), np.empty(3), np.empty((4, 3)), np.empty(3),
-            np.empty(4))
+    return (
+        np.empty((4, 3)),
+        np.empty((4, 2)),
+        np.empty((4, 2)),
+        np.empty(3),
+        np.empty((3, 6)),
+        np.empty((3, 3)),
+        np.empty((3, 3)),
+        np.empty((3, 3)),
+        np.empty((4, 3)),
+        np.empty(3),
+        np.empty((4, 3)),
+        np.empty(3),
+        np.empty(4),
+    )
 
 
 @njit(cache=True)
@@ -70,7 +87,7 @@ def _dot_rot(rot, x, y, z, a):
 
 
 @njit(cache=True)
-def local_model(p, joints, roll, pitch, delta, lam, force, moment, m):
+def local_model(p, joints, roll, pitch, delta, lam, force, moment, m, ws):
     """Build the local model ``m`` (``M_SIZE``,) of one measured pose.
 
     Wheel i must keep touching the plane through its contact with normal n_i. Its rim is a disk
@@ -79,11 +96,11 @@ def local_model(p, joints, roll, pitch, delta, lam, force, moment, m):
     S = -(dres/du)^-1 dres/dtheta from the analytic partials. The arm does not move the
     wheels, so its columns of S are zero.
     """
-    bc, dpsi, ddel, com, dcom, rot, drr, drp, _c, _m, _tc, _tm, _g = workspace()
+    bc, dpsi, ddel, com, dcom, rot, drr, drp, _c, _m, _tc, _tm, _g = ws
     r_w = p[P_R]
     body_geometry_partials(p, joints, delta, bc, dpsi, ddel, com, dcom)
-    attitude_partials(roll, pitch, rot, drr, drp)
-    m[M_THETA0:M_THETA0 + 5] = joints
+    attitude_partials(roll, pitch, 0.0, rot, drr, drp)
+    m[M_THETA0 : M_THETA0 + 5] = joints
     m[M_U0] = 0.0
     m[M_U0 + 1] = roll
     m[M_U0 + 2] = pitch
@@ -94,7 +111,7 @@ def local_model(p, joints, roll, pitch, delta, lam, force, moment, m):
         # Contact direction in the body's wheel plane is (sin lam, 0, -cos lam); the normal is its opposite.
         bx = -np.sin(lam[i])
         bz = np.cos(lam[i])
-        n = np.empty(3)
+        n = _c[i]  # scratch row for this wheel's normal
         for a in range(3):
             n[a] = rot[a, 0] * bx + rot[a, 2] * bz
             m[M_N + 3 * i + a] = n[a]
@@ -119,8 +136,8 @@ def local_model(p, joints, roll, pitch, delta, lam, force, moment, m):
     for i in range(4):
         for k in range(5):
             m[M_S + 5 * i + k] = s[i, k]
-    m[M_FORCE:M_FORCE + 3] = force
-    m[M_MOMENT:M_MOMENT + 3] = moment
+    m[M_FORCE : M_FORCE + 3] = force
+    m[M_MOMENT : M_MOMENT + 3] = moment
 
 
 @njit(cache=True)
@@ -132,31 +149,36 @@ def evaluate(p, c, m, joints, want_grad, active, grad, ws):
     a forward difference, which costs four ``atan2`` per joint instead of a whole model.
     """
     bc, dpsi, ddel, bcom, dcom, rot, drr, drp, contacts, com, tc, tm, gamma = ws
-    u = np.empty(4)
-    for i in range(4):
-        v = m[M_U0 + i]
-        for k in range(5):
-            v += m[M_S + 5 * i + k] * (joints[k] - m[M_THETA0 + k])
-        u[i] = v
-    body_geometry_partials(p, joints, u[3], bc, dpsi, ddel, bcom, dcom)
-    attitude_partials(u[1], u[2], rot, drr, drp)
+    z = m[M_U0]
+    roll = m[M_U0 + 1]
+    pitch = m[M_U0 + 2]
+    delta = m[M_U0 + 3]
+    for k in range(5):
+        dk = joints[k] - m[M_THETA0 + k]
+        z += m[M_S + k] * dk
+        roll += m[M_S + 5 + k] * dk
+        pitch += m[M_S + 10 + k] * dk
+        delta += m[M_S + 15 + k] * dk
+    body_geometry_partials(p, joints, delta, bc, dpsi, ddel, bcom, dcom)
+    attitude_partials(roll, pitch, 0.0, rot, drr, drp)
     r_w = p[P_R]
     for i in range(4):
         # Lowest rim point on the local plane: along v = n - (n.e_y) e_y, normalized.
         ny = m[M_N + 3 * i] * rot[0, 1] + m[M_N + 3 * i + 1] * rot[1, 1] + m[M_N + 3 * i + 2] * rot[2, 1]
         v_len = np.sqrt(max(1.0 - ny * ny, 1e-12))
         for a in range(3):
-            contacts[i, a] = _dot_rot(rot, bc[i, 0], bc[i, 1], bc[i, 2], a) - r_w * (
-                m[M_N + 3 * i + a] - ny * rot[a, 1]) / v_len
-        contacts[i, 2] += u[0]
+            contacts[i, a] = (
+                _dot_rot(rot, bc[i, 0], bc[i, 1], bc[i, 2], a) - r_w * (m[M_N + 3 * i + a] - ny * rot[a, 1]) / v_len
+            )
+        contacts[i, 2] += z
     for a in range(3):
         com[a] = _dot_rot(rot, bcom[0], bcom[1], bcom[2], a)
-    com[2] += u[0]
-    force = m[M_FORCE:M_FORCE + 3]
-    moment = m[M_MOMENT:M_MOMENT + 3]
+    com[2] += z
+    force = m[M_FORCE : M_FORCE + 3]
+    moment = m[M_MOMENT : M_MOMENT + 3]
     stability_angles_kernel(contacts, com, force, moment, gamma)
-    gnom = c[C_GNOM:C_GNOM + 4]
-    kstab = c[C_KSTAB:C_KSTAB + 4]
+    gnom = c[C_GNOM : C_GNOM + 4]
+    kstab = c[C_KSTAB : C_KSTAB + 4]
     phi_stab = stability_terms(gamma, gnom, kstab, _NO_CAP)
     phi = phi_stab
     for i in range(5):
@@ -190,20 +212,27 @@ def evaluate(p, c, m, joints, want_grad, active, grad, ws):
                 w = (m[M_N + 3 * i + a] - ny * rot[a, 1]) / v_len
                 dv = -dny * rot[a, 1] - ny * (dr * drr[a, 1] + dp * drp[a, 1])
                 tc[i, a] = contacts[i, a] + _FD_STAB * (
-                    _dot_rot(rot, tx, 0.0, tz, a) + dr * _dot_rot(drr, x, y, z, a) + dp * _dot_rot(drp, x, y, z, a)
-                    - r_w * (dv - w * w_dv) / v_len)
+                    _dot_rot(rot, tx, 0.0, tz, a)
+                    + dr * _dot_rot(drr, x, y, z, a)
+                    + dp * _dot_rot(drp, x, y, z, a)
+                    - r_w * (dv - w * w_dv) / v_len
+                )
             tc[i, 2] += _FD_STAB * dz
         jk = k if k < 2 else k + 1  # dcom's columns: (psi_l, psi_r, delta, yaw, e_u, elbow)
         tmx = dcom[0, jk] + dcom[0, 2] * dd
         tmy = dcom[1, jk] + dcom[1, 2] * dd
         tmz = dcom[2, jk] + dcom[2, 2] * dd
         for a in range(3):
-            tm[a] = com[a] + _FD_STAB * (_dot_rot(rot, tmx, tmy, tmz, a) + dr * _dot_rot(drr, bcom[0], bcom[1], bcom[2], a)
-                                         + dp * _dot_rot(drp, bcom[0], bcom[1], bcom[2], a))
+            tm[a] = com[a] + _FD_STAB * (
+                _dot_rot(rot, tmx, tmy, tmz, a)
+                + dr * _dot_rot(drr, bcom[0], bcom[1], bcom[2], a)
+                + dp * _dot_rot(drp, bcom[0], bcom[1], bcom[2], a)
+            )
         tm[2] += _FD_STAB * dz
         stability_angles_kernel(tc, tm, force, moment, gamma)
         grad[k] = (stability_terms(gamma, gnom, kstab, _NO_CAP) - phi_stab) / _FD_STAB + 2.0 * c[C_KCLEAR + k] * (
-            joints[k] - c[C_TNOM + k])
+            joints[k] - c[C_TNOM + k]
+        )
     return phi
 
 
@@ -222,13 +251,12 @@ def index_gradient(p, c, m, joints, active):
 
 
 @njit(cache=True)
-def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol):
+def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol, ws, precond):
     """Projected Polak–Ribière CG on the box [lo, hi]; ``x`` (5,) is the start, overwritten.
 
     Returns ``(phi, iterations, converged)``.
     """
     n = x.shape[0]
-    ws = workspace()
     g = np.zeros(n)
     gp_old = np.zeros(n)
     g_ls = np.empty(n)
@@ -251,7 +279,7 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol):
             if (new == 0.0) != (gp[a] == 0.0):
                 restart = True  # the active set changed: conjugacy is lost
             gp[a] = new
-            gp_sq += new * new
+            gp_sq += precond[a] * new * new
             gmax = max(gmax, abs(new))
         if gmax < gtol:
             return f, it, True
@@ -259,19 +287,19 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol):
         if not restart and gp_sq_old > 0.0:
             num = 0.0
             for a in active:
-                num += gp[a] * (gp[a] - gp_old[a])
+                num += precond[a] * gp[a] * (gp[a] - gp_old[a])
             beta = max(0.0, num / gp_sq_old)
         slope = 0.0
         for a in active:
-            d[a] = -gp[a] + beta * d[a]
+            d[a] = -precond[a] * gp[a] + beta * d[a]
             if gp[a] == 0.0:
                 d[a] = 0.0
             slope += d[a] * gp[a]
         if slope >= 0.0:
             slope = 0.0
             for a in active:
-                d[a] = -gp[a]
-                slope -= gp[a] * gp[a]
+                d[a] = -precond[a] * gp[a]
+                slope -= precond[a] * gp[a] * gp[a]
         for a in active:
             gp_old[a] = gp[a]  # keep this iteration's projected gradient for the next beta
         gp_sq_old = gp_sq
@@ -339,8 +367,9 @@ def _box(joints, step, jlo, jhi, active, lo, hi):
 
 
 @njit(cache=True)
-def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, step, jlo, jhi, active, max_iter,
-                          gtol, out):
+def optimize_batch_kernel(
+    p, c, joints, roll, pitch, delta, lam, force, moment, step, jlo, jhi, active, max_iter, gtol, precond, out
+):
     """Optimize N measured poses: ``joints`` (N, 5), ``roll``/``pitch``/``delta`` (N,), ``lam`` (N, 4).
 
     Writes the optimal joints into ``out`` (N, 5) and returns Phi (N,).
@@ -350,11 +379,12 @@ def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, 
     m = np.empty(M_SIZE)
     lo = np.empty(5)
     hi = np.empty(5)
+    ws = workspace()
     for k in range(n):
-        local_model(p, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, m)
+        local_model(p, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, m, ws)
         _box(joints[k], step, jlo, jhi, active, lo, hi)
         out[k, :] = joints[k]
-        phis[k], _it, _ok = cg_minimize(out[k], lo, hi, active, p, c, m, max_iter, gtol)
+        phis[k], _it, _ok = cg_minimize(out[k], lo, hi, active, p, c, m, max_iter, gtol, ws, precond)
     return phis
 
 
@@ -368,8 +398,14 @@ class PoseOptimizer:
     :param max_iter: CG iteration cap. :param gtol: projected-gradient tolerance.
     """
 
-    def __init__(self, params: RoverParams, mode: str = "both", max_step: np.ndarray | None = None,
-                 max_iter: int = 60, gtol: float = 1e-7) -> None:
+    def __init__(
+        self,
+        params: RoverParams,
+        mode: str = "both",
+        max_step: np.ndarray | None = None,
+        max_iter: int = 60,
+        gtol: float = 1e-7,
+    ) -> None:
         if mode not in MODES:
             raise ValueError(f"unknown reconfiguration mode {mode!r}; choose from {sorted(MODES)}")
         self.params = params
@@ -382,21 +418,39 @@ class PoseOptimizer:
         self.gtol = float(gtol)
         self._p = params.as_array()
         c = np.empty(C_SIZE)
-        c[C_GNOM:C_GNOM + 4] = nominal_stability_angles(params)
-        c[C_KSTAB:C_KSTAB + 4] = params.stability_weights
-        c[C_KCLEAR:C_KCLEAR + 5] = params.clearance_weights
-        c[C_TNOM:C_TNOM + 5] = params.joint_nominal
+        c[C_GNOM : C_GNOM + 4] = nominal_stability_angles(params)
+        c[C_KSTAB : C_KSTAB + 4] = params.stability_weights
+        c[C_KCLEAR : C_KCLEAR + 5] = params.clearance_weights
+        c[C_TNOM : C_TNOM + 5] = params.joint_nominal
         self._c = c
         self._jlo = params.joint_lower
         self._jhi = params.joint_upper
+        self.preconditioner = PRECONDITIONER.copy()
 
-    def local_model(self, joints: np.ndarray, roll: float, pitch: float, delta: float, contact_angles: np.ndarray,
-                    force: np.ndarray, moment: np.ndarray | None = None) -> np.ndarray:
+    def local_model(
+        self,
+        joints: np.ndarray,
+        roll: float,
+        pitch: float,
+        delta: float,
+        contact_angles: np.ndarray,
+        force: np.ndarray,
+        moment: np.ndarray | None = None,
+    ) -> np.ndarray:
         """The local model of one measured pose (an opaque vector for :meth:`index`)."""
         m = np.empty(M_SIZE)
-        local_model(self._p, np.asarray(joints, dtype=np.float64), float(roll), float(pitch), float(delta),
-                    np.asarray(contact_angles, dtype=np.float64), np.asarray(force, dtype=np.float64),
-                    np.zeros(3) if moment is None else np.asarray(moment, dtype=np.float64), m)
+        local_model(
+            self._p,
+            np.asarray(joints, dtype=np.float64),
+            float(roll),
+            float(pitch),
+            float(delta),
+            np.asarray(contact_angles, dtype=np.float64),
+            np.asarray(force, dtype=np.float64),
+            np.zeros(3) if moment is None else np.asarray(moment, dtype=np.float64),
+            m,
+            workspace(),
+        )
         return m
 
     def index(self, model: np.ndarray, joints: np.ndarray) -> float:
@@ -414,27 +468,60 @@ class PoseOptimizer:
         _box(np.asarray(joints, dtype=np.float64), self.max_step, self._jlo, self._jhi, self.active, lo, hi)
         return lo, hi
 
-    def optimize(self, joints: np.ndarray, roll: float, pitch: float, delta: float, contact_angles: np.ndarray,
-                 force: np.ndarray, moment: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    def optimize(
+        self,
+        joints: np.ndarray,
+        roll: float,
+        pitch: float,
+        delta: float,
+        contact_angles: np.ndarray,
+        force: np.ndarray,
+        moment: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, float]:
         """Optimal joints (5,) and their Phi for one measured pose (angles in rad, force in N)."""
-        out, phi = self.optimize_batch(np.asarray(joints, dtype=np.float64)[None], np.array([roll]), np.array([pitch]),
-                                       np.array([delta]), np.asarray(contact_angles, dtype=np.float64)[None], force,
-                                       moment)
+        out, phi = self.optimize_batch(
+            np.asarray(joints, dtype=np.float64)[None],
+            np.array([roll]),
+            np.array([pitch]),
+            np.array([delta]),
+            np.asarray(contact_angles, dtype=np.float64)[None],
+            force,
+            moment,
+        )
         return out[0], float(phi[0])
 
-    def optimize_batch(self, joints: np.ndarray, roll: np.ndarray, pitch: np.ndarray, delta: np.ndarray,
-                       contact_angles: np.ndarray, force: np.ndarray, moment: np.ndarray | None = None
-                       ) -> tuple[np.ndarray, np.ndarray]:
+    def optimize_batch(
+        self,
+        joints: np.ndarray,
+        roll: np.ndarray,
+        pitch: np.ndarray,
+        delta: np.ndarray,
+        contact_angles: np.ndarray,
+        force: np.ndarray,
+        moment: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`optimize` over N poses: ``joints`` (N, 5), ``roll``, ``pitch``, ``delta`` (N,),
         ``contact_angles`` (N, 4); returns joints (N, 5) and Phi (N,)."""
         joints = np.ascontiguousarray(joints, dtype=np.float64)
         out = np.empty_like(joints)
         phis = optimize_batch_kernel(
-            self._p, self._c, joints, np.ascontiguousarray(roll, dtype=np.float64),
-            np.ascontiguousarray(pitch, dtype=np.float64), np.ascontiguousarray(delta, dtype=np.float64),
-            np.ascontiguousarray(contact_angles, dtype=np.float64), np.asarray(force, dtype=np.float64),
-            np.zeros(3) if moment is None else np.asarray(moment, dtype=np.float64), self.max_step, self._jlo,
-            self._jhi, self.active, self.max_iter, self.gtol, out,
+            self._p,
+            self._c,
+            joints,
+            np.ascontiguousarray(roll, dtype=np.float64),
+            np.ascontiguousarray(pitch, dtype=np.float64),
+            np.ascontiguousarray(delta, dtype=np.float64),
+            np.ascontiguousarray(contact_angles, dtype=np.float64),
+            np.asarray(force, dtype=np.float64),
+            np.zeros(3) if moment is None else np.asarray(moment, dtype=np.float64),
+            self.max_step,
+            self._jlo,
+            self._jhi,
+            self.active,
+            self.max_iter,
+            self.gtol,
+            self.preconditioner,
+            out,
         )
         return out, phis
 

@@ -109,7 +109,7 @@ class SRRReconfigEnv(gym.Env):
     | 3–7 | joints: psi_l, psi_r, arm yaw, arm shoulder, arm elbow | -pi | pi | rad |
     | 8–11 | wheel–ground contact angles (FL, FR, RR, RL) | -pi | pi | rad |
     | 12–15 | stability angles gamma_1..4 (axes FL-FR, FR-RR, RR-RL, RL-FL) | -pi | pi | rad |
-    | 16–30 | terrain height 0.3, 0.4, ..., 0.7 m ahead (left, centre, right at each), relative to the mean contact height | -1 | 1 | m |
+    | 16–30 | terrain 0.3, 0.4, ..., 0.7 m ahead, left/centre/right, above mean contact | -1 | 1 | m |
 
     ## Rewards
 
@@ -148,7 +148,7 @@ class SRRReconfigEnv(gym.Env):
     | Parameter | Type | Default | Description |
     |-----------|------|---------|-------------|
     | ``reconfigure`` | str | ``"both"`` | ``"shoulders"``, ``"arm"`` or ``"both"``: the joints the action commands |
-    | ``terrain`` | str, dict or Heightmap | ``"random"`` | ``"random"`` (seeded rough field), a scenario (``"flat"``, ``"hillside"``, ``"ditch_hill"``, ``"forward_descent"``), ``"random:SEED[:DIFFICULTY]"``, ``{"seed": s, "difficulty": d}`` |
+    | ``terrain`` | str, dict or Heightmap | ``"random"`` | ``"random"``, a scenario or a replay spec (below) |
     | ``difficulty`` | float | 0.7 | difficulty of random terrains, 0 to 1 |
     | ``terrain_split`` | str | ``"train"`` | seed range of random terrains: ``"train"`` or held-out ``"test"`` |
     | ``rover`` | dict or None | None | overrides of ``configs/srr_rover.yml`` values |
@@ -158,8 +158,11 @@ class SRRReconfigEnv(gym.Env):
     | ``arm_rate_deg_s`` | float | 12.0 | manipulator rate limit, deg/s (20 deg per step) |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
-    ``reset(options={"terrain": ...})`` replays a terrain (same forms as ``terrain``);
-    ``info["terrain"]`` holds the spec that replays the current one.
+    ``terrain`` is ``"random"`` (a seeded rough field drawn at each reset), a scenario
+    (``"flat"``, ``"hillside"``, ``"ditch_hill"``, ``"forward_descent"``), a replay spec
+    ``"random:SEED[:DIFFICULTY]"`` or ``{"seed": s, "difficulty": d}``, or a ``Heightmap``.
+    ``reset(options={"terrain": ...})`` takes the same forms; ``info["terrain"]`` holds the spec
+    that replays the current terrain.
 
     ## Version History
 
@@ -318,8 +321,20 @@ class SRRReconfigEnv(gym.Env):
     # ------------------------------------------------------------------ model
     def _settle(self) -> str | None:
         status, lifted, belly = settle_kernel(
-            self._p, *self._hm, self.x, self.y, self.heading, self.joints, self._u, self._delta_limit, self._belly,
-            self._contacts, self._centres, self._com, self._rot, self._angles,
+            self._p,
+            self._hm,
+            self.x,
+            self.y,
+            self.heading,
+            self.joints,
+            self._u,
+            self._delta_limit,
+            self._belly,
+            self._contacts,
+            self._centres,
+            self._com,
+            self._rot,
+            self._angles,
         )
         self._lifted = int(lifted)
         self._status = STATUS_NAMES[int(status)]
@@ -403,8 +418,9 @@ class SRRReconfigEnv(gym.Env):
         from envs.srr.render import SRRRenderer
 
         if self._renderer is None:
-            self._renderer = SRRRenderer(self.params, human=self.render_mode == "human",
-                                         fps=self.metadata["render_fps"])
+            self._renderer = SRRRenderer(
+                self.params, human=self.render_mode == "human", fps=self.metadata["render_fps"]
+            )
         frame = self._renderer.draw(self.terrain, self.pose(), self.force)
         return frame if self.render_mode == "rgb_array" else None
 

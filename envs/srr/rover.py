@@ -362,25 +362,7 @@ def body_frame_geometry(p, joints, delta, contact_angles, wheel_centres, contact
 @njit(cache=True)
 def rotation_matrix(roll, pitch, heading, out):
     """``R = Rz(heading) Ry(-pitch) Rx(roll)`` into ``out`` (3, 3): body to world."""
-    cr = math.cos(roll)
-    sr = math.sin(roll)
-    cp = math.cos(pitch)
-    sp = math.sin(pitch)
-    ch = math.cos(heading)
-    sh = math.sin(heading)
-    # Ry(-pitch) @ Rx(roll)
-    m00, m01, m02 = cp, -sp * sr, -sp * cr
-    m10, m11, m12 = 0.0, cr, -sr
-    m20, m21, m22 = sp, cp * sr, cp * cr
-    out[0, 0] = ch * m00 - sh * m10
-    out[0, 1] = ch * m01 - sh * m11
-    out[0, 2] = ch * m02 - sh * m12
-    out[1, 0] = sh * m00 + ch * m10
-    out[1, 1] = sh * m01 + ch * m11
-    out[1, 2] = sh * m02 + ch * m12
-    out[2, 0] = m20
-    out[2, 1] = m21
-    out[2, 2] = m22
+    attitude_partials(roll, pitch, heading, out, np.empty((3, 3)), np.empty((3, 3)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -553,18 +535,27 @@ def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_d
 
 
 @njit(cache=True)
-def attitude_partials(roll, pitch, rot, d_roll, d_pitch):
-    """``R = Ry(-pitch) Rx(roll)`` (heading 0) and its partials over roll and pitch, each (3, 3)."""
+def attitude_partials(roll, pitch, heading, rot, d_roll, d_pitch):
+    """``R = Rz(heading) Ry(-pitch) Rx(roll)`` and its partials over roll and pitch, each (3, 3)."""
     cr = math.cos(roll)
     sr = math.sin(roll)
     cp = math.cos(pitch)
     sp = math.sin(pitch)
-    rot[0, 0], rot[0, 1], rot[0, 2] = cp, -sp * sr, -sp * cr
-    rot[1, 0], rot[1, 1], rot[1, 2] = 0.0, cr, -sr
-    rot[2, 0], rot[2, 1], rot[2, 2] = sp, cp * sr, cp * cr
-    d_roll[0, 0], d_roll[0, 1], d_roll[0, 2] = 0.0, -sp * cr, sp * sr
-    d_roll[1, 0], d_roll[1, 1], d_roll[1, 2] = 0.0, -sr, -cr
-    d_roll[2, 0], d_roll[2, 1], d_roll[2, 2] = 0.0, cp * cr, -cp * sr
-    d_pitch[0, 0], d_pitch[0, 1], d_pitch[0, 2] = -sp, -cp * sr, -cp * cr
-    d_pitch[1, 0], d_pitch[1, 1], d_pitch[1, 2] = 0.0, 0.0, 0.0
-    d_pitch[2, 0], d_pitch[2, 1], d_pitch[2, 2] = cp, -sp * sr, -sp * cr
+    ch = math.cos(heading)
+    sh = math.sin(heading)
+    # Ry(-pitch) Rx(roll) and its partials, row by row; Rz(heading) then mixes rows 0 and 1.
+    rows = (
+        (cp, -sp * sr, -sp * cr, 0.0, -sp * cr, sp * sr, -sp, -cp * sr, -cp * cr),
+        (0.0, cr, -sr, 0.0, -sr, -cr, 0.0, 0.0, 0.0),
+        (sp, cp * sr, cp * cr, 0.0, cp * cr, -cp * sr, cp, -sp * sr, -sp * cr),
+    )
+    for c in range(3):
+        rot[0, c] = ch * rows[0][c] - sh * rows[1][c]
+        rot[1, c] = sh * rows[0][c] + ch * rows[1][c]
+        rot[2, c] = rows[2][c]
+        d_roll[0, c] = ch * rows[0][3 + c] - sh * rows[1][3 + c]
+        d_roll[1, c] = sh * rows[0][3 + c] + ch * rows[1][3 + c]
+        d_roll[2, c] = rows[2][3 + c]
+        d_pitch[0, c] = ch * rows[0][6 + c] - sh * rows[1][6 + c]
+        d_pitch[1, c] = sh * rows[0][6 + c] + ch * rows[1][6 + c]
+        d_pitch[2, c] = rows[2][6 + c]

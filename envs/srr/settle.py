@@ -26,8 +26,8 @@ import math
 import numpy as np
 from numba import njit
 
-from envs.srr.rover import N_JOINTS, P_R, RoverParams, body_frame_geometry, rotation_matrix
-from envs.srr.terrain import Heightmap, terrain_height
+from envs.srr.rover import N_JOINTS, P_R, RoverParams, attitude_partials, body_geometry_partials
+from envs.srr.terrain import Heightmap, terrain_height, terrain_height_gradient
 
 RIM_SAMPLES = 25
 """Samples of the wheel rim's lower half (7 deg apart: 1.2 cm of rim at r = 0.1008 m)."""
@@ -45,7 +45,6 @@ STATUS_NAMES = {STATUS_OK: "ok", STATUS_WHEEL_LIFTED: "wheel_lifted", STATUS_NOT
 
 _TOL = 1e-9  # m: residual at which Newton stops
 _ACCEPT = 1e-4  # m: residual still counted as touching when Newton cycles on a kink (the envelope's own sampling error)
-_FD = 1e-7  # step of the finite-difference Jacobian
 
 
 @njit(cache=True)
@@ -90,8 +89,9 @@ def rim_clearance(heights, x0, y0, inv_res, c, ex, ez, r, contact):
         for _ in range(_GOLDEN_STEPS):
             m1 = hi - _GOLDEN * (hi - lo)
             m2 = lo + _GOLDEN * (hi - lo)
-            if (_rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, m1, point)
-                    <= _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, m2, point)):
+            if _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, m1, point) <= _rim_point_gap(
+                heights, x0, y0, inv_res, c, ex, ez, r, m2, point
+            ):
                 hi = m2
             else:
                 lo = m1
@@ -108,35 +108,63 @@ def rim_clearance(heights, x0, y0, inv_res, c, ex, ez, r, contact):
 
 
 @njit(cache=True)
-def _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, z, roll, pitch, delta, res, contacts_w,
-               centres_w, com_w, angles):
+def _residuals(p, ground, px, py, heading, joints, u, res, contacts_w, centres_w, com_w, angles, jac):
+    """Rim clearances of the four wheels at pose ``u`` = (z, roll, pitch, delta), and their Jacobian.
+
+    ``jac[i, k]`` = d(clearance_i)/d(u_k), taken at the lowest rim point (the clearance is a
+    minimum over the rim, so by the envelope theorem only the point's motion counts).
+    Returns the attitude (3, 3).
+    """
+    z, roll, pitch, delta = u[0], u[1], u[2], u[3]
+    heights, x0, y0, inv_res = ground
     rot = np.empty((3, 3))
-    rotation_matrix(roll, pitch, heading, rot)
-    lam = np.zeros(4)
+    drr = np.empty((3, 3))
+    drp = np.empty((3, 3))
+    attitude_partials(roll, pitch, heading, rot, drr, drp)
     centres = np.empty((4, 3))
-    contacts = np.empty((4, 3))
+    dpsi = np.empty((4, 2))
+    ddel = np.empty((4, 2))
     com = np.empty(3)
-    body_frame_geometry(p, joints, delta, lam, centres, contacts, com)
+    dcom = np.empty((3, 6))
+    body_geometry_partials(p, joints, delta, centres, dpsi, ddel, com, dcom)
     pos = np.array([px, py, z])
     ex = np.array([rot[0, 0], rot[1, 0], rot[2, 0]])
     ez = np.array([rot[0, 2], rot[1, 2], rot[2, 2]])
+    r = p[P_R]
     contact = np.empty(3)
     centre = np.empty(3)
+    b = np.empty(3)
     for i in range(4):
         for a in range(3):
             centre[a] = pos[a] + rot[a, 0] * centres[i, 0] + rot[a, 1] * centres[i, 1] + rot[a, 2] * centres[i, 2]
             centres_w[i, a] = centre[a]
-        res[i], angles[i] = rim_clearance(heights, x0, y0, inv_res, centre, ex, ez, p[P_R], contact)
+        res[i], angles[i] = rim_clearance(heights, x0, y0, inv_res, centre, ex, ez, r, contact)
         contacts_w[i, 0] = contact[0]
         contacts_w[i, 1] = contact[1]
         contacts_w[i, 2] = contact[2]
+        # The contact's body-frame position, and how it moves with each unknown.
+        b[0] = centres[i, 0] + r * math.sin(angles[i])
+        b[1] = centres[i, 1]
+        b[2] = centres[i, 2] - r * math.cos(angles[i])
+        _h, hx, hy = terrain_height_gradient(heights, x0, y0, inv_res, contact[0], contact[1])
+        jac[i, 0] = 1.0
+        d_roll = np.empty(3)
+        d_pitch = np.empty(3)
+        d_delta = np.empty(3)
+        for a in range(3):
+            d_roll[a] = drr[a, 0] * b[0] + drr[a, 1] * b[1] + drr[a, 2] * b[2]
+            d_pitch[a] = drp[a, 0] * b[0] + drp[a, 1] * b[1] + drp[a, 2] * b[2]
+            d_delta[a] = rot[a, 0] * ddel[i, 0] + rot[a, 2] * ddel[i, 1]
+        jac[i, 1] = d_roll[2] - hx * d_roll[0] - hy * d_roll[1]
+        jac[i, 2] = d_pitch[2] - hx * d_pitch[0] - hy * d_pitch[1]
+        jac[i, 3] = d_delta[2] - hx * d_delta[0] - hy * d_delta[1]
     for a in range(3):
         com_w[a] = pos[a] + rot[a, 0] * com[0] + rot[a, 1] * com[1] + rot[a, 2] * com[2]
     return rot
 
 
 @njit(cache=True)
-def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheels, max_iter):
+def _newton(p, ground, px, py, heading, joints, u, free, wheels, max_iter):
     """Newton on the unknowns flagged in ``free`` (z, roll, pitch, delta) against ``wheels``."""
     n = 0
     for k in range(4):
@@ -148,30 +176,26 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
     ctr = np.empty((4, 3))
     com = np.empty(3)
     ang = np.empty(4)
+    jac4 = np.empty((4, 4))
     jac = np.empty((n, n))
     rhs = np.empty(n)
+    trial = u.copy()
+    _residuals(p, ground, px, py, heading, joints, u, res, cw, ctr, com, ang, jac4)
+    worst = 0.0
+    for m in range(n):
+        worst = max(worst, abs(res[wheels[m]]))
     for _ in range(max_iter):
-        _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res, cw, ctr, com, ang)
-        worst = 0.0
-        for m in range(n):
-            worst = max(worst, abs(res[wheels[m]]))
-            rhs[m] = -res[wheels[m]]
         if worst < _TOL:
             return True
-        col = 0
-        for k in range(4):
-            if not free[k]:
-                continue
-            saved = u[k]
-            u[k] = saved + _FD
-            _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res2, cw, ctr,
-                       com, ang)
-            u[k] = saved
-            for m in range(n):
-                jac[m, col] = (res2[wheels[m]] - res[wheels[m]]) / _FD
-            col += 1
+        for m in range(n):
+            rhs[m] = -res[wheels[m]]
+            col = 0
+            for k in range(4):
+                if free[k]:
+                    jac[m, col] = jac4[wheels[m], k]
+                    col += 1
         step = np.linalg.solve(jac, rhs)
-        # Damp large steps, then backtrack on the worst residual: the envelope of a wheel over
+        # Damp large steps, then backtrack on the worst residual: a wheel's clearance over
         # rocks has kinks where its contact jumps, and a full Newton step can cycle across them.
         scale = 1.0
         col = 0
@@ -182,15 +206,14 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
             if abs(step[col]) * scale > limit:
                 scale = limit / abs(step[col])
             col += 1
-        trial = u.copy()
+        worst_new = worst
         for _bt in range(12):
             col = 0
             for k in range(4):
                 if free[k]:
                     trial[k] = u[k] + scale * step[col]
                     col += 1
-            _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, trial[0], trial[1], trial[2], trial[3],
-                       res2, cw, ctr, com, ang)
+            _residuals(p, ground, px, py, heading, joints, trial, res2, cw, ctr, com, ang, jac4)
             worst_new = 0.0
             for m in range(n):
                 worst_new = max(worst_new, abs(res2[wheels[m]]))
@@ -198,26 +221,28 @@ def _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, wheel
                 break
             scale *= 0.5
         u[:] = trial
+        res[:] = res2
+        worst = worst_new
     # Out of iterations: accept a pose whose wheels all lie within the contact tolerance.
-    _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res, cw, ctr, com, ang)
-    worst = 0.0
-    for m in range(n):
-        worst = max(worst, abs(res[wheels[m]]))
     return worst < _ACCEPT
 
 
 @njit(cache=True)
-def settle_kernel(p, heights, x0, y0, inv_res, px, py, heading, joints, u, delta_limit, belly, out_contacts,
-                  out_centres, out_com, out_rot, out_angles):
-    """Compiled settle. ``u`` (z, roll, pitch, delta) is the warm start, overwritten with the pose;
+def settle_kernel(
+    p, ground, px, py, heading, joints, u, delta_limit, belly, out_contacts, out_centres, out_com, out_rot, out_angles
+):
+    """Compiled settle on ``ground`` = (heights, x0, y0, 1 / resolution) of a :class:`Heightmap`.
+
+    ``u`` (z, roll, pitch, delta) is the warm start, overwritten with the pose;
     the contact points, wheel centres, CoM, attitude and contact angles are written out.
 
     Returns ``(status, lifted_wheel, belly_contact)``; ``lifted_wheel`` is -1 when all four touch.
     """
     free = np.array([True, True, True, True])
     all_wheels = np.array([0, 1, 2, 3])
+    jac4 = np.empty((4, 4))
     start = u.copy()
-    ok = _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, u, free, all_wheels, 40)
+    ok = _newton(p, ground, px, py, heading, joints, u, free, all_wheels, 40)
     status = STATUS_OK
     lifted = -1
     if not ok:
@@ -240,10 +265,11 @@ def settle_kernel(p, heights, x0, y0, inv_res, px, py, heading, joints, u, delta
                 if w != omit:
                     wheels[m] = w
                     m += 1
-            if not _newton(p, heights, x0, y0, inv_res, px, py, heading, joints, trial, free3, wheels, 40):
+            if not _newton(p, ground, px, py, heading, joints, trial, free3, wheels, 40):
                 continue
-            _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, trial[0], trial[1], trial[2], trial[3],
-                       res, out_contacts, out_centres, out_com, out_angles)
+            _residuals(
+                p, ground, px, py, heading, joints, trial, res, out_contacts, out_centres, out_com, out_angles, jac4
+            )
             if res[omit] < -_TOL:
                 continue  # the omitted wheel would be underground: not this triangle
             # Of the admissible triangles, the one whose edges the gravity line falls inside
@@ -265,15 +291,14 @@ def settle_kernel(p, heights, x0, y0, inv_res, px, py, heading, joints, u, delta
                 lifted = omit
         u[:] = best_u
     res = np.empty(4)
-    rot = _residuals(p, heights, x0, y0, inv_res, px, py, heading, joints, u[0], u[1], u[2], u[3], res,
-                     out_contacts, out_centres, out_com, out_angles)
+    rot = _residuals(p, ground, px, py, heading, joints, u, res, out_contacts, out_centres, out_com, out_angles, jac4)
     out_rot[:, :] = rot
     belly_contact = False
     for k in range(belly.shape[0]):
         bx = px + rot[0, 0] * belly[k, 0] + rot[0, 1] * belly[k, 1] + rot[0, 2] * belly[k, 2]
         by = py + rot[1, 0] * belly[k, 0] + rot[1, 1] * belly[k, 1] + rot[1, 2] * belly[k, 2]
         bz = u[0] + rot[2, 0] * belly[k, 0] + rot[2, 1] * belly[k, 1] + rot[2, 2] * belly[k, 2]
-        if bz < terrain_height(heights, x0, y0, inv_res, bx, by):
+        if bz < terrain_height(ground[0], ground[1], ground[2], ground[3], bx, by):
             belly_contact = True
     return status, lifted, belly_contact
 
@@ -344,8 +369,19 @@ def settle_on_terrain(
     rot = np.empty((3, 3))
     angles = np.empty(4)
     status, lifted, belly = settle_kernel(
-        p, terrain.heights, terrain.x0, terrain.y0, 1.0 / terrain.resolution, float(x), float(y), float(heading),
-        joints, u, math.radians(params.differential_limit_deg), belly_points(params), contacts, centres, com, rot,
+        p,
+        (terrain.heights, terrain.x0, terrain.y0, 1.0 / terrain.resolution),
+        float(x),
+        float(y),
+        float(heading),
+        joints,
+        u,
+        math.radians(params.differential_limit_deg),
+        belly_points(params),
+        contacts,
+        centres,
+        com,
+        rot,
         angles,
     )
     return SettledPose(

@@ -79,26 +79,7 @@ class Heightmap:
 @njit(cache=True)
 def terrain_height(heights, x0, y0, inv_res, x, y):
     """Bilinear interpolation of ``heights`` at ``(x, y)``, clamped at the edges (compiled)."""
-    ny, nx = heights.shape
-    u = (x - x0) * inv_res
-    v = (y - y0) * inv_res
-    if u < 0.0:
-        u = 0.0
-    elif u > nx - 1.000001:
-        u = nx - 1.000001
-    if v < 0.0:
-        v = 0.0
-    elif v > ny - 1.000001:
-        v = ny - 1.000001
-    i = int(u)
-    j = int(v)
-    fu = u - i
-    fv = v - j
-    h00 = heights[j, i]
-    h01 = heights[j, i + 1]
-    h10 = heights[j + 1, i]
-    h11 = heights[j + 1, i + 1]
-    return (h00 * (1.0 - fu) + h01 * fu) * (1.0 - fv) + (h10 * (1.0 - fu) + h11 * fu) * fv
+    return terrain_height_gradient(heights, x0, y0, inv_res, x, y)[0]
 
 
 def _grid(length: float) -> tuple[np.ndarray, np.ndarray]:
@@ -119,8 +100,16 @@ def _integrate_slope(xs: np.ndarray, slope_deg: np.ndarray) -> np.ndarray:
     return h - np.interp(0.0, xs, h)
 
 
-def _add_bumps(h: np.ndarray, xs: np.ndarray, ys: np.ndarray, rng: np.random.Generator, count: int,
-               height: tuple[float, float], sigma: tuple[float, float], length: float) -> None:
+def _add_bumps(
+    h: np.ndarray,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    rng: np.random.Generator,
+    count: int,
+    height: tuple[float, float],
+    sigma: tuple[float, float],
+    length: float,
+) -> None:
     """Add ``count`` Gaussian bumps (or hollows) to ``h`` in place.
 
     Each is separable, exp(-dx²/2s²)·exp(-dy²/2s²), and cut off at 4 sigma (3e-4 of its
@@ -226,8 +215,9 @@ def scenario(name: str) -> Heightmap:
     return Heightmap(h, float(xs[0]), float(Y[0, 0]), RESOLUTION, name=name)
 
 
-def make_terrain(spec: str | Mapping[str, Any] | Heightmap, default_difficulty: float = 0.5,
-                 length: float = 10.0) -> Heightmap:
+def make_terrain(
+    spec: str | Mapping[str, Any] | Heightmap, default_difficulty: float = 0.5, length: float = 10.0
+) -> Heightmap:
     """Resolve a terrain spec: a :class:`Heightmap`, a scenario name, ``"random:SEED[:DIFFICULTY]"``
     or a mapping ``{"seed": int, "difficulty": float}``."""
     if isinstance(spec, Heightmap):
@@ -248,3 +238,37 @@ def make_terrain(spec: str | Mapping[str, Any] | Heightmap, default_difficulty: 
             raise ValueError(f"a terrain mapping takes 'seed' and optional 'difficulty', got keys {sorted(spec)}")
         return rough_terrain(spec["seed"], spec.get("difficulty", default_difficulty), length)
     raise ValueError(f"cannot make a terrain from {spec!r}")
+
+
+@njit(cache=True)
+def terrain_height_gradient(heights, x0, y0, inv_res, x, y):
+    """Bilinear height and its gradient (dh/dx, dh/dy) at ``(x, y)`` (compiled; zero slope off the map)."""
+    ny, nx = heights.shape
+    u = (x - x0) * inv_res
+    v = (y - y0) * inv_res
+    gx_on = 1.0
+    gy_on = 1.0
+    if u < 0.0:
+        u = 0.0
+        gx_on = 0.0
+    elif u > nx - 1.000001:
+        u = nx - 1.000001
+        gx_on = 0.0
+    if v < 0.0:
+        v = 0.0
+        gy_on = 0.0
+    elif v > ny - 1.000001:
+        v = ny - 1.000001
+        gy_on = 0.0
+    i = int(u)
+    j = int(v)
+    fu = u - i
+    fv = v - j
+    h00 = heights[j, i]
+    h01 = heights[j, i + 1]
+    h10 = heights[j + 1, i]
+    h11 = heights[j + 1, i + 1]
+    h = (h00 * (1.0 - fu) + h01 * fu) * (1.0 - fv) + (h10 * (1.0 - fu) + h11 * fu) * fv
+    dx = gx_on * inv_res * ((h01 - h00) * (1.0 - fv) + (h11 - h10) * fv)
+    dy = gy_on * inv_res * ((h10 - h00) * (1.0 - fu) + (h11 - h01) * fu)
+    return h, dx, dy

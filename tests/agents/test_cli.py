@@ -20,8 +20,24 @@ def test_every_subcommand_has_help(capsys):
 
 
 def test_evaluate_json_is_one_object_with_the_documented_keys(capsys):
-    assert main(["evaluate", "SRRReconfig-v0", "--policy", "fixed", "--policy", "cg", "--episodes", "2",
-                 "--seed", "0", "--json"]) == 0
+    assert (
+        main(
+            [
+                "evaluate",
+                "SRRReconfig-v0",
+                "--policy",
+                "fixed",
+                "--policy",
+                "cg",
+                "--episodes",
+                "2",
+                "--seed",
+                "0",
+                "--json",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     report = json.loads(out)
     assert out.count("\n") == 1
@@ -39,13 +55,19 @@ def test_bench_json_keys(capsys):
     assert all(result[k] > 0 for k in ("cg_single_us", "cg_batched_us_per_pose", "env_steps_per_s"))
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["evaluate", "Nope-v0"], "unknown environment id"),
-    (["evaluate", "SRRReconfig-v0", "--policy", "magic"], "unknown policy"),
-    (["evaluate", "SRRReconfig-v0", "--episodes", "0"], "--episodes"),
-    (["evaluate", "SRRReconfig-v0", "--env-kwargs", "{bad"], "not valid JSON"),
-    (["evaluate", "SRRReconfig-v0", "--episodes", "1", "--env-kwargs", '{"terrain": "moon"}'], "unknown SRR terrain"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["evaluate", "Nope-v0"], "unknown environment id"),
+        (["evaluate", "SRRReconfig-v0", "--policy", "magic"], "unknown policy"),
+        (["evaluate", "SRRReconfig-v0", "--episodes", "0"], "--episodes"),
+        (["evaluate", "SRRReconfig-v0", "--env-kwargs", "{bad"], "not valid JSON"),
+        (
+            ["evaluate", "SRRReconfig-v0", "--episodes", "1", "--env-kwargs", '{"terrain": "moon"}'],
+            "unknown SRR terrain",
+        ),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     assert main(argv) == 2
     err = capsys.readouterr().err

@@ -28,8 +28,9 @@ def test_fixed_policy_holds_the_nominal_joints():
     for _ in range(20):
         obs, *_rest, info = env.step(policy.predict(obs)[0])
     np.testing.assert_allclose(info["joints"], env.unwrapped.params.joint_nominal, atol=1e-6)
-    np.testing.assert_allclose(policy.action, joints_to_action(env.unwrapped.params, "both",
-                                                               env.unwrapped.params.joint_nominal))
+    np.testing.assert_allclose(
+        policy.action, joints_to_action(env.unwrapped.params, "both", env.unwrapped.params.joint_nominal)
+    )
 
 
 @pytest.fixture(scope="module")

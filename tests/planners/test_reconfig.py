@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import minimize
 
 from agents.bench import measured_poses
-from envs.srr import RoverParams, settle_on_terrain, scenario
+from envs.srr import RoverParams, scenario, settle_on_terrain
 from planners.reconfig import PoseOptimizer
 
 TOL_JOINT = 1e-4
@@ -33,9 +33,14 @@ def test_cg_finds_scipys_optimum(setup, mode):
         x, phi = opt.optimize(*args, force)
         model = opt.local_model(*args, force)
         lo, hi = opt.bounds(args[0])
-        ref = minimize(lambda z, m=model: opt.index(m, z), args[0], jac=lambda z, m=model: opt.gradient(m, z),
-                       method="L-BFGS-B", bounds=list(zip(lo, hi)),
-                       options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 2000})
+        ref = minimize(
+            lambda z, m=model: opt.index(m, z),
+            args[0],
+            jac=lambda z, m=model: opt.gradient(m, z),
+            method="L-BFGS-B",
+            bounds=list(zip(lo, hi)),
+            options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 2000},
+        )
         assert phi <= ref.fun + TOL_PHI
         np.testing.assert_allclose(x, ref.x, atol=TOL_JOINT)
         assert np.all(x >= lo - 1e-12) and np.all(x <= hi + 1e-12)
@@ -65,15 +70,17 @@ def test_local_model_predicts_the_settled_pose():
     model = opt.local_model(params.joint_nominal, pose.roll, pose.pitch, pose.delta, pose.contact_angles, force)
     moved = params.joint_nominal + np.radians([10.0, -10.0, 0.0, 0.0, 0.0])
     predicted = opt.index(model, moved)
-    after = settle_on_terrain(params, terrain, 5.0, 0.0, 0.0, moved,
-                              initial=(pose.position[2], pose.roll, pose.pitch, pose.delta))
+    after = settle_on_terrain(
+        params, terrain, 5.0, 0.0, 0.0, moved, initial=(pose.position[2], pose.roll, pose.pitch, pose.delta)
+    )
     from envs.srr.index import nominal_stability_angles, stability_terms
     from envs.srr.stability import force_angle_stability
 
     gamma = force_angle_stability(after.contacts, after.com, force)
     dev = moved - params.joint_nominal
     actual = stability_terms(gamma, nominal_stability_angles(params), np.ones(4), 1e300) + float(
-        params.clearance_weights @ (dev * dev))
+        params.clearance_weights @ (dev * dev)
+    )
     before = opt.index(model, params.joint_nominal)
     # Opening the uphill shoulder and closing the downhill one levels the body: both agree it helps,
     # and the prediction lands within 5 % of the re-settled index.

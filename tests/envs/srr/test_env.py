@@ -131,8 +131,9 @@ def test_lost_contact_terminates_with_its_name():
     assert terminated and info["failure"] == "wheel_lifted" and info["lifted_wheel"] is not None
 
 
-@pytest.mark.parametrize("bad", [np.array([np.nan, 0, 0, 0, 0]), np.array([np.inf, 0, 0, 0, 0]), np.zeros(4),
-                                 np.zeros((1, 5))])
+@pytest.mark.parametrize(
+    "bad", [np.array([np.nan, 0, 0, 0, 0]), np.array([np.inf, 0, 0, 0, 0]), np.zeros(4), np.zeros((1, 5))]
+)
 def test_bad_actions_raise_value_error(bad):
     env = make()
     env.reset(seed=0)
@@ -140,17 +141,20 @@ def test_bad_actions_raise_value_error(bad):
         env.unwrapped.step(bad)
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"reconfigure": "legs"}, "reconfigure"),
-    ({"terrain_split": "val"}, "terrain_split"),
-    ({"difficulty": 1.5}, "difficulty"),
-    ({"terrain": "moon"}, "unknown SRR terrain"),
-    ({"rover": {"wheel_radius": -0.1}}, "wheel_radius"),
-    ({"rover": {"wheels": 6}}, "wheels"),
-    ({"manipulation_force": [1.0, 2.0]}, "manipulation_force"),
-    ({"shoulder_rate_deg_s": 0.0}, "shoulder_rate_deg_s"),
-    ({"render_mode": "ascii"}, "render_mode"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"reconfigure": "legs"}, "reconfigure"),
+        ({"terrain_split": "val"}, "terrain_split"),
+        ({"difficulty": 1.5}, "difficulty"),
+        ({"terrain": "moon"}, "unknown SRR terrain"),
+        ({"rover": {"wheel_radius": -0.1}}, "wheel_radius"),
+        ({"rover": {"wheels": 6}}, "wheels"),
+        ({"manipulation_force": [1.0, 2.0]}, "manipulation_force"),
+        ({"shoulder_rate_deg_s": 0.0}, "shoulder_rate_deg_s"),
+        ({"render_mode": "ascii"}, "render_mode"),
+    ],
+)
 def test_bad_settings_raise_value_error_naming_them(kwargs, message):
     with pytest.raises(ValueError, match=message):
         SRRReconfigEnv(**kwargs)

@@ -46,11 +46,13 @@ def test_unknown_key_and_out_of_range_values_are_named():
 def test_level_nominal_pose_is_symmetric_and_wheels_sit_one_radius_above_contacts(params):
     geo = forward_kinematics(params, params.joint_nominal)
     np.testing.assert_allclose(geo.contacts[:, 2], geo.wheel_centres[:, 2] - params.wheel_radius)
-    np.testing.assert_allclose(geo.contacts[:, 1], [params.half_width, -params.half_width] * 1
-                               + [-params.half_width, params.half_width])
+    np.testing.assert_allclose(
+        geo.contacts[:, 1], [params.half_width, -params.half_width] * 1 + [-params.half_width, params.half_width]
+    )
     # Front and rear legs mirror each other: psi' from straight down plus the lower link's tilt.
     reach = params.upper_link * math.sin(params.joint_nominal[0]) + params.lower_link * math.sin(
-        math.radians(params.lower_link_tilt_deg))
+        math.radians(params.lower_link_tilt_deg)
+    )
     np.testing.assert_allclose(geo.wheel_centres[:, 0], [reach, reach, -reach, -reach], atol=1e-12)
 
 
@@ -74,8 +76,9 @@ def test_com_is_the_mass_weighted_sum_of_the_parts(params):
 def test_world_frame_is_a_rigid_transform(params):
     joints = params.joint_nominal
     body = forward_kinematics(params, joints, 0.05)
-    world = forward_kinematics(params, joints, 0.05, position=np.array([1.0, 2.0, 3.0]), roll=0.2, pitch=-0.3,
-                               heading=0.7)
+    world = forward_kinematics(
+        params, joints, 0.05, position=np.array([1.0, 2.0, 3.0]), roll=0.2, pitch=-0.3, heading=0.7
+    )
     d_body = np.linalg.norm(body.contacts - body.com, axis=1)
     d_world = np.linalg.norm(world.contacts - world.com, axis=1)
     np.testing.assert_allclose(d_world, d_body, atol=1e-12)
@@ -89,22 +92,46 @@ def appendix_b_contacts(psi_l, psi_r, phi_r=0.0, eta=(0.0, math.pi / 2, math.pi 
     a_2, a_3, d_2, r, t10 = 0.2544, 0.1555, 0.2119, 0.1008, 0.1350
     e0, e1, e2 = eta
     g = -math.pi / 2
-    ax = (0.003313 + 0.01398 * math.cos(e1 - 0.212 - e0) + 0.01398 * math.cos(e1 - 0.212 + e0)
-          + 0.007320 * math.sin(e0 + e2 + e1 - 0.212) + 0.007320 * math.sin(-e0 + e2 + e1 - 0.212))
-    ay = (-0.02642 - 0.02795 * math.sin(e1 - 0.212) + 0.01464 * math.cos(e2 + e1 - 0.212)
-          + 0.04589 * math.cos(phi_r))
-    pa = (r * math.cos(-phi_r + g) - math.sin(phi_r + t10) * a_3 - 1.074 * math.sin(phi_r + psi_l) * a_2 + ax
-          - 0.07445 * math.sin(phi_r - psi_l) * a_2 + 0.07445 * math.sin(phi_r + psi_r) * a_2
-          + 0.07445 * math.sin(phi_r - psi_r) * a_2,
-          r * math.sin(-phi_r + g) - math.cos(phi_r + t10) * a_3 - 0.9256 * math.cos(phi_r + psi_l) * a_2 + ay
-          + 0.07445 * math.cos(phi_r - psi_l) * a_2 + 0.07445 * math.cos(phi_r + psi_r) * a_2
-          + 0.07445 * math.cos(phi_r - psi_r) * a_2)
-    pb = (r * math.cos(-phi_r + g) + math.sin(-phi_r + t10) * a_3 - 1.074 * math.sin(phi_r - psi_l) * a_2 + ax
-          - 0.07445 * math.sin(phi_r + psi_l) * a_2 + 0.07445 * math.sin(phi_r + psi_r) * a_2
-          + 0.07445 * math.sin(phi_r - psi_r) * a_2,
-          r * math.sin(-phi_r + g) - math.cos(-phi_r + t10) * a_3 - 0.9256 * math.cos(phi_r - psi_l) * a_2 + ay
-          + 0.07445 * math.cos(phi_r + psi_l) * a_2 + 0.07445 * math.cos(phi_r + psi_r) * a_2
-          + 0.07445 * math.cos(phi_r - psi_r) * a_2)
+    ax = (
+        0.003313
+        + 0.01398 * math.cos(e1 - 0.212 - e0)
+        + 0.01398 * math.cos(e1 - 0.212 + e0)
+        + 0.007320 * math.sin(e0 + e2 + e1 - 0.212)
+        + 0.007320 * math.sin(-e0 + e2 + e1 - 0.212)
+    )
+    ay = -0.02642 - 0.02795 * math.sin(e1 - 0.212) + 0.01464 * math.cos(e2 + e1 - 0.212) + 0.04589 * math.cos(phi_r)
+    pa = (
+        r * math.cos(-phi_r + g)
+        - math.sin(phi_r + t10) * a_3
+        - 1.074 * math.sin(phi_r + psi_l) * a_2
+        + ax
+        - 0.07445 * math.sin(phi_r - psi_l) * a_2
+        + 0.07445 * math.sin(phi_r + psi_r) * a_2
+        + 0.07445 * math.sin(phi_r - psi_r) * a_2,
+        r * math.sin(-phi_r + g)
+        - math.cos(phi_r + t10) * a_3
+        - 0.9256 * math.cos(phi_r + psi_l) * a_2
+        + ay
+        + 0.07445 * math.cos(phi_r - psi_l) * a_2
+        + 0.07445 * math.cos(phi_r + psi_r) * a_2
+        + 0.07445 * math.cos(phi_r - psi_r) * a_2,
+    )
+    pb = (
+        r * math.cos(-phi_r + g)
+        + math.sin(-phi_r + t10) * a_3
+        - 1.074 * math.sin(phi_r - psi_l) * a_2
+        + ax
+        - 0.07445 * math.sin(phi_r + psi_l) * a_2
+        + 0.07445 * math.sin(phi_r + psi_r) * a_2
+        + 0.07445 * math.sin(phi_r - psi_r) * a_2,
+        r * math.sin(-phi_r + g)
+        - math.cos(-phi_r + t10) * a_3
+        - 0.9256 * math.cos(phi_r - psi_l) * a_2
+        + ay
+        + 0.07445 * math.cos(phi_r + psi_l) * a_2
+        + 0.07445 * math.cos(phi_r + psi_r) * a_2
+        + 0.07445 * math.cos(phi_r - psi_r) * a_2,
+    )
     # Appendix B's frame: [0] points backward (A, the arm's side, is the front wheel), [1] up.
     return np.array([[-pa[0], d_2, pa[1]], [-pb[0], d_2, pb[1]]])
 
@@ -139,16 +166,16 @@ def test_partials_kernel_matches_finite_differences(params):
     for _ in range(10):
         joints = params.joint_lower + rng.uniform(0.1, 0.9, 5) * (params.joint_upper - params.joint_lower)
         delta = rng.uniform(-0.3, 0.3)
-        c, dpsi, ddel, com, dcom = (np.empty((4, 3)), np.empty((4, 2)), np.empty((4, 2)), np.empty(3),
-                                    np.empty((3, 6)))
+        c, dpsi, ddel, com, dcom = (np.empty((4, 3)), np.empty((4, 2)), np.empty((4, 2)), np.empty(3), np.empty((3, 6)))
         body_geometry_partials(p, joints, delta, c, dpsi, ddel, com, dcom)
         ref_c, ref_contacts, ref_com = np.empty((4, 3)), np.empty((4, 3)), np.empty(3)
         body_frame_geometry(p, joints, delta, np.zeros(4), ref_c, ref_contacts, ref_com)
         np.testing.assert_allclose(c, ref_c, atol=1e-14)
         np.testing.assert_allclose(com, ref_com, atol=1e-14)
         h = 1e-6
-        for k, (jidx, is_delta) in enumerate([(0, False), (1, False), (None, True), (2, False), (3, False),
-                                              (4, False)]):
+        for k, (jidx, is_delta) in enumerate(
+            [(0, False), (1, False), (None, True), (2, False), (3, False), (4, False)]
+        ):
             q, dl = joints.copy(), delta
             if is_delta:
                 dl += h

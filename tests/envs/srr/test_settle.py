@@ -43,8 +43,9 @@ def test_on_a_tilted_plane_the_body_takes_the_plane_attitude(params, roll_deg, p
     pose = settle_on_terrain(params, plane(tp, tr), 0.5, 0.0, 0.0, params.joint_nominal)
     assert pose.four_contact
     normal = np.array([-tp, -tr, 1.0]) / math.sqrt(1 + tp * tp + tr * tr)
-    body_up = np.array([-math.sin(pose.pitch) * math.cos(pose.roll), -math.sin(pose.roll),
-                        math.cos(pose.pitch) * math.cos(pose.roll)])
+    body_up = np.array(
+        [-math.sin(pose.pitch) * math.cos(pose.roll), -math.sin(pose.roll), math.cos(pose.pitch) * math.cos(pose.roll)]
+    )
     assert math.degrees(math.acos(min(1.0, normal @ body_up))) < 0.01
     # Each wheel touches where its rim meets the plane: straight down the body's axis.
     np.testing.assert_allclose(pose.contact_angles, 0.0, atol=1e-3)
@@ -82,7 +83,7 @@ def test_past_the_differential_limit_a_wheel_lifts_and_says_so(params):
 
 
 def test_a_ridge_under_the_belly_is_reported(params):
-    ridge = plane(extra=lambda X, Y: 0.3 * np.exp(-((X - 0.5) ** 2) / (2 * 0.05 ** 2)) * (np.abs(Y) < 0.1))
+    ridge = plane(extra=lambda X, Y: 0.3 * np.exp(-((X - 0.5) ** 2) / (2 * 0.05**2)) * (np.abs(Y) < 0.1))
     pose = settle_on_terrain(params, ridge, 0.5, 0.0, 0.0, params.joint_nominal)
     assert pose.belly_contact
 

@@ -13,8 +13,14 @@ WEIGHT = 100.0
 
 def rectangle(half_length=HALF_LENGTH, half_width=HALF_WIDTH):
     # Clockwise from above (x forward, y left, z up): FL, FR, RR, RL.
-    return np.array([[half_length, half_width, 0.0], [half_length, -half_width, 0.0],
-                     [-half_length, -half_width, 0.0], [-half_length, half_width, 0.0]])
+    return np.array(
+        [
+            [half_length, half_width, 0.0],
+            [half_length, -half_width, 0.0],
+            [-half_length, -half_width, 0.0],
+            [-half_length, half_width, 0.0],
+        ]
+    )
 
 
 def test_level_rectangle_gives_atan_of_half_extent_over_height():
@@ -24,10 +30,15 @@ def test_level_rectangle_gives_atan_of_half_extent_over_height():
     np.testing.assert_allclose(gamma, [front_rear, sides, front_rear, sides], rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("axis, direction, half", [(0, np.array([1.0, 0, 0]), HALF_LENGTH),
-                                                   (1, np.array([0, -1.0, 0]), HALF_WIDTH),
-                                                   (2, np.array([-1.0, 0, 0]), HALF_LENGTH),
-                                                   (3, np.array([0, 1.0, 0]), HALF_WIDTH)])
+@pytest.mark.parametrize(
+    "axis, direction, half",
+    [
+        (0, np.array([1.0, 0, 0]), HALF_LENGTH),
+        (1, np.array([0, -1.0, 0]), HALF_WIDTH),
+        (2, np.array([-1.0, 0, 0]), HALF_LENGTH),
+        (3, np.array([0, 1.0, 0]), HALF_WIDTH),
+    ],
+)
 def test_tilting_the_force_by_the_tipover_angle_takes_that_axis_through_zero(axis, direction, half):
     tip = math.atan(half / HEIGHT)
     com = np.array([0.0, 0.0, HEIGHT])
@@ -51,8 +62,9 @@ def test_moment_about_the_front_axis_matches_eq_9_by_hand():
     # n = (0, M, 0) pitches nose down about the front axis a = (0, -1, 0); l = (0.3, 0, -0.4),
     # |l| = 0.5, so eq 9 adds (l_hat x n)/|l| = (1.6 M, 0, 1.2 M) to the weight.
     m = 10.0
-    gamma = force_angle_stability(rectangle(), np.array([0.0, 0.0, HEIGHT]), np.array([0.0, 0.0, -WEIGHT]),
-                                  moment=np.array([0.0, m, 0.0]))
+    gamma = force_angle_stability(
+        rectangle(), np.array([0.0, 0.0, HEIGHT]), np.array([0.0, 0.0, -WEIGHT]), moment=np.array([0.0, m, 0.0])
+    )
     f_star = np.array([1.6 * m, 0.0, -WEIGHT + 1.2 * m])
     expected = math.acos((0.3 * f_star[0] - 0.4 * f_star[2]) / (0.5 * np.linalg.norm(f_star)))
     assert gamma[0] == pytest.approx(expected, abs=1e-12)

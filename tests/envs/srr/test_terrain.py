@@ -59,14 +59,17 @@ def test_scenarios_have_the_shapes_the_thesis_describes():
     assert ditch.height(3.0, 0.0) < ditch.height(1.5, 0.0) - 0.2 < ditch.height(7.0, 0.0) - 0.4
 
 
-@pytest.mark.parametrize("spec, message", [
-    ("nowhere", "unknown SRR terrain scenario"),
-    ("random:x", "malformed"),
-    ({"seed": 1, "bumpiness": 2}, "takes 'seed'"),
-    ({"seed": -1}, "non-negative"),
-    ({"seed": 1, "difficulty": 2.0}, "difficulty"),
-    (3.5, "cannot make a terrain"),
-])
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("nowhere", "unknown SRR terrain scenario"),
+        ("random:x", "malformed"),
+        ({"seed": 1, "bumpiness": 2}, "takes 'seed'"),
+        ({"seed": -1}, "non-negative"),
+        ({"seed": 1, "difficulty": 2.0}, "difficulty"),
+        (3.5, "cannot make a terrain"),
+    ],
+)
 def test_bad_specs_raise_value_error_naming_the_problem(spec, message):
     with pytest.raises(ValueError, match=message):
         make_terrain(spec)
