@@ -58,7 +58,13 @@ C_GNOM = 0  # (4,) nominal stability angles
 C_KSTAB = 4  # (4,) stability weights
 C_KCLEAR = 8  # (5,) clearance weights
 C_TNOM = 13  # (5,) nominal joints
-C_SIZE = 18
+C_STEP = 18  # (5,) largest change of each joint per call
+C_JLO = 23  # (5,) lower joint limits
+C_JHI = 28  # (5,) upper joint limits
+C_PRE = 33  # (5,) diagonal preconditioner
+C_MAXIT = 38  # CG iteration cap
+C_GTOL = 39  # projected-gradient tolerance
+C_SIZE = 40
 
 
 @njit(cache=True)
@@ -251,11 +257,14 @@ def index_gradient(p, c, m, joints, active):
 
 
 @njit(cache=True)
-def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol, ws, precond):
+def cg_minimize(x, lo, hi, active, p, c, m, ws):
     """Projected Polak–Ribière CG on the box [lo, hi]; ``x`` (5,) is the start, overwritten.
 
     Returns ``(phi, iterations, converged)``.
     """
+    max_iter = int(c[C_MAXIT])
+    gtol = c[C_GTOL]
+    precond = c[C_PRE : C_PRE + 5]
     n = x.shape[0]
     g = np.zeros(n)
     gp_old = np.zeros(n)
@@ -268,6 +277,8 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol, ws, precond):
     f = evaluate(p, c, m, x, True, active, g, ws)
     gp_sq_old = 0.0
     f_prev = f + 1.0
+    t_last = 0.0
+    slope_last = 0.0
     for it in range(max_iter):
         # Projected gradient: a joint pressed against its bound by the gradient is held there.
         gp_sq = 0.0
@@ -310,11 +321,13 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol, ws, precond):
             dmax = max(dmax, abs(d[a]))
         if dmax == 0.0:
             return f, it, True
-        # First trial step: the Nocedal–Wright guess from the last decrease, else 0.05 rad.
-        if it == 0 or f_prev <= f:
+        # First trial step: the last accepted step scaled by the change of slope (Nocedal and
+        # Wright, eq 3.60), else 0.05 rad.
+        if it == 0 or t_last <= 0.0:
             t = 0.05 / dmax
         else:
-            t = min(max(2.0 * (f - f_prev) / slope, 1e-3 / dmax), 1.0 / dmax)
+            t = min(max(t_last * slope_last / slope, 1e-3 / dmax), 1.0 / dmax)
+        slope_last = slope
         f_best = f
         t_best = 0.0
         for _ls in range(40):
@@ -349,6 +362,7 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol, ws, precond):
             continue
         for i in range(n):
             x[i] = min(max(x[i] + t_best * d[i], lo[i]), hi[i])
+        t_last = t_best
         f_prev = f
         f = evaluate(p, c, m, x, True, active, g, ws)
         if f_prev - f <= 1e-13 * (1.0 + abs(f)):
@@ -357,19 +371,49 @@ def cg_minimize(x, lo, hi, active, p, c, m, max_iter, gtol, ws, precond):
 
 
 @njit(cache=True)
-def _box(joints, step, jlo, jhi, active, lo, hi):
+def _box(joints, c, active, lo, hi):
     for i in range(5):
         lo[i] = joints[i]
         hi[i] = joints[i]
     for a in active:
-        lo[a] = max(jlo[a], joints[a] - step[a])
-        hi[a] = min(jhi[a], joints[a] + step[a])
+        lo[a] = max(c[C_JLO + a], joints[a] - c[C_STEP + a])
+        hi[a] = min(c[C_JHI + a], joints[a] + c[C_STEP + a])
 
 
 @njit(cache=True)
-def optimize_batch_kernel(
-    p, c, joints, roll, pitch, delta, lam, force, moment, step, jlo, jhi, active, max_iter, gtol, precond, out
-):
+def optimize_pose_kernel(p, c, active, joints, roll, pitch, delta, lam, force, moment, out, m, lo, hi, ws):
+    """Optimize one measured pose into ``out`` (5,); ``m``, ``lo``, ``hi``, ``ws`` are scratch. Returns Phi."""
+    local_model(p, joints, roll, pitch, delta, lam, force, moment, m, ws)
+    _box(joints, c, active, lo, hi)
+    out[:] = joints
+    phi, _it, _ok = cg_minimize(out, lo, hi, active, p, c, m, ws)
+    return phi
+
+
+@njit(cache=True)
+def optimize_single_kernel(p, c, active, joints, roll, pitch, delta, lam, force, moment, out):
+    """:func:`optimize_pose_kernel` with its own scratch, for one call from Python."""
+    return optimize_pose_kernel(
+        p,
+        c,
+        active,
+        joints,
+        roll,
+        pitch,
+        delta,
+        lam,
+        force,
+        moment,
+        out,
+        np.empty(M_SIZE),
+        np.empty(5),
+        np.empty(5),
+        workspace(),
+    )
+
+
+@njit(cache=True)
+def optimize_batch_kernel(p, c, active, joints, roll, pitch, delta, lam, force, moment, out):
     """Optimize N measured poses: ``joints`` (N, 5), ``roll``/``pitch``/``delta`` (N,), ``lam`` (N, 4).
 
     Writes the optimal joints into ``out`` (N, 5) and returns Phi (N,).
@@ -381,10 +425,9 @@ def optimize_batch_kernel(
     hi = np.empty(5)
     ws = workspace()
     for k in range(n):
-        local_model(p, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, m, ws)
-        _box(joints[k], step, jlo, jhi, active, lo, hi)
-        out[k, :] = joints[k]
-        phis[k], _it, _ok = cg_minimize(out[k], lo, hi, active, p, c, m, max_iter, gtol, ws, precond)
+        phis[k] = optimize_pose_kernel(
+            p, c, active, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, out[k], m, lo, hi, ws
+        )
     return phis
 
 
@@ -422,10 +465,14 @@ class PoseOptimizer:
         c[C_KSTAB : C_KSTAB + 4] = params.stability_weights
         c[C_KCLEAR : C_KCLEAR + 5] = params.clearance_weights
         c[C_TNOM : C_TNOM + 5] = params.joint_nominal
-        self._c = c
-        self._jlo = params.joint_lower
-        self._jhi = params.joint_upper
-        self.preconditioner = PRECONDITIONER.copy()
+        c[C_STEP : C_STEP + 5] = self.max_step
+        c[C_JLO : C_JLO + 5] = params.joint_lower
+        c[C_JHI : C_JHI + 5] = params.joint_upper
+        c[C_PRE : C_PRE + 5] = PRECONDITIONER
+        c[C_MAXIT] = self.max_iter
+        c[C_GTOL] = self.gtol
+        self._c = c  # the settings above, fixed at construction
+        self._no_moment = np.zeros(3)
 
     def local_model(
         self,
@@ -465,7 +512,7 @@ class PoseOptimizer:
         """The box of one call: joint limits intersected with ``max_step`` of the current joints."""
         lo = np.empty(5)
         hi = np.empty(5)
-        _box(np.asarray(joints, dtype=np.float64), self.max_step, self._jlo, self._jhi, self.active, lo, hi)
+        _box(np.asarray(joints, dtype=np.float64), self._c, self.active, lo, hi)
         return lo, hi
 
     def optimize(
@@ -479,16 +526,21 @@ class PoseOptimizer:
         moment: np.ndarray | None = None,
     ) -> tuple[np.ndarray, float]:
         """Optimal joints (5,) and their Phi for one measured pose (angles in rad, force in N)."""
-        out, phi = self.optimize_batch(
-            np.asarray(joints, dtype=np.float64)[None],
-            np.array([roll]),
-            np.array([pitch]),
-            np.array([delta]),
-            np.asarray(contact_angles, dtype=np.float64)[None],
-            force,
-            moment,
+        out = np.empty(5)
+        phi = optimize_single_kernel(
+            self._p,
+            self._c,
+            self.active,
+            np.asarray(joints, dtype=np.float64),
+            float(roll),
+            float(pitch),
+            float(delta),
+            np.asarray(contact_angles, dtype=np.float64),
+            np.asarray(force, dtype=np.float64),
+            self._no_moment if moment is None else np.asarray(moment, dtype=np.float64),
+            out,
         )
-        return out[0], float(phi[0])
+        return out, phi
 
     def optimize_batch(
         self,
@@ -507,20 +559,14 @@ class PoseOptimizer:
         phis = optimize_batch_kernel(
             self._p,
             self._c,
+            self.active,
             joints,
             np.ascontiguousarray(roll, dtype=np.float64),
             np.ascontiguousarray(pitch, dtype=np.float64),
             np.ascontiguousarray(delta, dtype=np.float64),
             np.ascontiguousarray(contact_angles, dtype=np.float64),
             np.asarray(force, dtype=np.float64),
-            np.zeros(3) if moment is None else np.asarray(moment, dtype=np.float64),
-            self.max_step,
-            self._jlo,
-            self._jhi,
-            self.active,
-            self.max_iter,
-            self.gtol,
-            self.preconditioner,
+            self._no_moment if moment is None else np.asarray(moment, dtype=np.float64),
             out,
         )
         return out, phis

@@ -255,6 +255,8 @@ class RoverParams:
         v[P_M_AU] = self.arm_upper_mass
         v[P_M_AF] = self.arm_fore_mass
         v[P_M_TOTAL] = self.total_mass
+        v[P_COS_TILT] = math.cos(v[P_TILT])  # the kernels' trigonometry is their cost: do it once
+        v[P_SIN_TILT] = math.sin(v[P_TILT])
         return v
 
 
@@ -286,8 +288,10 @@ def _check_vector(name: str, value: Any, length: int) -> None:
     P_M_AU,
     P_M_AF,
     P_M_TOTAL,
-) = range(17)
-P_SIZE = 17
+    P_COS_TILT,
+    P_SIN_TILT,
+) = range(19)
+P_SIZE = 19
 
 
 @njit(cache=True)
@@ -463,8 +467,10 @@ def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_d
     mtot = p[P_M_TOTAL]
     cd = math.cos(delta)
     sd = math.sin(delta)
-    ct = math.cos(p[P_TILT])
-    st = math.sin(p[P_TILT])
+    ct = p[P_COS_TILT]
+    st = p[P_SIN_TILT]
+    cos_psi = (math.cos(joints[0]), math.cos(joints[1]))
+    sin_psi = (math.sin(joints[0]), math.sin(joints[1]))
     mx = p[P_M_BODY] * p[P_BX]
     my = 0.0
     mz = p[P_M_BODY] * p[P_BZ]
@@ -475,9 +481,8 @@ def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_d
         side = 1.0 if (i == 0 or i == 3) else -1.0
         front = 1.0 if i < 2 else -1.0
         jp = 0 if side > 0 else 1
-        psi = joints[jp]
-        cps = math.cos(psi)
-        sps = math.sin(psi)
+        cps = cos_psi[jp]
+        sps = sin_psi[jp]
         # sin/cos of (front*psi + side*delta) and (front*tilt + side*delta) by angle addition.
         s_u = front * sps * cd + side * cps * sd
         c_u = cps * cd - front * side * sps * sd
