@@ -1,0 +1,19 @@
+# A small planetary rover under Mars gravity. SI units.
+gravity: 3.71
+body_mass: 20.0
+body_length: 0.8
+body_height: 0.25
+wheel_mass: 1.5
+wheel_radius: 0.15
+wheelbase: 0.6
+mount_height: -0.08
+suspension_length: 0.16
+suspension_k_x: 200000.0
+suspension_k_y: 2500.0
+suspension_c: 60.0
+tire_k: 20000.0
+tire_c: 40.0
+mu: 0.6
+bearing_damping: 0.02
+max_torque: 4.0
+max_pitch_deg: 45.0

@@ -1,0 +1,445 @@
+"""The thesis's nine-DOF planar vehicle (Chapter 3, §3.2, Table 1, Appendix C) on pymunk.
+
+A body (x, y, pitch) and two wheels (x, y, spin), each with its own mass and inertia. pymunk
+integrates the three bodies (gravity, ballistic flight) and detects the body touching the
+terrain; the force laws of Appendix C are compiled with numba and applied every physics step:
+
+* suspension: ``F_i = K dX_i + C dX_i'`` with K and C diagonal in the body frame, rotated into
+  the world, acting between the body's mount point and the wheel centre;
+* tire: a spring–damper on the wheel's penetration of the terrain along the contact normal,
+  pushing only, zero out of contact;
+* traction: the thesis's estimate, generalized: the tangential force that keeps the contact
+  point from slipping over this step, given the drive and bearing torques and every other force
+  on the wheel, capped at mu N; beyond the cap the wheel slips;
+* bearing damping ``tau_d = -C_bearing (omega_wheel - omega_body)``, the drive torque's
+  reaction on the body.
+
+Frames: x forward (toward the goal), y up; pitch positive nose up. Wheel 0 is the front one.
+
+This module never imports gymnasium.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pymunk
+import yaml
+from numba import njit
+
+from envs.traverse.terrain import TerrainProfile
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleParams:
+    """Masses, geometry, force-law constants and limits of the planar vehicle (SI units)."""
+
+    gravity: float = 9.81
+    """Gravitational acceleration, m/s²."""
+    body_mass: float = 534.0
+    """Body (sprung) mass, kg (Table 1)."""
+    body_length: float = 4.0
+    """Length of the body box, m: its inertia and its contact with the terrain."""
+    body_height: float = 0.8
+    """Height of the body box, m."""
+    wheel_mass: float = 36.6
+    """Mass of each wheel, kg (Table 1)."""
+    wheel_radius: float = 0.5
+    """Wheel radius, m (§3.4)."""
+    wheelbase: float = 3.0
+    """Distance between the suspension mounts, m (§3.4)."""
+    mount_height: float = -0.3
+    """Height of the suspension mounts relative to the body's CoM (L_iy), m."""
+    suspension_length: float = 0.54
+    """Unloaded length from mount to wheel centre, m."""
+    suspension_k_x: float = 1.87e6
+    """Suspension stiffness along body x, N/m (Table 1)."""
+    suspension_k_y: float = 1.87e4
+    """Suspension stiffness along body y, N/m (Table 1)."""
+    suspension_c: float = 1398.0
+    """Suspension damping, both body axes, N s/m (Table 1)."""
+    tire_k: float = 1.84e5
+    """Tire stiffness, N/m (Table 1)."""
+    tire_c: float = 1398.0
+    """Tire damping, N s/m (Table 1)."""
+    mu: float = 0.7
+    """Coulomb friction coefficient (§3.4)."""
+    bearing_damping: float = 5.0
+    """Wheel-bearing viscous damping, N m s/rad (§3.4)."""
+    max_torque: float = 600.0
+    """Drive/brake torque limit per wheel, N m: the Table 1 car climbs 20 deg from rest at full
+    torque (it needs 509 N m), and torque alone holds it on at most asin(2 tau / (W r)) = 23.8 deg."""
+    max_pitch_deg: float = 45.0
+    """Pitch beyond which the vehicle has failed (§3.3.1's phi_max), deg."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)):
+                raise ValueError(f"vehicle parameter {f.name!r} must be a finite number, got {value!r}")
+        positive = ("gravity", "body_mass", "body_length", "body_height", "wheel_mass", "wheel_radius", "wheelbase",
+                    "suspension_length", "suspension_k_x", "suspension_k_y", "tire_k", "max_torque")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"vehicle parameter {name!r} must be positive, got {getattr(self, name)!r}")
+        for name in ("suspension_c", "tire_c", "mu", "bearing_damping"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"vehicle parameter {name!r} must be non-negative, got {getattr(self, name)!r}")
+        if not 0 < self.max_pitch_deg < 180:
+            raise ValueError(f"vehicle parameter 'max_pitch_deg' must lie in (0, 180), got {self.max_pitch_deg!r}")
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> VehicleParams:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown vehicle parameter(s) {unknown}; known: {sorted(known)}")
+        return cls(**dict(values))
+
+    @classmethod
+    def load(cls, name_or_path: str | Path = "passenger", **overrides: Any) -> VehicleParams:
+        """A shipped set (``"passenger"``, ``"mars_rover"``) or a YAML path, with overrides."""
+        text = None
+        if isinstance(name_or_path, str) and name_or_path in VEHICLES:
+            text = resources.files("configs").joinpath(VEHICLES[name_or_path]).read_text()
+        else:
+            path = Path(name_or_path)
+            if not path.is_file():
+                raise ValueError(f"unknown vehicle {str(name_or_path)!r}: neither {sorted(VEHICLES)} nor a file")
+            text = path.read_text()
+        data = yaml.safe_load(text) or {}
+        if not isinstance(data, dict):
+            raise ValueError("a vehicle parameter file must hold a mapping of name: value")
+        data.update(overrides)
+        return cls.from_dict(data)
+
+    @property
+    def body_inertia(self) -> float:
+        """Body moment of inertia about its CoM, kg m² (a uniform box)."""
+        return self.body_mass * (self.body_length**2 + self.body_height**2) / 12.0
+
+    @property
+    def wheel_inertia(self) -> float:
+        """Wheel moment of inertia, kg m² (a uniform disk, as the thesis's 2/3 factor assumes)."""
+        return 0.5 * self.wheel_mass * self.wheel_radius**2
+
+    @property
+    def total_mass(self) -> float:
+        return self.body_mass + 2 * self.wheel_mass
+
+    def as_array(self) -> np.ndarray:
+        """The flat vector the compiled force kernel reads (layout: the ``V_*`` indices)."""
+        return np.array([
+            self.gravity, self.body_mass, self.body_inertia, self.wheel_mass, self.wheel_inertia, self.wheel_radius,
+            0.5 * self.wheelbase, self.mount_height, self.suspension_length, self.suspension_k_x, self.suspension_k_y,
+            self.suspension_c, self.tire_k, self.tire_c, self.mu, self.bearing_damping,
+        ])
+
+
+VEHICLES = {"passenger": "vehicle_passenger.yml", "mars_rover": "vehicle_mars_rover.yml"}
+"""Shipped parameter sets, by name."""
+
+(V_G, V_MB, V_IB, V_MW, V_IW, V_R, V_HALF_WB, V_MOUNT_Y, V_L0, V_KX, V_KY, V_CS, V_KT, V_CT, V_MU, V_CB) = range(16)
+
+# State layout: body (x, y, phi, vx, vy, omega), then each wheel (x, y, theta, vx, vy, omega).
+STATE_SIZE = 18
+# Diagnostics written by the force kernel, per wheel: normal force, friction force, slip velocity
+# (contact point along the tangent), compression, contact flag, suspension deflection x/y (body
+# frame) and its rates x/y.
+D_NORMAL, D_FRICTION, D_SLIP, D_COMPRESSION, D_CONTACT, D_DEF_X, D_DEF_Y, D_RATE_X, D_RATE_Y = range(9)
+DIAG_SIZE = 9
+
+
+@njit(cache=True)
+def nearest_on_profile(xs0, dx, ys, px, py, reach):
+    """Nearest point of the polyline (x = xs0 + i dx, y = ys[i]) to (px, py) within ``reach`` in x.
+
+    Returns ``(distance, qx, qy)``; the distance is signed, negative below the surface.
+    """
+    n = ys.shape[0]
+    i0 = max(int((px - reach - xs0) / dx) - 1, 0)
+    i1 = min(int((px + reach - xs0) / dx) + 2, n - 1)
+    best = 1e300
+    qx = px
+    qy = py
+    for i in range(i0, i1):
+        ax = xs0 + i * dx
+        ay = ys[i]
+        ex = dx
+        ey = ys[i + 1] - ay
+        t = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
+        t = min(max(t, 0.0), 1.0)
+        cx = ax + t * ex
+        cy = ay + t * ey
+        d2 = (px - cx) ** 2 + (py - cy) ** 2
+        if d2 < best:
+            best = d2
+            qx = cx
+            qy = cy
+    if best == 1e300:
+        return 1e300, px, py  # off the mapped ground: nothing to touch
+    d = math.sqrt(best)
+    # Below the surface if under the polyline at px.
+    j = min(max(int((px - xs0) / dx), 0), n - 2)
+    f = min(max((px - xs0) / dx - j, 0.0), 1.0)
+    surface = ys[j] * (1.0 - f) + ys[j + 1] * f
+    return (d if py >= surface else -d), qx, qy
+
+
+@njit(cache=True)
+def vehicle_forces(v, s, torque, xs0, dx, ys, dt, out, diag):
+    """Appendix C's force laws for state ``s`` (18,) and drive torques (2,), N m.
+
+    Writes into ``out`` (9,) the applied force x, y and torque on the body and on each wheel
+    (gravity excluded: pymunk applies it), and into ``diag`` (2, 9) the per-wheel diagnostics.
+    """
+    for k in range(9):
+        out[k] = 0.0
+    bx, by, phi, bvx, bvy, bw = s[0], s[1], s[2], s[3], s[4], s[5]
+    c = math.cos(phi)
+    sn = math.sin(phi)
+    r = v[V_R]
+    g = v[V_G]
+    m_w = v[V_MW]
+    i_w = v[V_IW]
+    for i in range(2):
+        o = 6 + 6 * i
+        wx, wy, wvx, wvy, ww = s[o], s[o + 1], s[o + 3], s[o + 4], s[o + 5]
+        # --- suspension, in the body frame: mount at (+-half wheelbase, mount_y) -----------
+        lx = v[V_HALF_WB] if i == 0 else -v[V_HALF_WB]
+        ly = v[V_MOUNT_Y]
+        mx = bx + c * lx - sn * ly
+        my = by + sn * lx + c * ly
+        mvx = bvx - bw * (my - by)
+        mvy = bvy + bw * (mx - bx)
+        relx = wx - mx
+        rely = wy - my
+        # Deflection of the wheel from its unloaded place (0, -L0) below the mount, body frame.
+        dxb = c * relx + sn * rely
+        dyb = -sn * relx + c * rely + v[V_L0]
+        rvx = wvx - mvx
+        rvy = wvy - mvy
+        # Rate in the body frame: R^T (v_rel) - omega x (R^T rel).
+        ddx = c * rvx + sn * rvy + bw * (-sn * relx + c * rely)
+        ddy = -sn * rvx + c * rvy - bw * (c * relx + sn * rely)
+        fbx = -(v[V_KX] * dxb + v[V_CS] * ddx)  # on the wheel, body frame
+        fby = -(v[V_KY] * dyb + v[V_CS] * ddy)
+        fsx = c * fbx - sn * fby  # world frame
+        fsy = sn * fbx + c * fby
+        diag[i, D_DEF_X] = dxb
+        diag[i, D_DEF_Y] = dyb
+        diag[i, D_RATE_X] = ddx
+        diag[i, D_RATE_Y] = ddy
+        out[0] -= fsx
+        out[1] -= fsy
+        out[2] -= (mx - bx) * fsy - (my - by) * fsx
+        # --- bearing damping and drive torque, with their reactions on the body ----------
+        # A positive drive torque turns the wheel clockwise, rolling it forward (+x).
+        tau = -torque[i] - v[V_CB] * (ww - bw)
+        out[2] -= tau
+        fwx = fsx
+        fwy = fsy
+        tw = tau
+        # --- tire: spring-damper on the penetration along the contact normal ---------------
+        dist, qx, qy = nearest_on_profile(xs0, dx, ys, wx, wy, r)
+        normal = 0.0
+        friction = 0.0
+        slip = 0.0
+        compression = r - dist
+        if compression > 0.0:
+            if dist > 1e-9:
+                nx = (wx - qx) / dist
+                ny = (wy - qy) / dist
+            else:  # the centre is on or below the surface: push straight up
+                nx = 0.0
+                ny = 1.0
+            rate = -(wvx * nx + wvy * ny)
+            normal = max(v[V_KT] * compression + v[V_CT] * rate, 0.0)
+            tx = ny  # tangent, pointing forward along the ground
+            ty = -nx
+            lever_x = qx - wx
+            lever_y = qy - wy
+            # Contact-point velocity along the tangent: centre velocity plus omega x lever.
+            slip = (wvx - ww * lever_y) * tx + (wvy + ww * lever_x) * ty
+            # Tangential acceleration of the contact point that the other loads would cause.
+            arm = lever_x * ty - lever_y * tx  # (lever x t)_z
+            a_other = ((fwx + normal * nx) * tx + (fwy + normal * ny - m_w * g) * ty) / m_w + tw * arm / i_w
+            inv_eff = 1.0 / m_w + arm * arm / i_w
+            # The traction that stops the contact point slipping over this step, capped at mu N.
+            friction = (-slip / dt - a_other) / inv_eff
+            cap = v[V_MU] * normal
+            friction = min(max(friction, -cap), cap)
+            fwx += normal * nx + friction * tx
+            fwy += normal * ny + friction * ty
+            tw += lever_x * (friction * ty) - lever_y * (friction * tx)
+        else:
+            compression = 0.0
+        diag[i, D_NORMAL] = normal
+        diag[i, D_FRICTION] = friction
+        diag[i, D_SLIP] = slip
+        diag[i, D_COMPRESSION] = compression
+        diag[i, D_CONTACT] = 1.0 if normal > 0.0 else 0.0
+        out[3 + 3 * i] = fwx
+        out[4 + 3 * i] = fwy
+        out[5 + 3 * i] = tw
+
+
+BODY_CATEGORY = 1
+TERRAIN_CATEGORY = 2
+_BODY_TYPE = 1
+_TERRAIN_TYPE = 2
+
+
+def _body_touches(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+    data["body_contact"] = True
+    arbiter.process_collision = False  # a body touching the ground has failed: no need to resolve it
+
+
+class VehicleSim:
+    """The vehicle on a terrain profile in its own pymunk Space, stepped at a fixed dt.
+
+    :param params: the vehicle. :param terrain: the ground profile. :param dt: physics step, s.
+    """
+
+    def __init__(self, params: VehicleParams, terrain: TerrainProfile, dt: float = 0.002) -> None:
+        if not (math.isfinite(dt) and 0 < dt <= 0.01):
+            raise ValueError(f"physics dt must lie in (0, 0.01] s, got {dt!r}")
+        self.params = params
+        self.terrain = terrain
+        self.dt = float(dt)
+        self._v = params.as_array()
+        self._xs0, self._dx, self._ys = terrain.polyline()
+        self.space = pymunk.Space()
+        self.space.gravity = (0.0, -params.gravity)
+        self.space.iterations = 1  # the only collision is the body's sensor-like contact
+        self.body = pymunk.Body(params.body_mass, params.body_inertia)
+        self.wheels = [pymunk.Body(params.wheel_mass, params.wheel_inertia) for _ in range(2)]
+        hl, hh = 0.5 * params.body_length, 0.5 * params.body_height
+        box = pymunk.Poly(self.body, [(-hl, -hh), (hl, -hh), (hl, hh), (-hl, hh)])
+        box.collision_type = _BODY_TYPE
+        self.space.add(self.body, box, *self.wheels)
+        # The ground as convex quads from the surface down to a floor: anything below the surface
+        # is inside a solid, so a fast body cannot pass through it between steps.
+        floor = float(self._ys.min()) - 5.0
+        xs = self._xs0 + self._dx * np.arange(self._ys.size)
+        for i in range(self._ys.size - 1):
+            quad = pymunk.Poly(self.space.static_body, [(xs[i], floor), (xs[i + 1], floor), (xs[i + 1], self._ys[i + 1]),
+                                                         (xs[i], self._ys[i])])
+            quad.collision_type = _TERRAIN_TYPE
+            self.space.add(quad)
+        self.contact_data = {"body_contact": False}
+        self.space.on_collision(_BODY_TYPE, _TERRAIN_TYPE, begin=_body_touches, data=self.contact_data)
+        self._forces = np.zeros(9)
+        self.diag = np.zeros((2, DIAG_SIZE))
+        self._state = np.zeros(STATE_SIZE)
+        self.time = 0.0
+
+    # ------------------------------------------------------------------ state
+    def place(self, x: float, speed: float = 0.0, settle_time: float = 0.0) -> None:
+        """Put the vehicle at rest on the ground with its body CoM over ``x``, moving at ``speed``
+        along x, with the static sag of suspension and tires; optionally let it settle."""
+        p = self.params
+        slope = math.atan(self.terrain.slope(x))
+        total_w = p.total_mass * p.gravity
+        sag_susp = 0.5 * p.body_mass * p.gravity / p.suspension_k_y
+        sag_tire = 0.5 * total_w / p.tire_k
+        length = p.suspension_length - sag_susp
+        state = np.zeros(STATE_SIZE)
+        c, s = math.cos(slope), math.sin(slope)
+        for i, lx in enumerate((0.5 * p.wheelbase, -0.5 * p.wheelbase)):
+            gx = x + lx * c
+            gy = self.terrain.height(gx)
+            o = 6 + 6 * i
+            # Wheel centre along the ground's normal, then the mount above it.
+            state[o] = gx - s * (p.wheel_radius - sag_tire)
+            state[o + 1] = gy + c * (p.wheel_radius - sag_tire)
+            state[o + 3] = speed * c
+            state[o + 4] = speed * s
+            state[o + 5] = -speed / p.wheel_radius
+        # Body: pitched with the slope, mounts `length` above the wheel centres.
+        mid_x = 0.5 * (state[6] + state[12])
+        mid_y = 0.5 * (state[7] + state[13])
+        up = length - p.mount_height
+        state[0] = mid_x - s * up
+        state[1] = mid_y + c * up
+        state[2] = slope
+        state[3] = speed * c
+        state[4] = speed * s
+        self.set_state(state)
+        self.time = 0.0
+        if settle_time > 0:
+            for _ in range(int(round(settle_time / self.dt))):
+                self.step(np.zeros(2))
+            self.time = 0.0
+
+    def get_state(self) -> np.ndarray:
+        """The 18-vector: body (x, y, phi, vx, vy, omega), front and rear wheels (x, y, theta, vx, vy, omega)."""
+        out = np.empty(STATE_SIZE)
+        for k, b in enumerate((self.body, *self.wheels)):
+            px, py = b.position
+            vx, vy = b.velocity
+            out[6 * k: 6 * k + 6] = (px, py, b.angle, vx, vy, b.angular_velocity)
+        return out
+
+    def set_state(self, state: np.ndarray) -> None:
+        state = np.asarray(state, dtype=np.float64)
+        if state.shape != (STATE_SIZE,) or not np.all(np.isfinite(state)):
+            raise ValueError(f"vehicle state must be 18 finite numbers, got shape {state.shape}")
+        for k, b in enumerate((self.body, *self.wheels)):
+            b.position = (state[6 * k], state[6 * k + 1])
+            b.angle = state[6 * k + 2]
+            b.velocity = (state[6 * k + 3], state[6 * k + 4])
+            b.angular_velocity = state[6 * k + 5]
+        self.space.reindex_shapes_for_body(self.body)
+        self.contact_data["body_contact"] = False
+        self._state[:] = state
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, torque: np.ndarray) -> None:
+        """One physics step of ``dt`` with drive torques (front, rear), N m."""
+        s = self._state
+        bodies = (self.body, *self.wheels)
+        dt = self.dt
+        # Chipmunk moves positions first (x += v dt) and then velocities (v += F/m dt), so forces
+        # evaluated at the positions it is about to reach make the whole step symplectic Euler;
+        # forces at the current positions would make it explicit Euler, which pumps energy
+        # into every spring.
+        for k, b in enumerate(bodies):
+            px, py = b.position
+            vx, vy = b.velocity
+            w = b.angular_velocity
+            o = 6 * k
+            s[o], s[o + 1], s[o + 2], s[o + 3], s[o + 4], s[o + 5] = (px + vx * dt, py + vy * dt, b.angle + w * dt, vx,
+                                                                      vy, w)
+        vehicle_forces(self._v, s, torque, self._xs0, self._dx, self._ys, dt, self._forces, self.diag)
+        f = self._forces
+        for k, b in enumerate(bodies):
+            b.force = (f[3 * k], f[3 * k + 1])
+            b.torque = f[3 * k + 2]
+        self.space.step(self.dt)
+        self.time += self.dt
+
+    def energy(self) -> float:
+        """Kinetic plus gravitational plus spring energy, J (for conservation checks)."""
+        p = self.params
+        s = self.get_state()
+        kinetic = 0.5 * p.body_mass * (s[3] ** 2 + s[4] ** 2) + 0.5 * p.body_inertia * s[5] ** 2
+        potential = p.body_mass * p.gravity * s[1]
+        for i in range(2):
+            o = 6 + 6 * i
+            kinetic += 0.5 * p.wheel_mass * (s[o + 3] ** 2 + s[o + 4] ** 2) + 0.5 * p.wheel_inertia * s[o + 5] ** 2
+            potential += p.wheel_mass * p.gravity * s[o + 1]
+        forces = np.zeros(9)
+        diag = np.zeros((2, DIAG_SIZE))
+        vehicle_forces(self._v, s, np.zeros(2), self._xs0, self._dx, self._ys, self.dt, forces, diag)
+        spring = 0.0
+        for i in range(2):
+            spring += 0.5 * (p.suspension_k_x * diag[i, D_DEF_X] ** 2 + p.suspension_k_y * diag[i, D_DEF_Y] ** 2)
+            spring += 0.5 * p.tire_k * diag[i, D_COMPRESSION] ** 2
+        return kinetic + potential + spring
