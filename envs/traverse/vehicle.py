@@ -33,6 +33,10 @@ import pymunk
 import yaml
 from numba import njit
 
+# pymunk's own cffi layer: the calls its Body properties make, without building a Vec2d for
+# every read; the per-step Python work is what limits the env's speed.
+from pymunk._chipmunk import lib as _lib
+
 from envs.traverse.terrain import TerrainProfile
 
 
@@ -198,7 +202,9 @@ def vehicle_forces(v, s, torque, xs0, dx, ys, dt, out, diag):
 
     Writes into ``out`` (9,) the applied force x, y and torque on the body and on each wheel
     (gravity excluded: pymunk applies it), and into ``diag`` (2, 9) the per-wheel diagnostics.
+    Returns the largest slip speed of a wheel in contact, m/s.
     """
+    worst_slip = 0.0
     for k in range(9):
         out[k] = 0.0
     bx, by, phi, bvx, bvy, bw = s[0], s[1], s[2], s[3], s[4], s[5]
@@ -288,10 +294,13 @@ def vehicle_forces(v, s, torque, xs0, dx, ys, dt, out, diag):
         out[3 + 3 * i] = fwx
         out[4 + 3 * i] = fwy
         out[5 + 3 * i] = tw
+        if normal > 0.0:
+            worst_slip = max(worst_slip, abs(slip))
+    return worst_slip
 
 
-BODY_CATEGORY = 1
-TERRAIN_CATEGORY = 2
+BODY_CONTACT_STRIDE = 5
+"""Polyline points per terrain quad for the body's contact (0.25 m): the body is metres long."""
 _BODY_TYPE = 1
 _TERRAIN_TYPE = 2
 
@@ -328,14 +337,17 @@ class VehicleSim:
         # is inside a solid, so a fast body cannot pass through it between steps.
         floor = float(self._ys.min()) - 5.0
         xs = self._xs0 + self._dx * np.arange(self._ys.size)
-        for i in range(self._ys.size - 1):
-            quad = pymunk.Poly(self.space.static_body, [(xs[i], floor), (xs[i + 1], floor), (xs[i + 1], self._ys[i + 1]),
+        stride = BODY_CONTACT_STRIDE
+        for i in range(0, self._ys.size - 1, stride):
+            j = min(i + stride, self._ys.size - 1)
+            quad = pymunk.Poly(self.space.static_body, [(xs[i], floor), (xs[j], floor), (xs[j], self._ys[j]),
                                                          (xs[i], self._ys[i])])
             quad.collision_type = _TERRAIN_TYPE
             self.space.add(quad)
         self.contact_data = {"body_contact": False}
         self.space.on_collision(_BODY_TYPE, _TERRAIN_TYPE, begin=_body_touches, data=self.contact_data)
         self._forces = np.zeros(9)
+        self._handles = [b._body for b in (self.body, *self.wheels)]
         self.diag = np.zeros((2, DIAG_SIZE))
         self._state = np.zeros(STATE_SIZE)
         self.time = 0.0
@@ -403,27 +415,39 @@ class VehicleSim:
     # ------------------------------------------------------------------ stepping
     def step(self, torque: np.ndarray) -> None:
         """One physics step of ``dt`` with drive torques (front, rear), N m."""
+        self.advance(torque, 1)
+
+    def advance(self, torque: np.ndarray, steps: int) -> float:
+        """``steps`` physics steps at constant torque; returns the mean over them of the largest
+        slip speed of a wheel in contact, m/s (for the stall criterion)."""
         s = self._state
-        bodies = (self.body, *self.wheels)
         dt = self.dt
-        # Chipmunk moves positions first (x += v dt) and then velocities (v += F/m dt), so forces
-        # evaluated at the positions it is about to reach make the whole step symplectic Euler;
-        # forces at the current positions would make it explicit Euler, which pumps energy
-        # into every spring.
-        for k, b in enumerate(bodies):
-            px, py = b.position
-            vx, vy = b.velocity
-            w = b.angular_velocity
-            o = 6 * k
-            s[o], s[o + 1], s[o + 2], s[o + 3], s[o + 4], s[o + 5] = (px + vx * dt, py + vy * dt, b.angle + w * dt, vx,
-                                                                      vy, w)
-        vehicle_forces(self._v, s, torque, self._xs0, self._dx, self._ys, dt, self._forces, self.diag)
-        f = self._forces
-        for k, b in enumerate(bodies):
-            b.force = (f[3 * k], f[3 * k + 1])
-            b.torque = f[3 * k + 2]
-        self.space.step(self.dt)
-        self.time += self.dt
+        handles = self._handles
+        slip_total = 0.0
+        for _ in range(steps):
+            # Chipmunk moves positions first (x += v dt) and then velocities (v += F/m dt), so
+            # forces evaluated at the positions it is about to reach make the whole step
+            # symplectic Euler; forces at the current positions would make it explicit Euler,
+            # which pumps energy into every spring.
+            for k, h in enumerate(handles):
+                p = _lib.cpBodyGetPosition(h)
+                v = _lib.cpBodyGetVelocity(h)
+                w = _lib.cpBodyGetAngularVelocity(h)
+                o = 6 * k
+                s[o] = p.x + v.x * dt
+                s[o + 1] = p.y + v.y * dt
+                s[o + 2] = _lib.cpBodyGetAngle(h) + w * dt
+                s[o + 3] = v.x
+                s[o + 4] = v.y
+                s[o + 5] = w
+            slip_total += vehicle_forces(self._v, s, torque, self._xs0, self._dx, self._ys, dt, self._forces, self.diag)
+            f = self._forces
+            for k, h in enumerate(handles):
+                _lib.cpBodySetForce(h, (f[3 * k], f[3 * k + 1]))
+                _lib.cpBodySetTorque(h, f[3 * k + 2])
+            self.space.step(dt)
+        self.time += steps * dt
+        return slip_total / steps
 
     def energy(self) -> float:
         """Kinetic plus gravitational plus spring energy, J (for conservation checks)."""

@@ -1,0 +1,321 @@
+"""``HighSpeedTraverse-v0``: the nine-DOF planar vehicle driven over a terrain profile."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, make_profile
+from envs.traverse.vehicle import (
+    D_CONTACT,
+    D_DEF_X,
+    D_DEF_Y,
+    D_RATE_X,
+    D_RATE_Y,
+    D_SLIP,
+    VehicleParams,
+    VehicleSim,
+)
+
+LOOKAHEAD = tuple(float(d) for d in range(1, 11))
+"""Distances ahead of the body's CoM of the terrain samples in the observation, m."""
+OBS_SIZE = 18 + len(LOOKAHEAD)
+OBS_LIMITS = np.array(
+    [100.0, 100.0, math.pi, 50.0]  # body velocity (body frame), pitch, pitch rate
+    + [2.0] * 4 + [50.0] * 4  # suspension deflections and rates, front then rear, x then y
+    + [500.0] * 2 + [100.0] * 2 + [1.0] * 2  # wheel spin, slip, contact
+    + [50.0] * len(LOOKAHEAD),
+    dtype=np.float32,
+)
+FAILURES = ("pitch", "rearward", "stall", "body_contact", "numerical")
+
+
+class HighSpeedTraverseEnv(gym.Env):
+    """
+    ## Description
+
+    The thesis's nine-DOF planar vehicle (Chapter 3): a body (x, y, pitch) and two wheels
+    (x, y, spin) joined by spring–damper suspensions, on spring–damper tires with Coulomb
+    friction, so that wheels slip, the vehicle jumps and lands. pymunk integrates it at a fixed
+    physics step; the agent sets the wheel torque at the control rate. The default task is the
+    fastest safe traverse of the profile to its goal; ``task="min_velocity"`` rewards reaching
+    the goal as slowly as possible (the thesis's minimum-velocity trajectory, which needs running
+    starts on hills).
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the torque on both wheels as a fraction of ``max_torque``
+    (positive drives forward, negative brakes or reverses); ``(2,)`` with
+    ``per_wheel_torque=True`` (front, rear).
+
+    ## Observation Space
+
+    ``Box(float32, (28,))``, each entry clipped to its bound.
+
+    | Num | Observation | Min | Max | Unit |
+    |-----|-------------|-----|-----|------|
+    | 0–1 | body velocity along body x, body y | -100 | 100 | m/s |
+    | 2 | body pitch (nose up positive) | -pi | pi | rad |
+    | 3 | body pitch rate | -50 | 50 | rad/s |
+    | 4–7 | suspension deflection: front x, front y, rear x, rear y (body frame) | -2 | 2 | m |
+    | 8–11 | suspension deflection rates, same order | -50 | 50 | m/s |
+    | 12–13 | wheel spin rate, front, rear (negative rolls forward) | -500 | 500 | rad/s |
+    | 14–15 | wheel slip: contact-point speed along the ground, front, rear | -100 | 100 | m/s |
+    | 16–17 | wheel contact flags, front, rear | 0 | 1 | - |
+    | 18–27 | terrain height 1, 2, ..., 10 m ahead of the CoM, relative to the CoM | -50 | 50 | m |
+
+    ## Rewards
+
+    ``reward = progress + time + speed + effort + failure + success``, each in ``info`` as
+    ``reward_<name>``: ``progress`` = metres gained toward the goal this step;
+    ``time`` = ``-TIME_WEIGHT * dt`` (``max_velocity`` only); ``speed`` =
+    ``-SPEED_WEIGHT * vx² * dt`` (``min_velocity`` only); ``effort`` =
+    ``-EFFORT_WEIGHT * |a|² * dt``; ``failure`` = ``-FAILURE_PENALTY`` on the failing step;
+    ``success`` = ``SUCCESS_BONUS`` on reaching the goal.
+
+    ## Starting State
+
+    At rest (a forward speed uniform in [0, 0.5] m/s) with the body's CoM over x = 0, suspension
+    and tires at their static sag plus uniform noise of +-1 cm on each suspension deflection.
+
+    ## Episode End
+
+    * Termination: success when the body's CoM passes the goal x; failure (§3.3.1), named in
+      ``info["failure"]``: ``"pitch"`` (|pitch| > ``max_pitch_deg``), ``"rearward"`` (moving
+      away from the goal faster than 0.2 m/s), ``"stall"`` (under 0.1 m of progress in 2 s
+      while a wheel slips at over 0.5 m/s), ``"body_contact"`` (the body touches the terrain),
+      ``"numerical"`` (a non-finite state: the episode ends, nothing non-finite is returned).
+    * Truncation: the registered time limit, 1,200 steps (60 s at 20 Hz); the env never truncates.
+
+    ## Arguments
+
+    | Parameter | Type | Default | Description |
+    |-----------|------|---------|-------------|
+    | ``terrain`` | str, dict or TerrainProfile | ``"single_hill"`` | library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``, ``hill_ditch``, ``rough[:seed[:difficulty]]``), ``"rough"`` drawn per reset, ``{"x": [...], "y": [...]}``, or a CSV path |
+    | ``vehicle_set`` | str | ``"passenger"`` | ``"passenger"`` (Table 1) or ``"mars_rover"`` or a YAML path |
+    | ``vehicle`` | dict or None | None | overrides of single vehicle values |
+    | ``task`` | str | ``"max_velocity"`` | or ``"min_velocity"`` |
+    | ``control_hz`` | float | 20.0 | control rate |
+    | ``dt`` | float | 0.002 | physics step, s |
+    | ``per_wheel_torque`` | bool | False | one torque per wheel |
+    | ``difficulty`` | float | 0.5 | of ``"rough"`` terrains |
+    | ``terrain_split`` | str | ``"train"`` | seed range of ``"rough"`` terrains (``"test"`` held out) |
+    | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
+
+    TIME_WEIGHT = 1.0
+    """Reward per second spent (max_velocity)."""
+    SPEED_WEIGHT = 0.05
+    """Reward per (m/s)² second (min_velocity)."""
+    EFFORT_WEIGHT = 0.01
+    """Reward per unit |action|² per second."""
+    FAILURE_PENALTY = 100.0
+    SUCCESS_BONUS = 50.0
+    REARWARD_SPEED = 0.2
+    """m/s backward that counts as moving away from the goal."""
+    STALL_WINDOW_S = 2.0
+    STALL_PROGRESS = 0.1
+    STALL_SLIP = 0.5
+
+    def __init__(
+        self,
+        terrain: str | dict | TerrainProfile = "single_hill",
+        vehicle_set: str = "passenger",
+        vehicle: dict | None = None,
+        task: str = "max_velocity",
+        control_hz: float = 20.0,
+        dt: float = 0.002,
+        per_wheel_torque: bool = False,
+        difficulty: float = 0.5,
+        terrain_split: str = "train",
+        render_mode: str | None = None,
+    ) -> None:
+        if task not in ("max_velocity", "min_velocity"):
+            raise ValueError(f"task must be 'max_velocity' or 'min_velocity', got {task!r}")
+        if terrain_split not in ("train", "test"):
+            raise ValueError(f"terrain_split must be 'train' or 'test', got {terrain_split!r}")
+        if not (isinstance(control_hz, (int, float)) and 1.0 <= control_hz <= 1000.0):
+            raise ValueError(f"control_hz must lie in [1, 1000], got {control_hz!r}")
+        if not (isinstance(dt, (int, float)) and 0 < dt <= 0.01):
+            raise ValueError(f"dt must lie in (0, 0.01] s, got {dt!r}")
+        substeps = round(1.0 / (control_hz * dt))
+        if substeps < 1 or abs(substeps * dt * control_hz - 1.0) > 1e-6:
+            raise ValueError(f"1/control_hz must be a whole number of physics steps dt, got {control_hz!r} Hz, dt={dt!r}")
+        if not (isinstance(difficulty, (int, float)) and 0.0 <= difficulty <= 1.0):
+            raise ValueError(f"difficulty must lie in [0, 1], got {difficulty!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.params = VehicleParams.load(vehicle_set, **(vehicle or {}))
+        self.task = task
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        self.control_dt = self.substeps * self.dt
+        self.per_wheel_torque = bool(per_wheel_torque)
+        self.difficulty = float(difficulty)
+        self.terrain_split = terrain_split
+        self.terrain_spec = terrain
+        if terrain != "rough":
+            self._fixed_profile = make_profile(terrain)
+        self.render_mode = render_mode
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2 if per_wheel_torque else 1,), dtype=np.float32)
+        self.observation_space = spaces.Box(-OBS_LIMITS, OBS_LIMITS, dtype=np.float32)
+        self.observation_space.low[16:18] = 0.0
+        self.sim: VehicleSim | None = None
+        self._renderer = None
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = sorted(set(options) - {"terrain"})
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; HighSpeedTraverse takes 'terrain'")
+        spec = options.get("terrain", self.terrain_spec)
+        if spec == "rough":
+            seeds = TRAIN_SEEDS if self.terrain_split == "train" else TEST_SEEDS
+            spec = f"rough:{int(self.np_random.integers(seeds.start, seeds.stop))}:{self.difficulty:g}"
+        profile = self._fixed_profile if (spec is self.terrain_spec and spec != "rough") else make_profile(spec)
+        if self.sim is None or self.sim.terrain is not profile:
+            self.sim = VehicleSim(self.params, profile, self.dt)
+        self.profile = profile
+        self.sim.place(0.0, speed=float(self.np_random.uniform(0.0, 0.5)))
+        state = self.sim.get_state()
+        for o in (6, 12):  # perturb each suspension by up to 1 cm along both body axes
+            state[o: o + 2] += self.np_random.uniform(-0.01, 0.01, size=2)
+        self.sim.set_state(state)
+        self.sim.step(np.zeros(2))  # one step so that every diagnostic belongs to this state
+        self._history: list[float] = [float(self.sim.get_state()[0])]
+        self.steps = 0
+        self._failure = None
+        obs = self._observation()
+        info = self._info(None, dict.fromkeys(("progress", "time", "speed", "effort", "failure", "success"), 0.0))
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action):
+        if self.sim is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {np.asarray(action)!r}")
+        a = np.clip(a, -1.0, 1.0)
+        torque = (a if self.per_wheel_torque else np.repeat(a, 2)) * self.params.max_torque
+        x_before = float(self.sim.get_state()[0])
+        mean_slip = self.sim.advance(torque, self.substeps)
+        self.steps += 1
+        state = self.sim.get_state()
+        failure = self._check_failure(state, mean_slip)
+        if failure == "numerical":
+            state = np.nan_to_num(state, nan=0.0, posinf=0.0, neginf=0.0)
+        x_after = float(state[0]) if failure != "numerical" else x_before
+        success = failure is None and x_after >= self.profile.goal_x
+        terms = {
+            "progress": x_after - x_before,
+            "time": -self.TIME_WEIGHT * self.control_dt if self.task == "max_velocity" else 0.0,
+            "speed": -self.SPEED_WEIGHT * float(state[3]) ** 2 * self.control_dt if self.task == "min_velocity" else 0.0,
+            "effort": -self.EFFORT_WEIGHT * float(a @ a) * self.control_dt,
+            "failure": -self.FAILURE_PENALTY if failure else 0.0,
+            "success": self.SUCCESS_BONUS if success else 0.0,
+        }
+        reward = float(sum(terms.values()))
+        self._failure = failure
+        obs = self._observation()
+        info = self._info(failure, terms)
+        info["success"] = success
+        if self.render_mode == "human":
+            self.render()
+        # The time limit is the registry's TimeLimit wrapper's to report: never truncate here.
+        return obs, reward, bool(failure is not None or success), False, info
+
+    # ------------------------------------------------------------------ model
+    def _check_failure(self, state: np.ndarray, mean_slip: float) -> str | None:
+        if not np.all(np.isfinite(state)):
+            return "numerical"
+        self._history.append(float(state[0]))
+        window = int(round(self.STALL_WINDOW_S / self.control_dt))
+        if self.sim.contact_data["body_contact"]:
+            return "body_contact"
+        if abs(state[2]) > math.radians(self.params.max_pitch_deg):
+            return "pitch"
+        if state[3] < -self.REARWARD_SPEED:
+            return "rearward"
+        if len(self._history) > window:
+            progress = self._history[-1] - self._history[-1 - window]
+            if progress < self.STALL_PROGRESS and mean_slip > self.STALL_SLIP:
+                return "stall"
+        return None
+
+    def _observation(self) -> np.ndarray:
+        s = self.sim.get_state()
+        if not np.all(np.isfinite(s)):
+            s = np.nan_to_num(s, nan=0.0, posinf=0.0, neginf=0.0)
+        d = self.sim.diag
+        c, sn = math.cos(s[2]), math.sin(s[2])
+        obs = np.empty(OBS_SIZE)
+        obs[0] = c * s[3] + sn * s[4]
+        obs[1] = -sn * s[3] + c * s[4]
+        obs[2] = s[2]
+        obs[3] = s[5]
+        obs[4:8] = (d[0, D_DEF_X], d[0, D_DEF_Y], d[1, D_DEF_X], d[1, D_DEF_Y])
+        obs[8:12] = (d[0, D_RATE_X], d[0, D_RATE_Y], d[1, D_RATE_X], d[1, D_RATE_Y])
+        obs[12:14] = (s[11], s[17])
+        obs[14:16] = d[:, D_SLIP]
+        obs[16:18] = d[:, D_CONTACT]
+        obs[18:] = np.asarray(self.profile.height(s[0] + np.asarray(LOOKAHEAD))) - s[1]
+        obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        return np.clip(obs, self.observation_space.low, self.observation_space.high).astype(np.float32)
+
+    def _info(self, failure: str | None, terms: dict[str, float]) -> dict[str, Any]:
+        s = np.nan_to_num(self.sim.get_state())
+        info = {
+            "x": float(s[0]),
+            "y": float(s[1]),
+            "vx": float(s[3]),
+            "vy": float(s[4]),
+            "pitch": float(s[2]),
+            "t": self.steps * self.control_dt,
+            "airborne": tuple(bool(self.sim.diag[i, D_CONTACT] == 0.0) for i in range(2)),
+            "slip": tuple(float(v) for v in np.nan_to_num(self.sim.diag[:, D_SLIP])),
+            "failure": failure,
+            "terrain": self.profile.name,
+        }
+        for name, value in terms.items():
+            info[f"reward_{name}"] = value
+        return info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self.sim is None:
+            raise RuntimeError("call reset() before render()")
+        from envs.traverse.render import TraverseRenderer
+
+        if self._renderer is None:
+            self._renderer = TraverseRenderer(self.params, human=self.render_mode == "human",
+                                              fps=self.metadata["render_fps"])
+        frame = self._renderer.draw(self.profile, self.sim, self._failure)
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
