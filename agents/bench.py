@@ -84,3 +84,44 @@ def bench_reconfig(mode: str = "both", poses: int = 1024, env_steps: int = 5000)
         "poses": poses,
         "env_steps": env_steps,
     }
+
+
+def bench_traverse(env_steps: int = 2000, physics_steps: int = 20000) -> dict[str, Any]:
+    """Time the vehicle's physics step and ``HighSpeedTraverse-v0`` at its default 20 Hz control,
+    with Gymnasium's ``Pendulum-v1`` timed in the same run for the ratio."""
+    from envs.traverse.terrain import make_profile
+    from envs.traverse.vehicle import VehicleParams, VehicleSim
+
+    sim = VehicleSim(VehicleParams.load("passenger"), make_profile("flat"))
+    sim.place(20.0)
+    torque = np.array([100.0, 100.0])
+    sim.advance(torque, 10)
+    start = time.perf_counter()
+    sim.advance(torque, physics_steps)
+    physics_rate = physics_steps / (time.perf_counter() - start)
+
+    def env_rate(env_id: str, **kwargs: Any) -> float:
+        env = gym.make(env_id, **kwargs)
+        env.action_space.seed(0)
+        env.reset(seed=0)
+        actions = [env.action_space.sample() for _ in range(env_steps)]
+        start = time.perf_counter()
+        for action in actions:
+            _obs, _r, terminated, truncated, _info = env.step(action)
+            if terminated or truncated:
+                env.reset()
+        rate = env_steps / (time.perf_counter() - start)
+        env.close()
+        return rate
+
+    traverse = env_rate("HighSpeedTraverse-v0")
+    reference = env_rate("Pendulum-v1")
+    return {
+        "physics_steps_per_s": round(physics_rate, 1),
+        "env_steps_per_s": round(traverse, 1),
+        "reference_env": "Pendulum-v1",
+        "reference_env_steps_per_s": round(reference, 1),
+        "ratio_to_reference": round(traverse / reference, 4),
+        "control_hz": 20.0,
+        "dt": sim.dt,
+    }

@@ -97,9 +97,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if args.target == "reconfig":
         result = bench.bench_reconfig(mode=args.mode, poses=args.poses)
-        text = "\n".join(f"{k}: {v}" for k, v in result.items())
+    elif args.target == "traverse":
+        result = bench.bench_traverse()
     else:  # argparse restricts the choices
         raise CLIError(f"unknown benchmark {args.target!r}")
+    text = "\n".join(f"{k}: {v}" for k, v in result.items())
     _emit(args, result, text)
     return 0
 
@@ -132,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("bench", help="speed benchmarks")
-    p.add_argument("target", choices=["reconfig"], help="what to time")
+    p.add_argument("target", choices=["reconfig", "traverse"], help="what to time")
     p.add_argument("--mode", default="both", choices=["shoulders", "arm", "both"], help="CG reconfiguration mode")
     p.add_argument("--poses", type=int, default=1024, help="measured poses to optimize (default 1024)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

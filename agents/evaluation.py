@@ -17,14 +17,18 @@ PolicyFactory = Callable[[gym.Env], Any]
 
 def _policy_factories() -> dict[str, PolicyFactory]:
     from planners.policies import CGReconfigPolicy, FixedConfigurationPolicy
+    from planners.traverse_policies import FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
 
     return {
         "fixed": FixedConfigurationPolicy.from_env,
         "cg": CGReconfigPolicy.from_env,
+        "zero": ZeroTorquePolicy.from_env,
+        "full_throttle": FullThrottlePolicy.from_env,
+        "speed_hold": SpeedHoldPolicy.from_env,
     }
 
 
-POLICIES_BY_ENV = {"SRRReconfig-v0": ("fixed", "cg")}
+POLICIES_BY_ENV = {"SRRReconfig-v0": ("fixed", "cg"), "HighSpeedTraverse-v0": ("zero", "full_throttle", "speed_hold")}
 """The reference policies that each environment offers."""
 
 
@@ -39,12 +43,15 @@ def make_policy(name: str, env: gym.Env) -> Any:
 
 @dataclasses.dataclass
 class EpisodeResult:
-    """One episode: its return, length, failure and per-step minimum stability angles (deg)."""
+    """One episode: its return, length, failure, success, duration (s) and, for the SRR, the
+    per-step minimum stability angles (deg)."""
 
     episode_return: float
     length: int
     failure: str | None
     min_stability_deg: list[float]
+    success: bool = False
+    duration_s: float = 0.0
 
 
 def run_episode(env: gym.Env, policy: Any, seed: int) -> EpisodeResult:
@@ -61,7 +68,14 @@ def run_episode(env: gym.Env, policy: Any, seed: int) -> EpisodeResult:
         if "min_stability_deg" in info:
             stability.append(float(info["min_stability_deg"]))
         if terminated or truncated:
-            return EpisodeResult(total, length, info.get("failure"), stability)
+            return EpisodeResult(
+                total,
+                length,
+                info.get("failure"),
+                stability,
+                bool(info.get("success", False)),
+                float(info.get("t", 0.0)),
+            )
 
 
 def summarize(results: list[EpisodeResult]) -> dict[str, Any]:
@@ -80,6 +94,12 @@ def summarize(results: list[EpisodeResult]) -> dict[str, Any]:
         metrics["mean_stability_deg"] = float(np.mean([np.mean(r.min_stability_deg) for r in results]))
         metrics["min_stability_deg"] = float(np.min(per_step))
         metrics["tipovers"] = failures.get("tipover", 0)
+    else:
+        times = [r.duration_s for r in results if r.success]
+        metrics["success_rate"] = float(np.mean([r.success for r in results]))
+        metrics["mean_time_s"] = float(np.mean(times)) if times else None
+        for name in ("pitch", "rearward", "stall", "body_contact", "numerical"):
+            metrics[f"failures_{name}"] = failures.get(name, 0)
     return {"mean_return": float(returns.mean()), "std_return": float(returns.std()), "metrics": metrics}
 
 
@@ -98,8 +118,7 @@ def evaluate(
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     kwargs = dict(env_kwargs or {})
-    if env_id == "SRRReconfig-v0":
-        kwargs.setdefault("terrain_split", "test")
+    kwargs.setdefault("terrain_split", "test")  # held-out seeds wherever terrain is random
     out: dict[str, Any] = {"env": env_id, "episodes": episodes, "seed": seed, "env_kwargs": kwargs, "policies": {}}
     for name in policies:
         env = gym.make(env_id, **kwargs)
@@ -127,7 +146,7 @@ def markdown_table(report: dict[str, Any]) -> str:
         row = [name, f"{entry['mean_return']:.1f}"]
         for key in metric_names:
             value = entry["metrics"].get(key, math.nan)
-            row.append(f"{value:.2f}" if isinstance(value, float) else str(value))
+            row.append(f"{value:.2f}" if isinstance(value, float) else ("-" if value is None else str(value)))
         fails = entry["metrics"].get("failures", {})
         row.append(", ".join(f"{k}: {v}" for k, v in sorted(fails.items())) or "none")
         lines.append("| " + " | ".join(row) + " |")

@@ -26,8 +26,11 @@ LOOKAHEAD = tuple(float(d) for d in range(1, 11))
 OBS_SIZE = 18 + len(LOOKAHEAD)
 OBS_LIMITS = np.array(
     [100.0, 100.0, math.pi, 50.0]  # body velocity (body frame), pitch, pitch rate
-    + [2.0] * 4 + [50.0] * 4  # suspension deflections and rates, front then rear, x then y
-    + [500.0] * 2 + [100.0] * 2 + [1.0] * 2  # wheel spin, slip, contact
+    + [2.0] * 4
+    + [50.0] * 4  # suspension deflections and rates, front then rear, x then y
+    + [500.0] * 2
+    + [100.0] * 2
+    + [1.0] * 2  # wheel spin, slip, contact
     + [50.0] * len(LOOKAHEAD),
     dtype=np.float32,
 )
@@ -95,7 +98,7 @@ class HighSpeedTraverseEnv(gym.Env):
 
     | Parameter | Type | Default | Description |
     |-----------|------|---------|-------------|
-    | ``terrain`` | str, dict or TerrainProfile | ``"single_hill"`` | library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``, ``hill_ditch``, ``rough[:seed[:difficulty]]``), ``"rough"`` drawn per reset, ``{"x": [...], "y": [...]}``, or a CSV path |
+    | ``terrain`` | str, dict or TerrainProfile | ``"single_hill"`` | a profile (below) |
     | ``vehicle_set`` | str | ``"passenger"`` | ``"passenger"`` (Table 1) or ``"mars_rover"`` or a YAML path |
     | ``vehicle`` | dict or None | None | overrides of single vehicle values |
     | ``task`` | str | ``"max_velocity"`` | or ``"min_velocity"`` |
@@ -105,6 +108,11 @@ class HighSpeedTraverseEnv(gym.Env):
     | ``difficulty`` | float | 0.5 | of ``"rough"`` terrains |
     | ``terrain_split`` | str | ``"train"`` | seed range of ``"rough"`` terrains (``"test"`` held out) |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
+
+    ``terrain`` is a library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``,
+    ``hill_ditch``, ``rough[:seed[:difficulty]]``), ``"rough"`` for a random profile drawn at each
+    reset from the ``terrain_split`` seeds, ``{"x": [...], "y": [...]}``, or a CSV path with
+    columns x,y. ``reset(options={"terrain": ...})`` takes the same forms.
 
     ## Version History
 
@@ -150,7 +158,9 @@ class HighSpeedTraverseEnv(gym.Env):
             raise ValueError(f"dt must lie in (0, 0.01] s, got {dt!r}")
         substeps = round(1.0 / (control_hz * dt))
         if substeps < 1 or abs(substeps * dt * control_hz - 1.0) > 1e-6:
-            raise ValueError(f"1/control_hz must be a whole number of physics steps dt, got {control_hz!r} Hz, dt={dt!r}")
+            raise ValueError(
+                f"1/control_hz must be a whole number of physics steps dt, got {control_hz!r} Hz, dt={dt!r}"
+            )
         if not (isinstance(difficulty, (int, float)) and 0.0 <= difficulty <= 1.0):
             raise ValueError(f"difficulty must lie in [0, 1], got {difficulty!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -191,7 +201,7 @@ class HighSpeedTraverseEnv(gym.Env):
         self.sim.place(0.0, speed=float(self.np_random.uniform(0.0, 0.5)))
         state = self.sim.get_state()
         for o in (6, 12):  # perturb each suspension by up to 1 cm along both body axes
-            state[o: o + 2] += self.np_random.uniform(-0.01, 0.01, size=2)
+            state[o : o + 2] += self.np_random.uniform(-0.01, 0.01, size=2)
         self.sim.set_state(state)
         self.sim.step(np.zeros(2))  # one step so that every diagnostic belongs to this state
         self._history: list[float] = [float(self.sim.get_state()[0])]
@@ -225,7 +235,9 @@ class HighSpeedTraverseEnv(gym.Env):
         terms = {
             "progress": x_after - x_before,
             "time": -self.TIME_WEIGHT * self.control_dt if self.task == "max_velocity" else 0.0,
-            "speed": -self.SPEED_WEIGHT * float(state[3]) ** 2 * self.control_dt if self.task == "min_velocity" else 0.0,
+            "speed": -self.SPEED_WEIGHT * float(state[3]) ** 2 * self.control_dt
+            if self.task == "min_velocity"
+            else 0.0,
             "effort": -self.EFFORT_WEIGHT * float(a @ a) * self.control_dt,
             "failure": -self.FAILURE_PENALTY if failure else 0.0,
             "success": self.SUCCESS_BONUS if success else 0.0,
@@ -305,8 +317,9 @@ class HighSpeedTraverseEnv(gym.Env):
         from envs.traverse.render import TraverseRenderer
 
         if self._renderer is None:
-            self._renderer = TraverseRenderer(self.params, human=self.render_mode == "human",
-                                              fps=self.metadata["render_fps"])
+            self._renderer = TraverseRenderer(
+                self.params, human=self.render_mode == "human", fps=self.metadata["render_fps"]
+            )
         frame = self._renderer.draw(self.profile, self.sim, self._failure)
         return frame if self.render_mode == "rgb_array" else None
 

@@ -122,12 +122,18 @@ def two_ramps() -> TerrainProfile:
 
 
 def hill_ditch() -> TerrainProfile:
-    """Fig 26: a steep hill, then a ditch too wide to drive through, then a descent."""
-    xs = np.linspace(0.0, 120.0, 961)
-    ys = _hill(xs, 30.0, 6.0, 6.0)
-    ditch = (xs > 40.0) & (xs < 46.0)
-    ys = ys - 4.0 * ditch * np.sin(np.pi * np.clip((xs - 40.0) / 6.0, 0, 1)) ** 2
-    ys = ys - np.where(xs > 60.0, 0.15 * (xs - 60.0), 0.0)
+    """Fig 26: a hill up to a ledge, a ditch too deep to drive through, and a landing slope.
+
+    Leaving the ledge (5 m up, at x = 34 m) the vehicle must clear 6 m to the far lip, 1.5 m
+    lower: about 13 m/s or more on take-off.
+    """
+    xs = np.linspace(0.0, 90.0, 721)
+    rise = np.clip((xs - 10.0) / 20.0, 0.0, 1.0)
+    ys = 5.0 * rise * rise * (3.0 - 2.0 * rise)
+    ditch = (xs > 34.0) & (xs < 40.0)
+    ys[ditch] = 5.0 - 4.0 * np.sin(np.pi * (xs[ditch] - 34.0) / 6.0) ** 0.5
+    far = xs >= 40.0
+    ys[far] = np.maximum(3.5 - 3.5 * (xs[far] - 40.0) / 20.0, 0.0)
     return TerrainProfile(xs, ys, name="hill_ditch")
 
 
@@ -141,16 +147,26 @@ def rough(seed: int, difficulty: float = 0.5, length: float = 100.0) -> TerrainP
     xs = np.linspace(0.0, length, int(length / 0.25) + 1)
     ys = np.zeros_like(xs)
     for _ in range(int(3 + 10 * difficulty)):
-        ys += _hill(xs, rng.uniform(15, length - 5), rng.uniform(0.2, 0.5 + 4.5 * difficulty) * rng.choice([-1, 1]),
-                    rng.uniform(2.0, 8.0))
+        ys += _hill(
+            xs,
+            rng.uniform(15, length - 5),
+            rng.uniform(0.2, 0.5 + 4.5 * difficulty) * rng.choice([-1, 1]),
+            rng.uniform(2.0, 8.0),
+        )
     for _ in range(int(20 * difficulty)):
         ys += _hill(xs, rng.uniform(15, length - 5), rng.uniform(0.05, 0.1 + 0.3 * difficulty), rng.uniform(0.3, 1.0))
     ys[xs < 12.0] *= np.clip(xs[xs < 12.0] / 12.0, 0, 1) ** 2  # a calm start
     return TerrainProfile(xs, ys, name=f"rough:{int(seed)}:{difficulty:g}")
 
 
-LIBRARY = {"flat": flat, "incline": incline, "single_hill": single_hill, "two_ramps": two_ramps,
-           "hill_ditch": hill_ditch, "rough": rough}
+LIBRARY = {
+    "flat": flat,
+    "incline": incline,
+    "single_hill": single_hill,
+    "two_ramps": two_ramps,
+    "hill_ditch": hill_ditch,
+    "rough": rough,
+}
 """Named profiles; parameters follow the name after colons, e.g. ``incline:25`` or ``rough:7:0.8``."""
 TRAIN_SEEDS = range(0, 1_000_000)
 TEST_SEEDS = range(1_000_000, 2_000_000)
@@ -164,8 +180,9 @@ def make_profile(spec: str | Mapping[str, Any] | TerrainProfile | Path) -> Terra
         unknown = sorted(set(spec) - {"x", "y", "goal_x"})
         if unknown or "x" not in spec or "y" not in spec:
             raise ValueError(f"an explicit profile takes 'x', 'y' and optional 'goal_x', got keys {sorted(spec)}")
-        return TerrainProfile(np.asarray(spec["x"], dtype=float), np.asarray(spec["y"], dtype=float),
-                              spec.get("goal_x"))
+        return TerrainProfile(
+            np.asarray(spec["x"], dtype=float), np.asarray(spec["y"], dtype=float), spec.get("goal_x")
+        )
     if isinstance(spec, Path) or (isinstance(spec, str) and spec.lower().endswith(".csv")):
         return _from_csv(Path(spec))
     if isinstance(spec, str):
@@ -173,8 +190,10 @@ def make_profile(spec: str | Mapping[str, Any] | TerrainProfile | Path) -> Terra
         if name not in LIBRARY:
             raise ValueError(f"unknown terrain {spec!r}; library: {sorted(LIBRARY)}, or a CSV path")
         try:
-            values = [int(a) if a.lstrip("-").isdigit() and name == "rough" and k == 0 else float(a)
-                      for k, a in enumerate(args)]
+            values = [
+                int(a) if a.lstrip("-").isdigit() and name == "rough" and k == 0 else float(a)
+                for k, a in enumerate(args)
+            ]
         except ValueError:
             raise ValueError(f"malformed terrain parameters in {spec!r}") from None
         try:

@@ -87,8 +87,20 @@ class VehicleParams:
             value = getattr(self, f.name)
             if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)):
                 raise ValueError(f"vehicle parameter {f.name!r} must be a finite number, got {value!r}")
-        positive = ("gravity", "body_mass", "body_length", "body_height", "wheel_mass", "wheel_radius", "wheelbase",
-                    "suspension_length", "suspension_k_x", "suspension_k_y", "tire_k", "max_torque")
+        positive = (
+            "gravity",
+            "body_mass",
+            "body_length",
+            "body_height",
+            "wheel_mass",
+            "wheel_radius",
+            "wheelbase",
+            "suspension_length",
+            "suspension_k_x",
+            "suspension_k_y",
+            "tire_k",
+            "max_torque",
+        )
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"vehicle parameter {name!r} must be positive, got {getattr(self, name)!r}")
@@ -139,11 +151,26 @@ class VehicleParams:
 
     def as_array(self) -> np.ndarray:
         """The flat vector the compiled force kernel reads (layout: the ``V_*`` indices)."""
-        return np.array([
-            self.gravity, self.body_mass, self.body_inertia, self.wheel_mass, self.wheel_inertia, self.wheel_radius,
-            0.5 * self.wheelbase, self.mount_height, self.suspension_length, self.suspension_k_x, self.suspension_k_y,
-            self.suspension_c, self.tire_k, self.tire_c, self.mu, self.bearing_damping,
-        ])
+        return np.array(
+            [
+                self.gravity,
+                self.body_mass,
+                self.body_inertia,
+                self.wheel_mass,
+                self.wheel_inertia,
+                self.wheel_radius,
+                0.5 * self.wheelbase,
+                self.mount_height,
+                self.suspension_length,
+                self.suspension_k_x,
+                self.suspension_k_y,
+                self.suspension_c,
+                self.tire_k,
+                self.tire_c,
+                self.mu,
+                self.bearing_damping,
+            ]
+        )
 
 
 VEHICLES = {"passenger": "vehicle_passenger.yml", "mars_rover": "vehicle_mars_rover.yml"}
@@ -340,8 +367,9 @@ class VehicleSim:
         stride = BODY_CONTACT_STRIDE
         for i in range(0, self._ys.size - 1, stride):
             j = min(i + stride, self._ys.size - 1)
-            quad = pymunk.Poly(self.space.static_body, [(xs[i], floor), (xs[j], floor), (xs[j], self._ys[j]),
-                                                         (xs[i], self._ys[i])])
+            quad = pymunk.Poly(
+                self.space.static_body, [(xs[i], floor), (xs[j], floor), (xs[j], self._ys[j]), (xs[i], self._ys[i])]
+            )
             quad.collision_type = _TERRAIN_TYPE
             self.space.add(quad)
         self.contact_data = {"body_contact": False}
@@ -390,13 +418,22 @@ class VehicleSim:
                 self.step(np.zeros(2))
             self.time = 0.0
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        del state["_handles"]  # raw chipmunk pointers: rebuilt from the unpickled bodies
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._handles = [b._body for b in (self.body, *self.wheels)]
+
     def get_state(self) -> np.ndarray:
         """The 18-vector: body (x, y, phi, vx, vy, omega), front and rear wheels (x, y, theta, vx, vy, omega)."""
         out = np.empty(STATE_SIZE)
         for k, b in enumerate((self.body, *self.wheels)):
             px, py = b.position
             vx, vy = b.velocity
-            out[6 * k: 6 * k + 6] = (px, py, b.angle, vx, vy, b.angular_velocity)
+            out[6 * k : 6 * k + 6] = (px, py, b.angle, vx, vy, b.angular_velocity)
         return out
 
     def set_state(self, state: np.ndarray) -> None:

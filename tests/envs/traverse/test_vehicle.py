@@ -122,8 +122,15 @@ def test_dt_convergence_of_a_jumps_landing_point():
     assert math.sqrt(car.suspension_k_x / car.wheel_mass) * 0.002 == pytest.approx(0.452, abs=0.001)
 
 
-@pytest.mark.parametrize("overrides, name", [({"body_mass": -1.0}, "body_mass"), ({"mu": -0.1}, "mu"),
-                                            ({"wheels": 3}, "wheels"), ({"tire_k": float("nan")}, "tire_k")])
+@pytest.mark.parametrize(
+    "overrides, name",
+    [
+        ({"body_mass": -1.0}, "body_mass"),
+        ({"mu": -0.1}, "mu"),
+        ({"wheels": 3}, "wheels"),
+        ({"tire_k": float("nan")}, "tire_k"),
+    ],
+)
 def test_bad_parameters_raise_naming_them(overrides, name):
     with pytest.raises(ValueError, match=name):
         VehicleParams.load("passenger", **overrides)

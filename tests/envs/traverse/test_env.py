@@ -1,0 +1,191 @@
+"""HighSpeedTraverse-v0: the Gymnasium contract, failure modes, determinism, copies, vectors."""
+
+import copy
+import math
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import envs
+from envs.traverse.env import HighSpeedTraverseEnv
+from planners.traverse_policies import FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
+
+ENV_ID = "HighSpeedTraverse-v0"
+TERMS = ("progress", "time", "speed", "effort", "failure", "success")
+
+
+def run(env, policy, seed=0, steps=2000):
+    obs, info = env.reset(seed=seed)
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        if terminated or truncated:
+            return terminated, truncated, info
+    raise AssertionError("episode did not end")
+
+
+@pytest.mark.parametrize(
+    "kwargs", envs.VARIANTS[ENV_ID], ids=lambda kw: ",".join(f"{k}={v}" for k, v in kw.items()) or "default"
+)
+def test_both_checkers_pass_with_warnings_as_errors(kwargs):
+    from agents.checks import run_checkers
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert run_checkers(ENV_ID, kwargs) == []
+
+
+def test_info_holds_the_documented_keys_and_reward_is_the_sum_of_its_terms():
+    env = gym.make(ENV_ID)
+    obs, info = env.reset(seed=1)
+    for key in ("x", "y", "vx", "vy", "pitch", "airborne", "slip", "failure", *(f"reward_{t}" for t in TERMS)):
+        assert key in info
+    policy = SpeedHoldPolicy.from_env(env)
+    for _ in range(200):
+        obs, reward, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+        assert isinstance(reward, float) and reward == pytest.approx(sum(info[f"reward_{t}"] for t in TERMS))
+        assert type(terminated) is bool and truncated is False
+        assert len(info["airborne"]) == 2 and len(info["slip"]) == 2
+        if terminated:
+            break
+
+
+def test_speed_hold_reaches_the_goal_and_terminates_with_success():
+    terminated, truncated, info = run(gym.make(ENV_ID), SpeedHoldPolicy())
+    assert terminated and not truncated and info["success"] and info["failure"] is None
+    assert info["reward_success"] == HighSpeedTraverseEnv.SUCCESS_BONUS
+
+
+def test_time_limit_truncates():
+    terminated, truncated, info = run(gym.make(ENV_ID, terrain="flat"), ZeroTorquePolicy())
+    assert truncated and not terminated and info["t"] == pytest.approx(60.0)
+
+
+def test_landing_on_the_body_is_a_failure():
+    terminated, _truncated, info = run(gym.make(ENV_ID), FullThrottlePolicy())
+    assert terminated and info["failure"] == "body_contact"
+
+
+def test_pitch_beyond_the_limit_is_a_failure():
+    env = gym.make(ENV_ID, vehicle={"max_pitch_deg": 10.0})
+    terminated, _truncated, info = run(env, SpeedHoldPolicy())
+    assert terminated and info["failure"] == "pitch" and abs(math.degrees(info["pitch"])) > 10.0
+
+
+def test_rolling_back_is_rearward_failure():
+    # x = 0 on a 15 deg rise, no torque: it rolls back.
+    env = gym.make(ENV_ID, terrain={"x": [-30.0, 30.0], "y": [-8.04, 8.04]})
+    terminated, _truncated, info = run(env, ZeroTorquePolicy())
+    assert terminated and info["failure"] == "rearward" and info["vx"] < 0
+
+
+def test_spinning_in_place_is_a_stall():
+    # Friction just short of the slope: the wheels spin at full torque and the car goes nowhere.
+    env = gym.make(ENV_ID, terrain={"x": [-30.0, 30.0], "y": [-3.0, 3.0]}, vehicle={"mu": 0.1})
+    obs, _ = env.reset(seed=0)
+    sim = env.unwrapped.sim
+    state = sim.get_state()
+    state[[3, 4, 9, 10, 15, 16]] = 0.0  # from rest
+    sim.set_state(state)
+    for _ in range(400):
+        obs, _r, terminated, _t, info = env.step(np.ones(1, np.float32))
+        if terminated:
+            break
+    assert info["failure"] == "stall"
+    assert max(abs(s) for s in info["slip"]) > 0.5
+
+
+def test_a_non_finite_state_is_caught_and_never_returned():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    env.unwrapped.sim.body.velocity = (float("nan"), 0.0)
+    obs, reward, terminated, truncated, info = env.step(np.zeros(1, np.float32))
+    assert terminated and info["failure"] == "numerical"
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+
+
+@pytest.mark.parametrize("bad", [np.array([np.nan]), np.array([np.inf]), np.zeros(2), np.zeros((1, 1))])
+def test_bad_actions_raise_value_error(bad):
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.unwrapped.step(bad)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"task": "fastest"}, "task"),
+        ({"control_hz": 0.5}, "control_hz"),
+        ({"dt": 0.003}, "whole number"),
+        ({"vehicle": {"body_mass": -1.0}}, "body_mass"),
+        ({"vehicle_set": "tank"}, "unknown vehicle"),
+        ({"terrain": {"x": [0.0, 0.0], "y": [0.0, 1.0]}}, "increase strictly"),
+        ({"render_mode": "ascii"}, "render_mode"),
+    ],
+)
+def test_bad_settings_raise_value_error_naming_them(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        HighSpeedTraverseEnv(**kwargs)
+
+
+def test_same_seed_same_rollout_and_different_seeds_differ():
+    def rollout(seed):
+        env = gym.make(ENV_ID, terrain="rough")
+        env.action_space.seed(0)
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for _ in range(150):
+            obs, r, te, tr, _ = env.step(env.action_space.sample())
+            out.append(np.append(obs, r))
+            if te or tr:
+                break
+        return np.concatenate(out)
+
+    np.testing.assert_array_equal(rollout(4), rollout(4))
+    assert not np.array_equal(rollout(4)[:28], rollout(5)[:28])
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_a_copy_mid_flight_continues_exactly(how):
+    env = gym.make(ENV_ID)
+    obs, info = env.reset(seed=0)
+    policy = FullThrottlePolicy()
+    while not all(info["airborne"]):  # full throttle jumps the second hill
+        obs, _r, terminated, _t, info = env.step(policy.predict(obs)[0])
+        assert not terminated
+    clone = pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
+    for _ in range(100):
+        a, b = env.step(np.ones(1, np.float32)), clone.step(np.ones(1, np.float32))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4] and a[4]["failure"] == b[4]["failure"]
+        if a[2]:
+            break
+    assert a[4]["failure"] == "body_contact"  # the copy saw the landing too
+
+
+@pytest.mark.parametrize("cls", [gym.vector.SyncVectorEnv, gym.vector.AsyncVectorEnv])
+def test_vector_envs_match_single_envs(cls):
+    vec = cls([lambda: gym.make(ENV_ID) for _ in range(2)])
+    obs, _ = vec.reset(seed=[3, 4])
+    single, _ = gym.make(ENV_ID).reset(seed=4)
+    np.testing.assert_array_equal(obs[1], single)
+    for _ in range(5):
+        obs, *_ = vec.step(vec.action_space.sample())
+    assert obs.shape == (2, 28) and np.all(np.isfinite(obs))
+    vec.close()
+
+
+@pytest.mark.parametrize("mode", ["rgb_array", "human"])
+def test_render_frames_and_close_twice(mode):
+    env = gym.make(ENV_ID, render_mode=mode)
+    env.reset(seed=0)
+    env.step(np.ones(1, np.float32))
+    frame = env.render()
+    if mode == "rgb_array":
+        assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 10
+    env.close()
+    env.close()
