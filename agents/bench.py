@@ -12,6 +12,22 @@ import envs  # noqa: F401  (registers the ids)
 from envs.srr.env import OBS_CONTACT_ANGLES, OBS_DELTA, OBS_JOINTS, OBS_PITCH, OBS_ROLL
 
 
+def env_steps_per_second(env_id: str, steps: int, **kwargs: Any) -> float:
+    """Steps per second of ``gym.make(env_id)`` under random actions, resets included."""
+    env = gym.make(env_id, **kwargs)
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    start = time.perf_counter()
+    for action in actions:
+        _obs, _r, terminated, truncated, _info = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    rate = steps / (time.perf_counter() - start)
+    env.close()
+    return rate
+
+
 def measured_poses(count: int, seed: int = 0, difficulty: float = 1.0) -> dict[str, np.ndarray]:
     """Poses the rover really meets: random reconfigurations over held-out rough terrain."""
     env = gym.make("SRRReconfig-v0", difficulty=difficulty, terrain_split="test")
@@ -65,17 +81,7 @@ def bench_reconfig(mode: str = "both", poses: int = 1024, env_steps: int = 5000)
         optimizer.optimize_batch(*args, force)
         batched.append((time.perf_counter() - start) / poses)
 
-    env = gym.make("SRRReconfig-v0", reconfigure=mode)
-    env.action_space.seed(0)
-    env.reset(seed=0)
-    actions = [env.action_space.sample() for _ in range(env_steps)]
-    start = time.perf_counter()
-    for action in actions:
-        _obs, _r, terminated, truncated, _info = env.step(action)
-        if terminated or truncated:
-            env.reset()
-    steps_per_s = env_steps / (time.perf_counter() - start)
-    env.close()
+    steps_per_s = env_steps_per_second("SRRReconfig-v0", env_steps, reconfigure=mode)
     return {
         "cg_single_us": round(min(single) * 1e6, 2),
         "cg_batched_us_per_pose": round(min(batched) * 1e6, 2),
@@ -100,22 +106,8 @@ def bench_traverse(env_steps: int = 2000, physics_steps: int = 20000) -> dict[st
     sim.advance(torque, physics_steps)
     physics_rate = physics_steps / (time.perf_counter() - start)
 
-    def env_rate(env_id: str, **kwargs: Any) -> float:
-        env = gym.make(env_id, **kwargs)
-        env.action_space.seed(0)
-        env.reset(seed=0)
-        actions = [env.action_space.sample() for _ in range(env_steps)]
-        start = time.perf_counter()
-        for action in actions:
-            _obs, _r, terminated, truncated, _info = env.step(action)
-            if terminated or truncated:
-                env.reset()
-        rate = env_steps / (time.perf_counter() - start)
-        env.close()
-        return rate
-
-    traverse = env_rate("HighSpeedTraverse-v0")
-    reference = env_rate("Pendulum-v1")
+    traverse = env_steps_per_second("HighSpeedTraverse-v0", env_steps)
+    reference = env_steps_per_second("Pendulum-v1", env_steps)
     return {
         "physics_steps_per_s": round(physics_rate, 1),
         "env_steps_per_s": round(traverse, 1),

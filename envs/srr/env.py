@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium import spaces
 from numba import njit
 
+from envs.common import OwnsRenderer, checked_action
 from envs.srr.index import nominal_stability_angles, stability_terms
 from envs.srr.rover import JOINT_NAMES, MODES, RoverParams
 from envs.srr.settle import (
@@ -68,7 +69,7 @@ def _lookahead(heights, x0, y0, inv_res, px, py, heading, half_width, ref, out):
             k += 1
 
 
-class SRRReconfigEnv(gym.Env):
+class SRRReconfigEnv(OwnsRenderer, gym.Env):
     """
     ## Description
 
@@ -295,12 +296,7 @@ class SRRReconfigEnv(gym.Env):
     def step(self, action):
         if self.terrain is None:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {np.asarray(action)!r}")
-        a = np.clip(a, -1.0, 1.0)
+        a = checked_action(action, self.action_space)
         idx = self.active
         target = self._centre[idx] + a * self._half[idx]
         move = np.clip(target - self.joints[idx], -self.max_step[idx], self.max_step[idx])
@@ -423,16 +419,6 @@ class SRRReconfigEnv(gym.Env):
             )
         frame = self._renderer.draw(self.terrain, self.pose(), self.force)
         return frame if self.render_mode == "rgb_array" else None
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_renderer"] = None  # a pygame window does not pickle; a copy opens its own
-        return state
 
 
 __all__ = ["JOINT_NAMES", "MODES", "SRRReconfigEnv", "joints_to_action"]

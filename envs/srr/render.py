@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from envs.common import present_frame
 from envs.srr.rover import RoverParams, link_points
 from envs.srr.terrain import Heightmap
 
@@ -84,12 +85,7 @@ class SRRRenderer:
         surf.blit(self.font.render(status, True, margin_colour(worst)), (8, HEIGHT - 26))
         for k in (1, 2):
             pg.draw.line(surf, (180, 180, 180), (k * PANEL, 0), (k * PANEL, HEIGHT - 32), 1)
-        if self.window is not None:
-            self.window.blit(surf, (0, 0))
-            pg.event.pump()
-            pg.display.flip()
-            self.clock.tick(self.fps)
-        return np.transpose(np.array(pg.surfarray.pixels3d(surf), dtype=np.uint8), (1, 0, 2)).copy()
+        return present_frame(pg, surf, self.window, self.clock, self.fps)
 
     def _to_px(self, panel: int, u: float, v: float, cu: float, cv: float, scale: float = SCALE) -> tuple[int, int]:
         return (int(panel * PANEL + PANEL / 2 + (u - cu) * scale), int(30 + PANEL / 2 - (v - cv) * scale))

@@ -46,6 +46,8 @@ import numpy as np
 import yaml
 from numba import njit
 
+from envs.params import strict_fields
+
 N_JOINTS = 5
 N_WHEELS = 4
 WHEEL_NAMES = ("front_left", "front_right", "rear_right", "rear_left")
@@ -171,12 +173,7 @@ class RoverParams:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> RoverParams:
         """Build from a mapping, refusing unknown keys (a typo must not fall back to a default)."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown rover parameter(s) {unknown}; known: {sorted(known)}")
-        converted = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
-        return cls(**converted)
+        return cls(**strict_fields(cls, values, "rover"))
 
     @classmethod
     def from_yaml(cls, path: str | Path | None = None) -> RoverParams:

@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from envs.common import OwnsRenderer, checked_action
 from envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, make_profile
 from envs.traverse.vehicle import (
     D_CONTACT,
@@ -37,7 +38,7 @@ OBS_LIMITS = np.array(
 FAILURES = ("pitch", "rearward", "stall", "body_contact", "numerical")
 
 
-class HighSpeedTraverseEnv(gym.Env):
+class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     """
     ## Description
 
@@ -216,12 +217,7 @@ class HighSpeedTraverseEnv(gym.Env):
     def step(self, action):
         if self.sim is None:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {np.asarray(action)!r}")
-        a = np.clip(a, -1.0, 1.0)
+        a = checked_action(action, self.action_space)
         torque = (a if self.per_wheel_torque else np.repeat(a, 2)) * self.params.max_torque
         x_before = float(self.sim.get_state()[0])
         mean_slip = self.sim.advance(torque, self.substeps)
@@ -322,13 +318,3 @@ class HighSpeedTraverseEnv(gym.Env):
             )
         frame = self._renderer.draw(self.profile, self.sim, self._failure)
         return frame if self.render_mode == "rgb_array" else None
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from envs.common import present_frame
 from envs.traverse.terrain import TerrainProfile
 from envs.traverse.vehicle import D_CONTACT, VehicleParams, VehicleSim
 
@@ -87,12 +88,7 @@ class TraverseRenderer:
         if failure:
             text += f"   FAILED: {failure}"
         surf.blit(self.font.render(text, True, (20, 20, 20)), (10, 10))
-        if self.window is not None:
-            self.window.blit(surf, (0, 0))
-            pg.event.pump()
-            pg.display.flip()
-            self.clock.tick(self.fps)
-        return np.transpose(np.array(pg.surfarray.pixels3d(surf), dtype=np.uint8), (1, 0, 2)).copy()
+        return present_frame(pg, surf, self.window, self.clock, self.fps)
 
     def _spring(self, surf, a, b) -> None:
         """A zigzag from mount ``a`` to wheel centre ``b`` (pixels)."""

@@ -37,6 +37,7 @@ from numba import njit
 # every read; the per-step Python work is what limits the env's speed.
 from pymunk._chipmunk import lib as _lib
 
+from envs.params import strict_fields
 from envs.traverse.terrain import TerrainProfile
 
 
@@ -112,11 +113,8 @@ class VehicleParams:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> VehicleParams:
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown vehicle parameter(s) {unknown}; known: {sorted(known)}")
-        return cls(**dict(values))
+        """Build from a mapping, refusing unknown keys."""
+        return cls(**strict_fields(cls, values, "vehicle"))
 
     @classmethod
     def load(cls, name_or_path: str | Path = "passenger", **overrides: Any) -> VehicleParams:
