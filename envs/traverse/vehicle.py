@@ -284,10 +284,11 @@ def vehicle_forces(v, s, torque, xs0, dx, ys, dt, out, diag):
         slip = 0.0
         compression = r - dist
         if compression > 0.0:
-            if dist > 1e-9:
+            if abs(dist) > 1e-9:
+                # Signed distance: below the surface this turns the normal back up.
                 nx = (wx - qx) / dist
                 ny = (wy - qy) / dist
-            else:  # the centre is on or below the surface: push straight up
+            else:  # the centre is on the surface: push straight up
                 nx = 0.0
                 ny = 1.0
             rate = -(wvx * nx + wvy * ny)
