@@ -134,3 +134,29 @@ def test_dt_convergence_of_a_jumps_landing_point():
 def test_bad_parameters_raise_naming_them(overrides, name):
     with pytest.raises(ValueError, match=name):
         VehicleParams.load("passenger", **overrides)
+
+
+def test_a_hill_steeper_than_the_torque_limit_needs_a_running_start(car):
+    """26 deg is past the 23.8 deg that full torque holds: from rest the car slides back, with a
+    run-up at 12 m/s it carries over the 3 m rise."""
+    rise = 3.0
+    run = rise / math.tan(math.radians(26.0))
+    xs = np.concatenate(
+        [np.arange(0.0, 20.0, 0.5), np.linspace(20.0, 20.0 + run, 13), 20.0 + run + np.arange(0.5, 20, 0.5)]
+    )
+    hill = make_profile({"x": xs, "y": np.clip((xs - 20.0) / run, 0.0, 1.0) * rise})
+    top = 20.0 + run + 5.0
+
+    def furthest(start_x, speed):
+        sim = VehicleSim(car, hill, DT)
+        sim.place(start_x, speed=speed)
+        best = -1e9
+        for _ in range(int(12.0 / DT)):
+            sim.step(np.full(2, car.max_torque))
+            best = max(best, sim.get_state()[0])
+        return best, sim.get_state()[0]
+
+    _best, end_from_rest = furthest(20.0 + 0.5 * run, 0.0)  # halfway up, at rest
+    assert end_from_rest < 20.0 + 0.5 * run
+    best, _end = furthest(0.0, 12.0)
+    assert best > top
