@@ -117,3 +117,19 @@ def bench_traverse(env_steps: int = 2000, physics_steps: int = 20000) -> dict[st
         "control_hz": 20.0,
         "dt": sim.dt,
     }
+
+
+def bench_plan(segments: int = 600, torques: int = 80) -> dict[str, Any]:
+    """Both trajectories of the default single-hill scenario (§3.4: n = 600, m = 80)."""
+    from envs.traverse.terrain import make_profile
+    from envs.traverse.vehicle import VehicleParams
+    from planners.dfs import plan_both
+
+    result = plan_both(VehicleParams.load("passenger"), make_profile("single_hill"), segments, torques)
+    return {
+        "wall_time_s": round(result["wall_time_s"], 3),
+        "segment_sims": result["segment_sims"],
+        "physics_steps": result["physics_steps"],
+        "max_ok": result["max"].ok,
+        "min_ok": result["min"].ok,
+    }

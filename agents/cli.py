@@ -99,11 +99,55 @@ def cmd_bench(args: argparse.Namespace) -> int:
         result = bench.bench_reconfig(mode=args.mode, poses=args.poses)
     elif args.target == "traverse":
         result = bench.bench_traverse()
+    elif args.target == "plan":
+        result = bench.bench_plan()
     else:  # argparse restricts the choices
         raise CLIError(f"unknown benchmark {args.target!r}")
     text = "\n".join(f"{k}: {v}" for k, v in result.items())
     _emit(args, result, text)
     return 0
+
+
+# ---------------------------------------------------------------------- plan
+def cmd_plan(args: argparse.Namespace) -> int:
+    from envs.traverse.terrain import make_profile
+    from envs.traverse.vehicle import VehicleParams
+    from planners.dfs import plan_both
+
+    try:
+        profile = make_profile(args.terrain)
+        params = VehicleParams.load(args.vehicle_set)
+    except ValueError as err:
+        raise CLIError(str(err)) from None
+    if args.segments < 1 or args.torques < 2:
+        raise CLIError(f"--segments must be >= 1 and --torques >= 2, got {args.segments} and {args.torques}")
+    with _progress(2 * args.segments, "segments", not args.json) as bar:
+        result = plan_both(params, profile, args.segments, args.torques, progress=bar.update)
+    payload = {
+        "terrain": args.terrain,
+        "segments": args.segments,
+        "torques": args.torques,
+        "wall_time_s": round(result["wall_time_s"], 3),
+        "segment_sims": result["segment_sims"],
+        "physics_steps": result["physics_steps"],
+        "max": result["max"].as_json(),
+        "min": result["min"].as_json(),
+    }
+    if args.plot:
+        from agents.plots import plot_trajectories
+
+        plot_trajectories(profile, result["max"], result["min"], args.plot)
+        payload["plot"] = args.plot
+    lines = [f"{args.terrain}: n = {args.segments}, m = {args.torques}, {payload['wall_time_s']:.2f} s"]
+    for kind in ("max", "min"):
+        tr = result[kind]
+        where = "" if tr.ok else f" — stopped at segment {tr.failed_segment}, x = {tr.failed_x:.2f} m: {tr.failure}"
+        lines.append(
+            f"{kind}: {'reached the goal' if tr.ok else 'failed'}{where}; top speed {max(tr.v):.2f} m/s, "
+            f"{sum(tr.airborne)} segments with a wheel off the ground"
+        )
+    _emit(args, payload, "\n".join(lines))
+    return 0 if result["max"].ok and result["min"].ok else 1
 
 
 # ---------------------------------------------------------------------- reproduce
@@ -134,11 +178,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("bench", help="speed benchmarks")
-    p.add_argument("target", choices=["reconfig", "traverse"], help="what to time")
+    p.add_argument("target", choices=["reconfig", "traverse", "plan"], help="what to time")
     p.add_argument("--mode", default="both", choices=["shoulders", "arm", "both"], help="CG reconfiguration mode")
     p.add_argument("--poses", type=int, default=1024, help="measured poses to optimize (default 1024)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("plan", help="maximum- and minimum-velocity trajectories by depth-first search")
+    p.add_argument("terrain", help="a library name (e.g. single_hill) or a CSV path with columns x,y")
+    p.add_argument("--segments", type=int, default=600, help="terrain segments n (default 600)")
+    p.add_argument("--torques", type=int, default=80, help="torque levels m (default 80)")
+    p.add_argument("--vehicle-set", default="passenger", help="passenger, mars_rover or a YAML path")
+    p.add_argument("--plot", help="write velocity-against-x and actuation plots to this PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("reproduce", help="the main job: the thesis's SRR results on our terrain suite")
     p.add_argument("--episodes", type=int, default=20, help="held-out random terrains (default 20)")

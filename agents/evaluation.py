@@ -17,7 +17,7 @@ PolicyFactory = Callable[[gym.Env], Any]
 
 def _policy_factories() -> dict[str, PolicyFactory]:
     from planners.policies import CGReconfigPolicy, FixedConfigurationPolicy
-    from planners.traverse_policies import FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
+    from planners.traverse_policies import DFSReplayPolicy, FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
 
     return {
         "fixed": FixedConfigurationPolicy.from_env,
@@ -25,10 +25,14 @@ def _policy_factories() -> dict[str, PolicyFactory]:
         "zero": ZeroTorquePolicy.from_env,
         "full_throttle": FullThrottlePolicy.from_env,
         "speed_hold": SpeedHoldPolicy.from_env,
+        "dfs": DFSReplayPolicy.plan_for,
     }
 
 
-POLICIES_BY_ENV = {"SRRReconfig-v0": ("fixed", "cg"), "HighSpeedTraverse-v0": ("zero", "full_throttle", "speed_hold")}
+POLICIES_BY_ENV = {
+    "SRRReconfig-v0": ("fixed", "cg"),
+    "HighSpeedTraverse-v0": ("zero", "full_throttle", "speed_hold", "dfs"),
+}
 """The reference policies that each environment offers."""
 
 

@@ -64,3 +64,60 @@ class SpeedHoldPolicy:
         command = np.clip(self.gain * (self.target_speed - speed), -1.0, 1.0)
         action = np.repeat(command[..., None], self.size, axis=-1).astype(np.float32)
         return action, None
+
+
+class DFSReplayPolicy:
+    """A planned actuation profile replayed by position: the segment under the body's CoM gives
+    the torque; with both wheels off the ground, the torque that cancels the bearing friction.
+
+    :param boundaries: shape (n+1,), segment boundaries, m. :param torques: shape (n,), N m.
+    :param goal_x: m. :param max_torque: N m. :param bearing_damping: N m s/rad.
+    """
+
+    def __init__(
+        self, boundaries: np.ndarray, torques: np.ndarray, goal_x: float, max_torque: float, bearing_damping: float
+    ) -> None:
+        self.boundaries = np.asarray(boundaries, dtype=np.float64)
+        self.torques = np.asarray(torques, dtype=np.float64)
+        if self.boundaries.shape != (self.torques.size + 1,):
+            raise ValueError("boundaries must have one more entry than torques")
+        self.goal_x = float(goal_x)
+        self.max_torque = float(max_torque)
+        self.bearing_damping = float(bearing_damping)
+
+    @classmethod
+    def plan_for(cls, env: Any, segments: int = 600, torques: int = 80) -> DFSReplayPolicy:
+        """Plan the maximum-velocity trajectory of ``env``'s terrain from its current start."""
+        from planners.dfs import DepthFirstPlanner
+
+        base = env.unwrapped
+        if base.sim is None:
+            env.reset()
+        planner = DepthFirstPlanner(
+            base.params, base.profile, segments, torques, dt=base.dt, initial_state=base.sim.get_state()
+        )
+        trajectory = planner.plan("max")
+        return cls(
+            planner.boundaries[: len(trajectory.torque) + 1],
+            np.array(trajectory.torque),
+            base.profile.goal_x,
+            base.params.max_torque,
+            base.params.bearing_damping,
+        )
+
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
+        from envs.traverse.env import OBS_GOAL_DISTANCE
+        from planners.dfs import flight_action
+
+        obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
+        action = np.empty((obs.shape[0], 1), dtype=np.float32)
+        for r, row in enumerate(obs):
+            if row[16] == 0.0 and row[17] == 0.0:  # both wheels off the ground
+                action[r, 0] = flight_action(row[12], row[13], row[3], self.bearing_damping, self.max_torque)
+            else:
+                x = self.goal_x - float(row[OBS_GOAL_DISTANCE])
+                k = int(np.clip(np.searchsorted(self.boundaries, x, side="right") - 1, 0, self.torques.size - 1))
+                action[r, 0] = np.float32(np.clip(self.torques[k] / self.max_torque, -1.0, 1.0))
+        return (action if np.ndim(observation) == 2 else action[0]), None

@@ -24,7 +24,8 @@ from envs.traverse.vehicle import (
 
 LOOKAHEAD = tuple(float(d) for d in range(1, 11))
 """Distances ahead of the body's CoM of the terrain samples in the observation, m."""
-OBS_SIZE = 18 + len(LOOKAHEAD)
+OBS_SIZE = 19 + len(LOOKAHEAD)
+OBS_GOAL_DISTANCE = 18
 OBS_LIMITS = np.array(
     [100.0, 100.0, math.pi, 50.0]  # body velocity (body frame), pitch, pitch rate
     + [2.0] * 4
@@ -32,6 +33,7 @@ OBS_LIMITS = np.array(
     + [500.0] * 2
     + [100.0] * 2
     + [1.0] * 2  # wheel spin, slip, contact
+    + [1000.0]  # distance to the goal along x
     + [50.0] * len(LOOKAHEAD),
     dtype=np.float32,
 )
@@ -58,7 +60,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
 
     ## Observation Space
 
-    ``Box(float32, (28,))``, each entry clipped to its bound.
+    ``Box(float32, (29,))``, each entry clipped to its bound.
 
     | Num | Observation | Min | Max | Unit |
     |-----|-------------|-----|-----|------|
@@ -70,7 +72,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | 12–13 | wheel spin rate, front, rear (negative rolls forward) | -500 | 500 | rad/s |
     | 14–15 | wheel slip: contact-point speed along the ground, front, rear | -100 | 100 | m/s |
     | 16–17 | wheel contact flags, front, rear | 0 | 1 | - |
-    | 18–27 | terrain height 1, 2, ..., 10 m ahead of the CoM, relative to the CoM | -50 | 50 | m |
+    | 18 | distance from the body's CoM to the goal along x | -1000 | 1000 | m |
+    | 19–28 | terrain height 1, 2, ..., 10 m ahead of the CoM, relative to the CoM | -50 | 50 | m |
 
     ## Rewards
 
@@ -282,7 +285,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         obs[12:14] = (s[11], s[17])
         obs[14:16] = d[:, D_SLIP]
         obs[16:18] = d[:, D_CONTACT]
-        obs[18:] = np.asarray(self.profile.height(s[0] + np.asarray(LOOKAHEAD))) - s[1]
+        obs[OBS_GOAL_DISTANCE] = self.profile.goal_x - s[0]
+        obs[OBS_GOAL_DISTANCE + 1 :] = np.asarray(self.profile.height(s[0] + np.asarray(LOOKAHEAD))) - s[1]
         obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(obs, self.observation_space.low, self.observation_space.high).astype(np.float32)
 

@@ -106,7 +106,7 @@ def incline(angle_deg: float = 20.0, length: float = 60.0) -> TerrainProfile:
 def single_hill() -> TerrainProfile:
     """Fig 38: a large hill and a smaller second one."""
     xs = np.linspace(0.0, 100.0, 401)
-    ys = _hill(xs, 35.0, 8.0, 7.0) + _hill(xs, 65.0, 2.5, 4.0)
+    ys = _hill(xs, 35.0, 6.0, 8.0) + _hill(xs, 65.0, 1.5, 5.0)
     return TerrainProfile(xs, ys, name="single_hill")
 
 

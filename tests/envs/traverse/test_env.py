@@ -64,9 +64,18 @@ def test_time_limit_truncates():
     assert truncated and not terminated and info["t"] == pytest.approx(60.0)
 
 
-def test_landing_on_the_body_is_a_failure():
-    terminated, _truncated, info = run(gym.make(ENV_ID), FullThrottlePolicy())
-    assert terminated and info["failure"] == "body_contact"
+CLIFF_X = np.concatenate([np.arange(0.0, 30.0, 0.5), [30.5, 31.0], np.arange(31.5, 80.0, 0.5)])
+CLIFF = {"x": CLIFF_X.tolist(), "y": np.where(CLIFF_X <= 30.0, 8.0, 0.0).tolist()}
+"""An 8 m ledge: driven off it at full throttle the car pitches nose down and lands on its nose."""
+
+
+def test_landing_on_the_nose_is_a_failure():
+    env = gym.make(ENV_ID, terrain=CLIFF, vehicle={"max_pitch_deg": 89.0})
+    terminated, _truncated, info = run(env, FullThrottlePolicy())
+    assert terminated and info["failure"] == "body_contact" and info["pitch"] < -math.radians(45.0)
+    # With the default limit the nose-down pitch ends it first.
+    terminated, _truncated, info = run(gym.make(ENV_ID, terrain=CLIFF), FullThrottlePolicy())
+    assert terminated and info["failure"] == "pitch"
 
 
 def test_pitch_beyond_the_limit_is_a_failure():
@@ -146,15 +155,15 @@ def test_same_seed_same_rollout_and_different_seeds_differ():
         return np.concatenate(out)
 
     np.testing.assert_array_equal(rollout(4), rollout(4))
-    assert not np.array_equal(rollout(4)[:28], rollout(5)[:28])
+    assert not np.array_equal(rollout(4)[:29], rollout(5)[:29])
 
 
 @pytest.mark.parametrize("how", ["pickle", "deepcopy"])
 def test_a_copy_mid_flight_continues_exactly(how):
-    env = gym.make(ENV_ID)
+    env = gym.make(ENV_ID, terrain=CLIFF, vehicle={"max_pitch_deg": 89.0})
     obs, info = env.reset(seed=0)
     policy = FullThrottlePolicy()
-    while not all(info["airborne"]):  # full throttle jumps the second hill
+    while not all(info["airborne"]):  # off the ledge
         obs, _r, terminated, _t, info = env.step(policy.predict(obs)[0])
         assert not terminated
     clone = pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
@@ -164,7 +173,7 @@ def test_a_copy_mid_flight_continues_exactly(how):
         assert a[1:4] == b[1:4] and a[4]["failure"] == b[4]["failure"]
         if a[2]:
             break
-    assert a[4]["failure"] == "body_contact"  # the copy saw the landing too
+    assert a[4]["failure"] == b[4]["failure"] == "body_contact"  # the copy saw the landing too
 
 
 @pytest.mark.parametrize("cls", [gym.vector.SyncVectorEnv, gym.vector.AsyncVectorEnv])
@@ -175,7 +184,7 @@ def test_vector_envs_match_single_envs(cls):
     np.testing.assert_array_equal(obs[1], single)
     for _ in range(5):
         obs, *_ = vec.step(vec.action_space.sample())
-    assert obs.shape == (2, 28) and np.all(np.isfinite(obs))
+    assert obs.shape == (2, 29) and np.all(np.isfinite(obs))
     vec.close()
 
 

@@ -1,0 +1,49 @@
+"""Plots a person would rather look at than read (matplotlib, imported lazily)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> None:
+    """Figs 39–41: velocity against x for both trajectories over the terrain, the envelope
+    between them shaded, airborne stretches marked, and the two actuation histories."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_v, ax_q) = plt.subplots(2, 1, figsize=(11, 7), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    x_all = np.linspace(min(max_traj.x[0], min_traj.x[0]), profile.goal_x, 600)
+    ground = ax_v.twinx()
+    ground.fill_between(x_all, profile.height(x_all), np.min(profile.height(x_all)) - 1.0, color="0.85", zorder=0)
+    ground.set_ylabel("terrain height (m)", color="0.4")
+    ax_v.set_zorder(ground.get_zorder() + 1)
+    ax_v.patch.set_visible(False)
+    if max_traj.x and min_traj.x:
+        lo = np.interp(x_all, min_traj.x, min_traj.v)
+        hi = np.interp(x_all, max_traj.x, max_traj.v)
+        span = x_all <= min(max_traj.x[-1], min_traj.x[-1])
+        ax_v.fill_between(x_all[span], lo[span], hi[span], color="tab:green", alpha=0.15, label="envelope")
+    for traj, colour, name in ((max_traj, "tab:red", "maximum"), (min_traj, "tab:blue", "minimum")):
+        ax_v.plot(traj.x, traj.v, color=colour, lw=2, label=f"{name} velocity")
+        flying = np.array(traj.airborne, dtype=bool)
+        if flying.any():
+            xs = np.array(traj.x[1:])[flying]
+            vs = np.array(traj.v[1:])[flying]
+            ax_v.plot(xs, vs, "o", color=colour, ms=3, label=f"{name}: a wheel airborne")
+        ax_q.step(traj.x[:-1], traj.torque, where="post", color=colour, label=f"{name} actuation")
+        if not traj.ok and traj.failed_x is not None:
+            ax_v.axvline(traj.failed_x, color=colour, ls=":", label=f"{name} stopped: {traj.failure}")
+    ax_v.set_ylabel("body speed along x (m/s)")
+    ax_v.legend(loc="upper left", fontsize=8)
+    ax_v.grid(alpha=0.3)
+    ax_q.set_ylabel("wheel torque (N m)")
+    ax_q.set_xlabel("x (m)")
+    ax_q.legend(loc="lower left", fontsize=8)
+    ax_q.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

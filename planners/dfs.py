@@ -1,0 +1,366 @@
+"""The thesis's depth-first search for maximum- and minimum-velocity trajectories (§3.3.3).
+
+The path is split into ``segments`` pieces by x and the torque range into ``torques`` levels.
+From the initial state the vehicle model is driven across one segment at a time with the first
+level that carries it across without failure — highest first for the maximum-velocity
+trajectory, lowest first for the minimum — and the state at each boundary is stored. When no
+level crosses a segment from its stored state, the search backs up one segment and tries that
+segment's next level, as far back as needed, until the goal is reached or every level of the
+first segment has failed. Both wheels get the same torque; in flight only the torque that
+cancels the bearing friction is applied (§3.3.2).
+
+The torque is held for ``CONTROL_STEPS`` physics steps at a time (10 ms at dt = 2 ms), so a
+planned trajectory replays exactly through ``HighSpeedTraverse-v0`` at ``control_hz = 100``.
+
+This module never imports gymnasium.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+
+import numpy as np
+
+from envs.traverse.terrain import TerrainProfile
+from envs.traverse.vehicle import D_CONTACT, VehicleParams, VehicleSim
+
+logger = logging.getLogger(__name__)
+
+CONTROL_STEPS = 5
+"""Physics steps per torque decision (10 ms at dt = 2 ms): the replay env runs at 100 Hz."""
+REARWARD_SPEED = 0.2
+"""m/s backward that is a failure, as in the env."""
+MIN_SPEED = 0.05
+"""m/s: the 'small delta' of §3.3 below which the vehicle has stopped short of the goal."""
+SEGMENT_TIME_LIMIT = 20.0
+"""s: a segment not crossed in this long has stalled."""
+
+
+@dataclasses.dataclass
+class Trajectory:
+    """A planned trajectory; the lists run along the path.
+
+    :ivar x: shape (k+1,), segment boundaries reached, m.
+    :ivar v: shape (k+1,), body forward speed at each boundary, m/s.
+    :ivar torque: shape (k,), the torque level chosen for each segment, N m.
+    :ivar airborne: shape (k,), whether a wheel left the ground in the segment.
+    :ivar states: shape (k+1, 18), the stored states.
+    :ivar ok: the goal was reached.
+    :ivar failure: why not: the failure that stopped every level, and where.
+    """
+
+    x: list[float]
+    v: list[float]
+    torque: list[float]
+    airborne: list[bool]
+    states: list[np.ndarray]
+    ok: bool
+    failure: str | None = None
+    failed_segment: int | None = None
+    failed_x: float | None = None
+    segment_sims: int = 0
+    physics_steps: int = 0
+    search_exhausted: bool = False
+    """The search budget ran out before every combination was tried."""
+
+    def as_json(self) -> dict:
+        return {
+            "x": self.x,
+            "v": self.v,
+            "torque": self.torque,
+            "airborne": self.airborne,
+            "ok": self.ok,
+            "failure": self.failure,
+            "failed_segment": self.failed_segment,
+            "failed_x": self.failed_x,
+            "search_exhausted": self.search_exhausted,
+        }
+
+
+class DepthFirstPlanner:
+    """Build with the vehicle and terrain, then call :meth:`plan` with ``"max"`` or ``"min"``.
+
+    :param segments: n, the number of terrain segments between ``start_x`` and the goal.
+    :param torques: m, torque levels spread evenly over [-max_torque, max_torque].
+    :param start_speed: initial forward speed, m/s. :param dt: physics step, s.
+    """
+
+    def __init__(
+        self,
+        params: VehicleParams,
+        terrain: TerrainProfile,
+        segments: int = 600,
+        torques: int = 80,
+        start_x: float = 0.0,
+        start_speed: float = 0.0,
+        dt: float = 0.002,
+        initial_state: np.ndarray | None = None,
+        max_segment_sims: int = 50_000,
+        initially_in_flight: bool = False,
+    ) -> None:
+        if not (isinstance(segments, int) and segments >= 1):
+            raise ValueError(f"segments must be a positive int, got {segments!r}")
+        if not (isinstance(torques, int) and torques >= 2):
+            raise ValueError(f"torques must be an int >= 2, got {torques!r}")
+        if not terrain.goal_x > start_x:
+            raise ValueError(f"the goal x {terrain.goal_x!r} must lie beyond start_x {start_x!r}")
+        self.params = params
+        self.terrain = terrain
+        self.segments = segments
+        # Each level as the env applies it: a float32 action times max_torque.
+        fractions = np.linspace(-1.0, 1.0, torques).astype(np.float32).astype(np.float64)
+        self.levels = fractions * params.max_torque
+        self.boundaries = np.linspace(start_x, terrain.goal_x, segments + 1)
+        self.sim = VehicleSim(params, terrain, dt)
+        if initial_state is None:
+            self.sim.place(start_x, speed=start_speed)
+            initial_state = self.sim.get_state()
+        self.initial_state = np.asarray(initial_state, dtype=np.float64).copy()
+        self.max_segment_sims = int(max_segment_sims)
+        self.initially_in_flight = bool(initially_in_flight)
+        self._max_pitch = math.radians(params.max_pitch_deg)
+
+    def flight_torque(self, state: np.ndarray) -> float:
+        """The same torque on both wheels that cancels their mean bearing friction in flight, N m,
+        computed as :class:`~planners.traverse_policies.DFSReplayPolicy` computes it from the
+        env's float32 observation, so that a replay is bit-identical."""
+        action = flight_action(
+            np.float32(state[11]),
+            np.float32(state[17]),
+            np.float32(state[5]),
+            self.params.bearing_damping,
+            self.params.max_torque,
+        )
+        return float(action) * self.params.max_torque
+
+    def cross(
+        self, state: np.ndarray, torque: float, x_end: float, in_flight: bool = False
+    ) -> tuple[str | None, np.ndarray, bool, int, bool]:
+        """Drive from ``state`` at ``torque`` until the body passes ``x_end``; ``in_flight`` says
+        whether both wheels were off the ground at the end of the last control interval.
+
+        Returns ``(failure or None, end state, airborne, physics steps, in flight at the end)``.
+        """
+        sim = self.sim
+        sim.set_state(state)
+        steps = 0
+        airborne = False
+        limit = int(SEGMENT_TIME_LIMIT / (sim.dt * CONTROL_STEPS))
+        both = np.empty(2)
+        current = state
+        previous_speed = state[3]
+        for _ in range(limit):
+            tq = self.flight_torque(current) if in_flight else torque
+            both[0] = both[1] = tq
+            sim.advance(both, CONTROL_STEPS)
+            steps += CONTROL_STEPS
+            current = sim.get_state()
+            contact = sim.diag[:, D_CONTACT]
+            in_flight = contact[0] == 0.0 and contact[1] == 0.0
+            airborne = airborne or contact[0] == 0.0 or contact[1] == 0.0
+            if not np.all(np.isfinite(current)):
+                return "numerical", current, airborne, steps, in_flight
+            if sim.contact_data["body_contact"]:
+                return "body_contact", current, airborne, steps, in_flight
+            if abs(current[2]) > self._max_pitch:
+                return "pitch", current, airborne, steps, in_flight
+            if current[3] < -REARWARD_SPEED:
+                return "rearward", current, airborne, steps, in_flight
+            if current[0] >= x_end:
+                return None, current, airborne, steps, in_flight
+            if current[3] < MIN_SPEED and current[3] <= previous_speed and not in_flight:
+                return "stall", current, airborne, steps, in_flight  # stopped, or stopping, short of the goal
+            previous_speed = current[3]
+        return "stall", current, airborne, steps, in_flight
+
+    def plan(self, kind: str = "max", progress=None) -> Trajectory:
+        """The maximum- (``"max"``) or minimum-velocity (``"min"``) trajectory."""
+        if kind not in ("max", "min"):
+            raise ValueError(f"kind must be 'max' or 'min', got {kind!r}")
+        order = self.levels[::-1] if kind == "max" else self.levels
+        n = self.segments
+        states: list[np.ndarray | None] = [None] * (n + 1)
+        states[0] = self.initial_state
+        flight = np.zeros(n + 1, dtype=bool)  # both wheels off the ground on arrival at each boundary
+        flight[0] = self.initially_in_flight
+        chosen = np.full(n, -1)
+        next_level = np.zeros(n, dtype=np.int64)
+        airborne = np.zeros(n, dtype=bool)
+        last_failure = np.empty(n, dtype=object)
+        sims = 0
+        physics = 0
+        i = 0
+        deepest = 0
+        while 0 <= i < n:
+            if states[i][0] >= self.boundaries[i + 1]:
+                # Crossed within the previous segment's last control interval: the torque acting
+                # here was that segment's, and there is nothing to choose.
+                states[i + 1] = states[i]
+                flight[i + 1] = flight[i]
+                chosen[i] = chosen[i - 1] if i > 0 else 0
+                next_level[i] = order.size
+                i += 1
+                continue
+            crossed = False
+            first = next_level[i]
+            if first == 0:
+                # A fresh visit: success is monotone along the order in practice (more torque
+                # does not make a crawl stall; less does not make a run crash), so bisect for
+                # the first level that crosses; the scan below confirms it or carries on.
+                cache = {}
+
+                def probe(j, i=i, cache=cache):
+                    nonlocal sims, physics
+                    if j not in cache:
+                        failure, end, flew, steps, flying = self.cross(
+                            states[i], order[j], self.boundaries[i + 1], flight[i]
+                        )
+                        sims += 1
+                        physics += steps
+                        cache[j] = (failure, end, flew, flying)
+                        if failure is not None:
+                            last_failure[i] = failure
+                    return cache[j][0] is None
+
+                # Gallop out from the previous segment's level (the actuation is smooth along the
+                # path, so the answer is usually a level or two away), then bisect the bracket.
+                guess = int(chosen[i - 1]) if i > 0 and chosen[i - 1] >= 0 else 0
+                if probe(guess):
+                    hi_j, step = guess, 1
+                    lo_j = guess
+                    while lo_j > 0:
+                        lo_j = max(guess - step, 0)
+                        if not probe(lo_j):
+                            lo_j += 1
+                            break
+                        hi_j = lo_j
+                        step *= 2
+                    lo_j = min(lo_j, hi_j)
+                else:
+                    lo_j, step = guess + 1, 1
+                    hi_j = order.size - 1
+                    while lo_j <= hi_j:
+                        cand = min(guess + step, order.size - 1)
+                        if probe(cand):
+                            hi_j = cand
+                            break
+                        lo_j = cand + 1
+                        if cand == order.size - 1:
+                            break
+                        step *= 2
+                    if lo_j > hi_j:
+                        lo_j = order.size  # nothing crosses: the scan below is empty
+                while lo_j < hi_j:
+                    mid = (lo_j + hi_j) // 2
+                    if probe(mid):
+                        hi_j = mid
+                    else:
+                        lo_j = mid + 1
+                first = lo_j
+                if first in cache and cache[first][0] is None:
+                    _f, end, flew, flying = cache[first]
+                    states[i + 1] = end
+                    flight[i + 1] = flying
+                    chosen[i] = first
+                    airborne[i] = flew
+                    next_level[i] = first + 1
+                    crossed = True
+            if not crossed:
+                for j in range(first, order.size):
+                    if sims >= self.max_segment_sims:
+                        reason = last_failure[deepest] if deepest < n and last_failure[deepest] else "saturated"
+                        logger.warning(
+                            "%s trajectory: search budget of %d segment simulations spent; deepest "
+                            "segment %d (x = %.2f m) fails by %s",
+                            kind,
+                            sims,
+                            deepest,
+                            self.boundaries[deepest],
+                            reason,
+                        )
+                        return self._result(
+                            kind, states, chosen, order, airborne, deepest, reason, sims, physics, exhausted=True
+                        )
+                    failure, end, flew, steps, flying = self.cross(
+                        states[i], order[j], self.boundaries[i + 1], flight[i]
+                    )
+                    sims += 1
+                    physics += steps
+                    if failure is None:
+                        states[i + 1] = end
+                        flight[i + 1] = flying
+                        chosen[i] = j
+                        airborne[i] = flew
+                        next_level[i] = j + 1
+                        crossed = True
+                        break
+                    last_failure[i] = failure
+            if crossed:
+                i += 1
+                if i > deepest:
+                    deepest = i
+                    if progress is not None:
+                        progress(1)
+            else:
+                next_level[i] = 0
+                i -= 1  # back up: the previous segment tries its next level
+        if i < 0:
+            at = deepest
+            reason = last_failure[at] if at < n and last_failure[at] is not None else "saturated"
+            logger.info(
+                "%s trajectory: no level crosses segment %d at x = %.2f m (%s)", kind, at, self.boundaries[at], reason
+            )
+            return self._result(kind, states, chosen, order, airborne, at, reason, sims, physics)
+        return self._result(kind, states, chosen, order, airborne, None, None, sims, physics)
+
+    def _result(
+        self, kind, states, chosen, order, airborne, failed_at, failure, sims, physics, exhausted=False
+    ) -> Trajectory:
+        k = 0
+        while k < self.segments and chosen[k] >= 0 and states[k + 1] is not None:
+            k += 1
+        kept = [states[i] for i in range(k + 1)]
+        return Trajectory(
+            x=[float(s[0]) for s in kept],
+            v=[float(s[3]) for s in kept],
+            torque=[float(order[chosen[i]]) for i in range(k)],
+            airborne=[bool(airborne[i]) for i in range(k)],
+            states=kept,
+            ok=failed_at is None,
+            failure=failure,
+            failed_segment=failed_at,
+            failed_x=None if failed_at is None else float(self.boundaries[failed_at]),
+            segment_sims=sims,
+            physics_steps=physics,
+            search_exhausted=exhausted,
+        )
+
+
+def flight_action(spin_front, spin_rear, pitch_rate, bearing_damping: float, max_torque: float) -> np.float32:
+    """The float32 action whose torque cancels the wheels' mean bearing friction (§3.3.2)."""
+    torque = -bearing_damping * (0.5 * (float(spin_front) + float(spin_rear)) - float(pitch_rate))
+    return np.float32(min(max(torque / max_torque, -1.0), 1.0))
+
+
+def plan_both(
+    params: VehicleParams,
+    terrain: TerrainProfile,
+    segments: int = 600,
+    torques: int = 80,
+    start_speed: float = 0.0,
+    progress=None,
+) -> dict:
+    """Both trajectories of one terrain, timed; what ``rtg plan`` reports."""
+    start = time.perf_counter()
+    results = {}
+    sims = 0
+    physics = 0
+    for kind in ("max", "min"):
+        planner = DepthFirstPlanner(params, terrain, segments, torques, start_speed=start_speed)
+        results[kind] = planner.plan(kind, progress=progress)
+        sims += results[kind].segment_sims
+        physics += results[kind].physics_steps
+    return {"wall_time_s": time.perf_counter() - start, "segment_sims": sims, "physics_steps": physics, **results}

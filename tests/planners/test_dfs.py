@@ -1,0 +1,92 @@
+"""The depth-first maximum/minimum velocity planner (§3.3.3)."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import envs  # noqa: F401
+from agents.cli import main
+from envs.traverse.terrain import make_profile
+from envs.traverse.vehicle import VehicleParams, VehicleSim
+from planners.dfs import CONTROL_STEPS, DepthFirstPlanner
+from planners.traverse_policies import DFSReplayPolicy
+
+
+@pytest.fixture(scope="module")
+def car():
+    return VehicleParams.load("passenger")
+
+
+def test_on_flat_ground_max_is_full_torque_and_min_crawls(car):
+    flat = make_profile("flat:40")
+    top = DepthFirstPlanner(car, flat, segments=40, torques=10).plan("max")
+    low = DepthFirstPlanner(car, flat, segments=40, torques=10).plan("min")
+    assert top.ok and low.ok
+    assert all(t == car.max_torque for t in top.torque)
+    assert np.all(np.diff(top.v) > 0)  # accelerating all the way
+    assert max(low.v) < 2.0 and top.v[-1] > 8.0  # ten levels: the crawl is coarse
+
+
+def test_stored_states_replay_exactly(car):
+    planner = DepthFirstPlanner(car, make_profile("single_hill"), segments=60, torques=12)
+    traj = planner.plan("max")
+    assert traj.ok
+    sim = VehicleSim(car, planner.terrain, planner.sim.dt)
+    sim.set_state(traj.states[0])
+    flying = False
+    for k, torque in enumerate(traj.torque):
+        state = sim.get_state()
+        if state[0] < planner.boundaries[k + 1]:
+            failure, end, _flew, _steps, flying = planner.cross(state, torque, planner.boundaries[k + 1], flying)
+            assert failure is None
+            sim.set_state(end)
+        np.testing.assert_array_equal(sim.get_state(), traj.states[k + 1])
+
+
+def test_replay_through_the_env_reproduces_the_trajectory(car):
+    env = gym.make("HighSpeedTraverse-v0", control_hz=1.0 / (CONTROL_STEPS * 0.002))
+    env.reset(seed=0)
+    planner = DepthFirstPlanner(
+        car, env.unwrapped.profile, segments=100, torques=20, initial_state=env.unwrapped.sim.get_state()
+    )
+    traj = planner.plan("max")
+    policy = DFSReplayPolicy(
+        planner.boundaries, np.array(traj.torque), planner.terrain.goal_x, car.max_torque, car.bearing_damping
+    )
+    obs, _ = env.reset(seed=0)
+    xs, vs = [], []
+    while True:
+        obs, _r, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        xs.append(info["x"])
+        vs.append(info["vx"])
+        if terminated or truncated:
+            break
+    assert info["success"]
+    # Every stored boundary state is a state the env passed through, bit for bit.
+    np.testing.assert_array_equal(np.interp(traj.x[1:], xs, vs), traj.v[1:])
+
+
+def test_an_unreachable_goal_says_where_and_why(car):
+    wall = make_profile("incline:40")
+    traj = DepthFirstPlanner(car, wall, segments=30, torques=8, max_segment_sims=3000).plan("max")
+    assert not traj.ok and traj.failure in ("rearward", "stall")
+    assert traj.failed_x is not None and 10.0 <= traj.failed_x <= 30.0  # on the 40 deg face
+
+
+def test_rtg_plan_json(capsys, tmp_path):
+    plot = tmp_path / "plan.png"
+    code = main(["plan", "two_ramps", "--segments", "40", "--torques", "8", "--json", "--plot", str(plot)])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 0 and plot.stat().st_size > 10_000
+    assert {"terrain", "segments", "torques", "wall_time_s", "max", "min"} <= set(report)
+    for kind in ("max", "min"):
+        assert {"x", "v", "torque", "airborne", "ok"} <= set(report[kind])
+        assert len(report[kind]["x"]) == len(report[kind]["v"]) == len(report[kind]["torque"]) + 1
+
+
+def test_rtg_plan_bad_terrain_is_one_line(capsys):
+    assert main(["plan", "volcano"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown terrain" in err and err.count("\n") == 1
