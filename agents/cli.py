@@ -110,6 +110,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- plan
 def cmd_plan(args: argparse.Namespace) -> int:
+    import time
+
+    import numpy as np
+
     from envs.traverse.terrain import make_profile
     from envs.traverse.vehicle import VehicleParams
     from planners.dfs import plan_both
@@ -119,6 +123,29 @@ def cmd_plan(args: argparse.Namespace) -> int:
         params = VehicleParams.load(args.vehicle_set)
     except ValueError as err:
         raise CLIError(str(err)) from None
+    if args.model == "point-mass":
+        from planners.point_mass import time_optimal_profile
+
+        start = time.perf_counter()
+        result = time_optimal_profile(params, profile)
+        payload = {
+            "terrain": args.terrain,
+            "model": "point-mass",
+            "wall_time_s": round(time.perf_counter() - start, 3),
+            **result.as_json(),
+        }
+        if args.plot:
+            from agents.plots import plot_point_mass
+
+            plot_point_mass(profile, result, args.plot)
+            payload["plot"] = args.plot
+        text = (
+            f"{args.terrain}: point-mass time-optimal profile, {result.t[-1]:.2f} s to the goal, "
+            f"top speed {result.v.max():.2f} m/s; slowest point of the MVC {result.mvc.min():.2f} m/s "
+            f"at x = {result.x[int(np.argmin(result.mvc))]:.1f} m"
+        )
+        _emit(args, payload, text)
+        return 0
     if args.segments < 1 or args.torques < 2:
         raise CLIError(f"--segments must be >= 1 and --torques >= 2, got {args.segments} and {args.torques}")
     with _progress(2 * args.segments, "segments", not args.json) as bar:
@@ -189,6 +216,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--segments", type=int, default=600, help="terrain segments n (default 600)")
     p.add_argument("--torques", type=int, default=80, help="torque levels m (default 80)")
     p.add_argument("--vehicle-set", default="passenger", help="passenger, mars_rover or a YAML path")
+    p.add_argument(
+        "--model",
+        default="nine-dof",
+        choices=["nine-dof", "point-mass"],
+        help="nine-dof: the depth-first search; point-mass: Shiller and Gwo's time-optimal profile",
+    )
     p.add_argument("--plot", help="write velocity-against-x and actuation plots to this PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)

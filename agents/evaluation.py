@@ -17,7 +17,13 @@ PolicyFactory = Callable[[gym.Env], Any]
 
 def _policy_factories() -> dict[str, PolicyFactory]:
     from planners.policies import CGReconfigPolicy, FixedConfigurationPolicy
-    from planners.traverse_policies import DFSReplayPolicy, FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
+    from planners.traverse_policies import (
+        DFSReplayPolicy,
+        FullThrottlePolicy,
+        SpeedHoldPolicy,
+        SpeedTrackPolicy,
+        ZeroTorquePolicy,
+    )
 
     return {
         "fixed": FixedConfigurationPolicy.from_env,
@@ -26,12 +32,13 @@ def _policy_factories() -> dict[str, PolicyFactory]:
         "full_throttle": FullThrottlePolicy.from_env,
         "speed_hold": SpeedHoldPolicy.from_env,
         "dfs": DFSReplayPolicy.plan_for,
+        "point_mass": SpeedTrackPolicy.point_mass_for,
     }
 
 
 POLICIES_BY_ENV = {
     "SRRReconfig-v0": ("fixed", "cg"),
-    "HighSpeedTraverse-v0": ("zero", "full_throttle", "speed_hold", "dfs"),
+    "HighSpeedTraverse-v0": ("zero", "full_throttle", "speed_hold", "dfs", "point_mass"),
 }
 """The reference policies that each environment offers."""
 

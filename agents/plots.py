@@ -47,3 +47,31 @@ def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> 
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_point_mass(profile: Any, result: Any, path: str) -> None:
+    """Fig 44: the limit curves, the MVC and the time-optimal profile, over the terrain."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(11, 5))
+    ground = ax.twinx()
+    ground.fill_between(result.x, profile.height(result.x), np.min(profile.height(result.x)) - 1.0, color="0.85")
+    ground.set_ylabel("terrain height (m)", color="0.4")
+    ax.set_zorder(ground.get_zorder() + 1)
+    ax.patch.set_visible(False)
+    for name, curve in result.limits.items():
+        ax.plot(result.x, curve, lw=1, ls="--", label=f"{name} limit")
+    ax.plot(result.x, result.mvc, color="k", lw=1.5, label="maximum velocity curve")
+    ax.plot(result.x, result.v, color="tab:red", lw=2.5, label=f"time-optimal profile ({result.t[-1]:.1f} s)")
+    top = max(float(result.v.max()) * 1.6, 5.0)
+    ax.set_ylim(0, top)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("speed (m/s)")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

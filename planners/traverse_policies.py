@@ -121,3 +121,37 @@ class DFSReplayPolicy:
                 k = int(np.clip(np.searchsorted(self.boundaries, x, side="right") - 1, 0, self.torques.size - 1))
                 action[r, 0] = np.float32(np.clip(self.torques[k] / self.max_torque, -1.0, 1.0))
         return (action if np.ndim(observation) == 2 else action[0]), None
+
+
+class SpeedTrackPolicy:
+    """Tracks a speed profile v(x) (the point-mass optimum) with a proportional controller.
+
+    :param x: shape (k,), m. :param v: shape (k,), m/s. :param goal_x: m. :param gain: per m/s.
+    """
+
+    def __init__(self, x: np.ndarray, v: np.ndarray, goal_x: float, gain: float = 0.5) -> None:
+        self.x = np.asarray(x, dtype=np.float64)
+        self.v = np.asarray(v, dtype=np.float64)
+        self.goal_x = float(goal_x)
+        self.gain = float(gain)
+
+    @classmethod
+    def point_mass_for(cls, env: Any) -> SpeedTrackPolicy:
+        from planners.point_mass import time_optimal_profile
+
+        base = env.unwrapped
+        if base.sim is None:
+            env.reset()
+        profile = time_optimal_profile(base.params, base.profile)
+        return cls(profile.x, profile.v, base.profile.goal_x)
+
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
+        from envs.traverse.env import OBS_GOAL_DISTANCE
+
+        obs = np.asarray(observation, dtype=np.float64)
+        x = self.goal_x - obs[..., OBS_GOAL_DISTANCE]
+        target = np.interp(x, self.x, self.v)
+        command = np.clip(self.gain * (target - obs[..., OBS_BODY_VX]), -1.0, 1.0)
+        return command[..., None].astype(np.float32), None
