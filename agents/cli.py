@@ -123,6 +123,47 @@ def cmd_plan(args: argparse.Namespace) -> int:
         params = VehicleParams.load(args.vehicle_set)
     except ValueError as err:
         raise CLIError(str(err)) from None
+    if args.suspension_states:
+        from agents.plots import plot_suspension_states
+        from planners.dfs import DepthFirstPlanner
+
+        if not args.plot:
+            raise CLIError("--suspension-states needs --plot FILE.png")
+        base = DepthFirstPlanner(params, profile, args.segments, args.torques)
+        runs = []
+        for offset in np.linspace(-0.03, 0.03, args.suspension_states):
+            state = base.initial_state.copy()
+            state[[7, 13]] += offset  # both wheels, relative to an unchanged body
+            traj = DepthFirstPlanner(params, profile, args.segments, args.torques, initial_state=state).plan("max")
+            runs.append((float(offset), traj))
+        plot_suspension_states(args.terrain, runs, args.plot)
+        payload = {
+            "terrain": args.terrain,
+            "plot": args.plot,
+            "runs": [{"wheel_offset_m": o, **t.as_json()} for o, t in runs],
+        }
+        _emit(args, payload, f"{args.terrain}: {len(runs)} maximum trajectories written to {args.plot}")
+        return 0
+    if args.island_scan:
+        from planners.dfs import island_scan
+
+        speeds = np.arange(args.scan_from, args.scan_to + 1e-9, args.scan_step)
+        with _progress(1, "island scan", not args.json):
+            scan = island_scan(params, profile, speeds)
+        payload = {"terrain": args.terrain, **scan}
+        if args.plot:
+            from agents.plots import plot_island_scan
+
+            plot_island_scan(args.terrain, scan, args.plot)
+            payload["plot"] = args.plot
+        bands = "; ".join(f"{b['from']:.1f}-{b['to']:.1f} m/s ({', '.join(b['failures'])})" for b in scan["islands"])
+        _emit(
+            args,
+            payload,
+            f"{args.terrain}: {sum(scan['ok'])}/{len(speeds)} take-off speeds succeed; "
+            f"islands of inadmissibility: {bands or 'none'}",
+        )
+        return 0
     if args.model == "point-mass":
         from planners.point_mass import time_optimal_profile
 
@@ -223,6 +264,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="nine-dof: the depth-first search; point-mass: Shiller and Gwo's time-optimal profile",
     )
     p.add_argument("--plot", help="write velocity-against-x and actuation plots to this PNG")
+    p.add_argument(
+        "--suspension-states",
+        type=int,
+        default=0,
+        help="plot this many maximum trajectories from different initial suspension states (Fig 28)",
+    )
+    p.add_argument(
+        "--island-scan",
+        action="store_true",
+        help="scan take-off speeds for islands of inadmissibility instead of planning",
+    )
+    p.add_argument("--scan-from", type=float, default=4.0, help="lowest take-off speed of the scan, m/s")
+    p.add_argument("--scan-to", type=float, default=25.0, help="highest take-off speed of the scan, m/s")
+    p.add_argument("--scan-step", type=float, default=0.5, help="speed step of the scan, m/s")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)
 

@@ -75,3 +75,53 @@ def plot_point_mass(profile: Any, result: Any, path: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_island_scan(terrain: str, scan: dict, path: str) -> None:
+    """Success or failure of the traverse against take-off speed, islands shaded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(10, 3.2))
+    speeds = np.array(scan["speed"])
+    ok = np.array(scan["ok"])
+    for band in scan["islands"]:
+        ax.axvspan(band["from"] - 0.25, band["to"] + 0.25, color="tab:red", alpha=0.15)
+    ax.scatter(speeds[ok], np.ones(ok.sum()), marker="o", color="tab:green", s=60, label="reaches the goal")
+    ax.scatter(speeds[~ok], np.zeros((~ok).sum()), marker="x", color="tab:red", s=60, label="fails")
+    for v, failure, good in zip(speeds, scan["failure"], ok):
+        if not good:
+            ax.annotate(
+                failure, (v, 0.0), textcoords="offset points", xytext=(0, -14), ha="center", fontsize=6, rotation=90
+            )
+    ax.set_yticks([0, 1], ["fail", "success"])
+    ax.set_ylim(-0.8, 1.4)
+    ax.set_xlabel("take-off speed held (m/s)")
+    ax.set_title(f"{terrain}: islands of inadmissibility (shaded) between successful speeds")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_suspension_states(terrain: str, runs: list, path: str) -> None:
+    """Fig 28: maximum trajectories from one body state and several suspension states."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(10, 4))
+    for offset, traj in runs:
+        ax.plot(traj.x, traj.v, lw=1.5, label=f"wheels {offset * 100:+.1f} cm")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("body speed along x (m/s)")
+    ax.set_title(f"{terrain}: maximum velocity trajectories, same body state, different suspension states")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -364,3 +364,67 @@ def plan_both(
         sims += results[kind].segment_sims
         physics += results[kind].physics_steps
     return {"wall_time_s": time.perf_counter() - start, "segment_sims": sims, "physics_steps": physics, **results}
+
+
+def take_off_outcome(
+    params: VehicleParams, terrain: TerrainProfile, speed: float, dt: float = 0.002, gain: float = 0.5
+) -> tuple[str | None, float]:
+    """Drive the profile holding ``speed`` (proportional control on the wheels, the bearing-
+    cancelling torque in flight) and report ``(failure or None, x reached)``."""
+    planner = DepthFirstPlanner(params, terrain, segments=1, torques=2, start_speed=speed, dt=dt)
+    sim = planner.sim
+    sim.set_state(planner.initial_state)
+    max_pitch = math.radians(params.max_pitch_deg)
+    in_flight = False
+    budget = int((2.0 * terrain.goal_x / max(speed, 0.5) + 10.0) / (dt * CONTROL_STEPS))
+    both = np.empty(2)
+    state = planner.initial_state
+    for _ in range(budget):
+        tq = (
+            planner.flight_torque(state)
+            if in_flight
+            else float(np.clip(gain * (speed - state[3]), -1.0, 1.0)) * params.max_torque
+        )
+        both[:] = tq
+        sim.advance(both, CONTROL_STEPS)
+        state = sim.get_state()
+        in_flight = sim.diag[0, D_CONTACT] == 0.0 and sim.diag[1, D_CONTACT] == 0.0
+        if sim.contact_data["body_contact"]:
+            return "body_contact", float(state[0])
+        if abs(state[2]) > max_pitch:
+            return "pitch", float(state[0])
+        if state[3] < -REARWARD_SPEED:
+            return "rearward", float(state[0])
+        if state[0] >= terrain.goal_x:
+            return None, float(state[0])
+    return "stall", float(state[0])
+
+
+def island_scan(params: VehicleParams, terrain: TerrainProfile, speeds: np.ndarray) -> dict:
+    """Success or failure against take-off speed; ``islands`` lists failing bands that lie
+    between successful speeds (the islands of inadmissibility of §3.3, Figs 31–33)."""
+    outcomes = [take_off_outcome(params, terrain, float(v)) for v in speeds]
+    ok = [failure is None for failure, _x in outcomes]
+    islands = []
+    k = 0
+    while k < len(ok):
+        if not ok[k] and any(ok[:k]) and any(ok[k:]):
+            start = k
+            while k < len(ok) and not ok[k]:
+                k += 1
+            if k < len(ok):
+                islands.append(
+                    {
+                        "from": float(speeds[start]),
+                        "to": float(speeds[k - 1]),
+                        "failures": sorted({outcomes[j][0] for j in range(start, k)}),
+                    }
+                )
+        k += 1
+    return {
+        "speed": [float(v) for v in speeds],
+        "ok": ok,
+        "failure": [f for f, _x in outcomes],
+        "x_reached": [x for _f, x in outcomes],
+        "islands": islands,
+    }

@@ -90,3 +90,36 @@ def test_rtg_plan_bad_terrain_is_one_line(capsys):
     assert main(["plan", "volcano"]) == 2
     err = capsys.readouterr().err
     assert "unknown terrain" in err and err.count("\n") == 1
+
+
+def test_two_ramps_have_an_island_of_inadmissibility(car):
+    """Figs 31–33: slow, the car jumps the first ramp and lands before the second; fast, it leaps
+    the second; in between it lands on the second ramp's face and fails."""
+    from planners.dfs import island_scan
+
+    scan = island_scan(car, make_profile("two_ramps"), np.arange(8.0, 22.0, 1.0))
+    assert scan["islands"], scan
+    band = scan["islands"][0]
+    assert 8.0 < band["from"] <= band["to"] < 21.0
+    assert "body_contact" in band["failures"]
+
+
+def test_single_hill_max_trajectory_leaves_the_ground(car):
+    traj = DepthFirstPlanner(car, make_profile("single_hill"), segments=200, torques=20).plan("max")
+    assert traj.ok and sum(traj.airborne) > 0
+
+
+def test_different_suspension_states_give_similar_max_trajectories(car):
+    """Fig 28: the same body state, other suspension states: not the same curve, a similar one."""
+    hill = make_profile("single_hill")
+    base = DepthFirstPlanner(car, hill, segments=120, torques=12)
+    curves = []
+    for offset in (-0.02, 0.0, 0.02):
+        state = base.initial_state.copy()
+        state[[7, 13]] += offset  # both wheels 2 cm up or down relative to the body
+        traj = DepthFirstPlanner(car, hill, segments=120, torques=12, initial_state=state).plan("max")
+        assert traj.ok
+        curves.append(np.interp(np.linspace(5.0, 95.0, 50), traj.x, traj.v))
+    spread = np.max(curves, axis=0) - np.min(curves, axis=0)
+    assert spread.max() > 1e-3  # they differ
+    assert spread.max() < 0.15 * np.max(curves)  # but keep one shape
