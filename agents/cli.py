@@ -129,11 +129,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
         if not args.plot:
             raise CLIError("--suspension-states needs --plot FILE.png")
-        base = DepthFirstPlanner(params, profile, args.segments, args.torques)
+        # The same body state for every run, moving: at speed the suspension's state matters.
+        base = DepthFirstPlanner(params, profile, args.segments, args.torques, start_speed=8.0)
         runs = []
-        for offset in np.linspace(-0.03, 0.03, args.suspension_states):
+        for offset in np.linspace(-0.03, 0.03, args.suspension_states):  # wheel offsets, m
             state = base.initial_state.copy()
-            state[[7, 13]] += offset  # both wheels, relative to an unchanged body
+            state[[7, 13]] += offset  # both wheels, relative to an unchanged body...
+            state[[10, 16]] += 30.0 * offset  # ...and moving: +-0.9 m/s at the extremes
             traj = DepthFirstPlanner(params, profile, args.segments, args.torques, initial_state=state).plan("max")
             runs.append((float(offset), traj))
         plot_suspension_states(args.terrain, runs, args.plot)

@@ -116,7 +116,7 @@ def plot_suspension_states(terrain: str, runs: list, path: str) -> None:
 
     fig, ax = plt.subplots(figsize=(10, 4))
     for offset, traj in runs:
-        ax.plot(traj.x, traj.v, lw=1.5, label=f"wheels {offset * 100:+.1f} cm")
+        ax.plot(traj.x, traj.v, lw=1.5, label=f"wheels {offset * 100:+.1f} cm, {offset * 30:+.2f} m/s")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("body speed along x (m/s)")
     ax.set_title(f"{terrain}: maximum velocity trajectories, same body state, different suspension states")

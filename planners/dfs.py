@@ -35,6 +35,9 @@ REARWARD_SPEED = 0.2
 """m/s backward that is a failure, as in the env."""
 MIN_SPEED = 0.05
 """m/s: the 'small delta' of §3.3 below which the vehicle has stopped short of the goal."""
+START_GRACE = 1.0
+"""s: a segment entered below ``MIN_SPEED`` may take this long to pull away (the suspension is
+still settling from rest) before slowness counts as a stall."""
 SEGMENT_TIME_LIMIT = 20.0
 """s: a segment not crossed in this long has stalled."""
 
@@ -171,7 +174,8 @@ class DepthFirstPlanner:
                 return "rearward", current, airborne, steps, in_flight
             if current[0] >= x_end:
                 return None, current, airborne, steps, in_flight
-            if current[3] < MIN_SPEED and current[3] <= previous_speed and not in_flight:
+            starting = state[3] < MIN_SPEED and steps * sim.dt < START_GRACE  # pulling away from rest
+            if current[3] < MIN_SPEED and current[3] <= previous_speed and not in_flight and not starting:
                 return "stall", current, airborne, steps, in_flight  # stopped, or stopping, short of the goal
             previous_speed = current[3]
         return "stall", current, airborne, steps, in_flight

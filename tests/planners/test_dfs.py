@@ -112,11 +112,12 @@ def test_single_hill_max_trajectory_leaves_the_ground(car):
 def test_different_suspension_states_give_similar_max_trajectories(car):
     """Fig 28: the same body state, other suspension states: not the same curve, a similar one."""
     hill = make_profile("single_hill")
-    base = DepthFirstPlanner(car, hill, segments=120, torques=12)
+    base = DepthFirstPlanner(car, hill, segments=120, torques=12, start_speed=8.0)
     curves = []
     for offset in (-0.02, 0.0, 0.02):
         state = base.initial_state.copy()
         state[[7, 13]] += offset  # both wheels 2 cm up or down relative to the body
+        state[[10, 16]] += 30.0 * offset  # and moving at 0.6 m/s
         traj = DepthFirstPlanner(car, hill, segments=120, torques=12, initial_state=state).plan("max")
         assert traj.ok
         curves.append(np.interp(np.linspace(5.0, 95.0, 50), traj.x, traj.v))
