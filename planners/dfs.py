@@ -35,6 +35,8 @@ REARWARD_SPEED = 0.2
 """m/s backward that is a failure, as in the env."""
 MIN_SPEED = 0.05
 """m/s: the 'small delta' of §3.3 below which the vehicle has stopped short of the goal."""
+NO_SLIP_TOLERANCE = 0.05
+"""m/s of contact-point slip that breaks the no-slip constraint (the traction cap was reached)."""
 START_GRACE = 1.0
 """s: a segment entered below ``MIN_SPEED`` may take this long to pull away (the suspension is
 still settling from rest) before slowness counts as a stall."""
@@ -89,6 +91,7 @@ class DepthFirstPlanner:
     :param segments: n, the number of terrain segments between ``start_x`` and the goal.
     :param torques: m, torque levels spread evenly over [-max_torque, max_torque].
     :param start_speed: initial forward speed, m/s. :param dt: physics step, s.
+    :param no_slip, no_flight: the interaction constraints of Figs 44–45 as extra failures.
     """
 
     def __init__(
@@ -103,6 +106,8 @@ class DepthFirstPlanner:
         initial_state: np.ndarray | None = None,
         max_segment_sims: int = 50_000,
         initially_in_flight: bool = False,
+        no_slip: bool = False,
+        no_flight: bool = False,
     ) -> None:
         if not (isinstance(segments, int) and segments >= 1):
             raise ValueError(f"segments must be a positive int, got {segments!r}")
@@ -124,6 +129,9 @@ class DepthFirstPlanner:
         self.initial_state = np.asarray(initial_state, dtype=np.float64).copy()
         self.max_segment_sims = int(max_segment_sims)
         self.initially_in_flight = bool(initially_in_flight)
+        # Figs 44–45's "interaction constraints": keep traction without slipping, keep contact.
+        self.no_slip = bool(no_slip)
+        self.no_flight = bool(no_flight)
         self._max_pitch = math.radians(params.max_pitch_deg)
 
     def flight_torque(self, state: np.ndarray) -> float:
@@ -158,10 +166,14 @@ class DepthFirstPlanner:
         for _ in range(limit):
             tq = self.flight_torque(current) if in_flight else torque
             both[0] = both[1] = tq
-            sim.advance(both, CONTROL_STEPS)
+            slip = sim.advance(both, CONTROL_STEPS)
             steps += CONTROL_STEPS
             current = sim.get_state()
             contact = sim.diag[:, D_CONTACT]
+            if self.no_flight and (contact[0] == 0.0 or contact[1] == 0.0):
+                return "flight", current, True, steps, in_flight
+            if self.no_slip and slip > NO_SLIP_TOLERANCE:
+                return "slip", current, airborne, steps, in_flight
             in_flight = contact[0] == 0.0 and contact[1] == 0.0
             airborne = airborne or contact[0] == 0.0 or contact[1] == 0.0
             if not np.all(np.isfinite(current)):
@@ -309,8 +321,29 @@ class DepthFirstPlanner:
                     if progress is not None:
                         progress(1)
             else:
-                next_level[i] = 0
-                i -= 1  # back up: the previous segment tries its next level
+                # Segment i cannot be crossed from its stored state. Back up to the latest
+                # earlier segment from which it can, and take there the first level (after the
+                # ones already tried) that makes it crossable: a depth-first search that skips
+                # the levels which, success being monotone along the order, cannot help.
+                jump = self._back_jump(i, states, flight, order, next_level)
+                sims += jump[-2]
+                physics += jump[-1]
+                if jump[0] is None:
+                    i = -1
+                    break
+                k, j, end, flying, flew = jump[:5]
+                chosen[k] = j
+                states[k + 1] = end
+                flight[k + 1] = flying
+                airborne[k] = flew
+                next_level[k] = j + 1
+                next_level[k + 1 : i + 1] = 0
+                i = k + 1
+                if sims >= self.max_segment_sims:
+                    reason = last_failure[deepest] if deepest < n and last_failure[deepest] else "saturated"
+                    return self._result(
+                        kind, states, chosen, order, airborne, deepest, reason, sims, physics, exhausted=True
+                    )
         if i < 0:
             at = deepest
             reason = last_failure[at] if at < n and last_failure[at] is not None else "saturated"
@@ -319,6 +352,72 @@ class DepthFirstPlanner:
             )
             return self._result(kind, states, chosen, order, airborne, at, reason, sims, physics)
         return self._result(kind, states, chosen, order, airborne, None, None, sims, physics)
+
+    def _run_through(self, state, in_flight, first, k, f, safest):
+        """Cross segment k at torque ``first``, then k+1..f at ``safest``.
+
+        Returns ``(crossed f, state after k, in flight after k, airborne in k, sims, steps)``.
+        """
+        sims = 0
+        steps = 0
+        after_k = None
+        flying_k = False
+        airborne_k = False
+        for seg in range(k, f + 1):
+            if state[0] >= self.boundaries[seg + 1]:
+                if seg == k:
+                    after_k, flying_k = state, in_flight
+                continue
+            failure, state, flew, used, in_flight = self.cross(
+                state, first if seg == k else safest, self.boundaries[seg + 1], in_flight
+            )
+            sims += 1
+            steps += used
+            if failure is not None:
+                return False, after_k, flying_k, airborne_k, sims, steps
+            if seg == k:
+                after_k, flying_k, airborne_k = state, in_flight, flew
+        return True, after_k, flying_k, airborne_k, sims, steps
+
+    def _back_jump(self, f, states, flight, order, next_level):
+        """The latest segment k < f, and its first untried level j, from which segment f can be
+        crossed (with the order's last, safest level on k+1..f); ``k`` is None if there is none.
+
+        Returns ``(k, j, state after k, in flight after k, airborne in k, sims, steps)``.
+        """
+        safest = order[-1]
+        sims = 0
+        steps = 0
+        for k in range(f - 1, -1, -1):
+            lo = int(next_level[k])
+            if lo >= order.size or states[k] is None:
+                continue
+            ok, *_rest, s_used, p_used = self._run_through(states[k], flight[k], safest, k, f, safest)
+            sims += s_used
+            steps += p_used
+            if not ok:
+                continue
+            hi = order.size - 1  # the safest level is known to work
+            best = None
+            while lo < hi:
+                mid = (lo + hi) // 2
+                ok, end, flying, flew, s_used, p_used = self._run_through(
+                    states[k], flight[k], order[mid], k, f, safest
+                )
+                sims += s_used
+                steps += p_used
+                if ok:
+                    hi = mid
+                    best = (end, flying, flew, mid)
+                else:
+                    lo = mid + 1
+            if best is None or best[3] != lo:
+                ok, end, flying, flew, s_used, p_used = self._run_through(states[k], flight[k], order[lo], k, f, safest)
+                sims += s_used
+                steps += p_used
+                best = (end, flying, flew, lo)
+            return k, lo, best[0], best[1], best[2], sims, steps
+        return None, None, None, None, None, sims, steps
 
     def _result(
         self, kind, states, chosen, order, airborne, failed_at, failure, sims, physics, exhausted=False

@@ -71,7 +71,7 @@ def test_replay_through_the_env_reproduces_the_trajectory(car):
 def test_an_unreachable_goal_says_where_and_why(car):
     wall = make_profile("incline:40")
     traj = DepthFirstPlanner(car, wall, segments=30, torques=8, max_segment_sims=3000).plan("max")
-    assert not traj.ok and traj.failure in ("rearward", "stall")
+    assert not traj.ok and traj.failure in ("rearward", "stall", "pitch")
     assert traj.failed_x is not None and 10.0 <= traj.failed_x <= 30.0  # on the 40 deg face
 
 
