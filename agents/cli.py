@@ -177,10 +177,23 @@ def cmd_plan(args: argparse.Namespace) -> int:
             "wall_time_s": round(time.perf_counter() - start, 3),
             **result.as_json(),
         }
+        overlays = {}
+        if args.compare_constrained:
+            from planners.dfs import DepthFirstPlanner
+
+            for label, constrained in (
+                ("nine-DOF maximum, no slip and constant contact", True),
+                ("nine-DOF maximum, slip and flight allowed", False),
+            ):
+                traj = DepthFirstPlanner(
+                    params, profile, args.segments, args.torques, no_slip=constrained, no_flight=constrained
+                ).plan("max")
+                overlays[label] = traj
+                payload.setdefault("nine_dof", {})[label] = traj.as_json()
         if args.plot:
             from agents.plots import plot_point_mass
 
-            plot_point_mass(profile, result, args.plot)
+            plot_point_mass(profile, result, args.plot, overlays)
             payload["plot"] = args.plot
         text = (
             f"{args.terrain}: point-mass time-optimal profile, {result.t[-1]:.2f} s to the goal, "
@@ -266,6 +279,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="nine-dof: the depth-first search; point-mass: Shiller and Gwo's time-optimal profile",
     )
     p.add_argument("--plot", help="write velocity-against-x and actuation plots to this PNG")
+    p.add_argument(
+        "--compare-constrained",
+        action="store_true",
+        help="with --model point-mass: also plan the nine-DOF maximum with and without no-slip/contact (Fig 45)",
+    )
     p.add_argument(
         "--suspension-states",
         type=int,

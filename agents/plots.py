@@ -49,8 +49,9 @@ def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> 
     plt.close(fig)
 
 
-def plot_point_mass(profile: Any, result: Any, path: str) -> None:
-    """Fig 44: the limit curves, the MVC and the time-optimal profile, over the terrain."""
+def plot_point_mass(profile: Any, result: Any, path: str, overlays: dict | None = None) -> None:
+    """Fig 44: the limit curves, the MVC and the time-optimal profile, over the terrain; with
+    ``overlays`` ({label: trajectory}) the nine-DOF maximum trajectories beside it (Fig 45)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -65,7 +66,9 @@ def plot_point_mass(profile: Any, result: Any, path: str) -> None:
     for name, curve in result.limits.items():
         ax.plot(result.x, curve, lw=1, ls="--", label=f"{name} limit")
     ax.plot(result.x, result.mvc, color="k", lw=1.5, label="maximum velocity curve")
-    ax.plot(result.x, result.v, color="tab:red", lw=2.5, label=f"time-optimal profile ({result.t[-1]:.1f} s)")
+    ax.plot(result.x, result.v, color="tab:red", lw=2.5, label=f"point-mass time-optimal ({result.t[-1]:.1f} s)")
+    for (label, traj), colour in zip((overlays or {}).items(), ("tab:blue", "tab:purple")):
+        ax.plot(traj.x, traj.v, color=colour, lw=2, label=label)
     top = max(float(result.v.max()) * 1.6, 5.0)
     ax.set_ylim(0, top)
     ax.set_xlabel("x (m)")

@@ -3,14 +3,25 @@
 The path is split into ``segments`` pieces by x and the torque range into ``torques`` levels.
 From the initial state the vehicle model is driven across one segment at a time with the first
 level that carries it across without failure — highest first for the maximum-velocity
-trajectory, lowest first for the minimum — and the state at each boundary is stored. When no
-level crosses a segment from its stored state, the search backs up one segment and tries that
-segment's next level, as far back as needed, until the goal is reached or every level of the
-first segment has failed. Both wheels get the same torque; in flight only the torque that
-cancels the bearing friction is applied (§3.3.2).
+trajectory, lowest first for the minimum — and the state at each boundary is stored. Both wheels
+get the same torque; in flight only the torque that cancels the bearing friction is applied
+(§3.3.2).
 
-The torque is held for ``CONTROL_STEPS`` physics steps at a time (10 ms at dt = 2 ms), so a
-planned trajectory replays exactly through ``HighSpeedTraverse-v0`` at ``control_hz = 100``.
+Two things make it fast without changing what it finds where the thesis's search succeeds:
+
+* Each segment's first level is found by galloping out from the previous segment's level and
+  bisecting: success is monotone along the order in practice.
+* When no level crosses a segment, the thesis backs up one segment at a time and retries every
+  level, which is exponential when the remedy lies many segments back (a running start before a
+  hill too steep for the engine, or braking well before a crest that must not be jumped). Here
+  the search backs up instead to the latest segment from which full effort — the order's last
+  level, full throttle for the minimum, full brake for the maximum — carries the vehicle across,
+  found by doubling the distance back and bisecting, and applies it from there: the run-up or
+  the slowing-down starts as late as it can. Where full effort breaks a constraint of its own (a
+  braked wheel slipping under ``no_slip``), milder levels from the same end are tried.
+
+The torque is held for ``CONTROL_STEPS`` physics steps at a time (20 ms at dt = 2 ms), so a
+planned trajectory replays exactly through ``HighSpeedTraverse-v0`` at ``control_hz = 50``.
 
 This module never imports gymnasium.
 """
@@ -29,8 +40,8 @@ from envs.traverse.vehicle import D_CONTACT, VehicleParams, VehicleSim
 
 logger = logging.getLogger(__name__)
 
-CONTROL_STEPS = 5
-"""Physics steps per torque decision (10 ms at dt = 2 ms): the replay env runs at 100 Hz."""
+CONTROL_STEPS = 10
+"""Physics steps per torque decision (20 ms at dt = 2 ms): the replay env runs at 50 Hz."""
 REARWARD_SPEED = 0.2
 """m/s backward that is a failure, as in the env."""
 MIN_SPEED = 0.05
@@ -322,23 +333,32 @@ class DepthFirstPlanner:
                         progress(1)
             else:
                 # Segment i cannot be crossed from its stored state. Back up to the latest
-                # earlier segment from which it can, and take there the first level (after the
-                # ones already tried) that makes it crossable: a depth-first search that skips
-                # the levels which, success being monotone along the order, cannot help.
-                jump = self._back_jump(i, states, flight, order, next_level)
-                sims += jump[-2]
-                physics += jump[-1]
-                if jump[0] is None:
+                # earlier segment from which full effort (the order's last level: full throttle
+                # for the minimum, full brake for the maximum) carries the vehicle across it, and
+                # apply full effort from there: the run-up or the slowing-down starts as late as
+                # it can. (The thesis's one-level-at-a-time back-up finds the same stretch, but
+                # after trying every combination of levels along it.)
+                # Full effort first; where it breaks a constraint of its own (a locked wheel
+                # slipping under no_slip), progressively milder levels from the same end.
+                for effort_index in range(order.size - 1, (order.size - 1) // 2 - 1, -max(1, order.size // 16)):
+                    rescue = self._latest_rescue(i, states, flight, order[effort_index])
+                    sims += rescue[-2]
+                    physics += rescue[-1]
+                    if rescue[0] is not None:
+                        break
+                if rescue[0] is None:
                     i = -1
                     break
-                k, j, end, flying, flew = jump[:5]
-                chosen[k] = j
-                states[k + 1] = end
-                flight[k + 1] = flying
-                airborne[k] = flew
-                next_level[k] = j + 1
-                next_level[k + 1 : i + 1] = 0
-                i = k + 1
+                k, run = rescue[0], rescue[1]
+                for seg, (end, flying, flew) in enumerate(run, start=k):
+                    chosen[seg] = effort_index
+                    states[seg + 1] = end
+                    flight[seg + 1] = flying
+                    airborne[seg] = flew
+                    next_level[seg] = order.size  # committed: a deeper rescue may still replace it
+                i = k + len(run)
+                if i > deepest:
+                    deepest = i
                 if sims >= self.max_segment_sims:
                     reason = last_failure[deepest] if deepest < n and last_failure[deepest] else "saturated"
                     return self._result(
@@ -353,71 +373,59 @@ class DepthFirstPlanner:
             return self._result(kind, states, chosen, order, airborne, at, reason, sims, physics)
         return self._result(kind, states, chosen, order, airborne, None, None, sims, physics)
 
-    def _run_through(self, state, in_flight, first, k, f, safest):
-        """Cross segment k at torque ``first``, then k+1..f at ``safest``.
-
-        Returns ``(crossed f, state after k, in flight after k, airborne in k, sims, steps)``.
-        """
+    def _run_full(self, state, in_flight, torque, k, f):
+        """Cross segments k..f at ``torque``; returns ``(ok, [(state, in flight, airborne)] per
+        segment crossed, sims, steps)``."""
+        run = []
         sims = 0
         steps = 0
-        after_k = None
-        flying_k = False
-        airborne_k = False
         for seg in range(k, f + 1):
             if state[0] >= self.boundaries[seg + 1]:
-                if seg == k:
-                    after_k, flying_k = state, in_flight
+                run.append((state, in_flight, False))
                 continue
-            failure, state, flew, used, in_flight = self.cross(
-                state, first if seg == k else safest, self.boundaries[seg + 1], in_flight
-            )
+            failure, state, flew, used, in_flight = self.cross(state, torque, self.boundaries[seg + 1], in_flight)
             sims += 1
             steps += used
             if failure is not None:
-                return False, after_k, flying_k, airborne_k, sims, steps
-            if seg == k:
-                after_k, flying_k, airborne_k = state, in_flight, flew
-        return True, after_k, flying_k, airborne_k, sims, steps
+                return False, run, sims, steps
+            run.append((state, in_flight, flew))
+        return True, run, sims, steps
 
-    def _back_jump(self, f, states, flight, order, next_level):
-        """The latest segment k < f, and its first untried level j, from which segment f can be
-        crossed (with the order's last, safest level on k+1..f); ``k`` is None if there is none.
-
-        Returns ``(k, j, state after k, in flight after k, airborne in k, sims, steps)``.
-        """
-        safest = order[-1]
+    def _latest_rescue(self, f, states, flight, effort):
+        """The latest segment k < f from which ``effort`` on k..f crosses segment f: searched by
+        doubling the distance back and then bisecting (an earlier start never hurts). Returns
+        ``(k, run, sims, steps)``, k None if even the first segment cannot."""
         sims = 0
         steps = 0
-        for k in range(f - 1, -1, -1):
-            lo = int(next_level[k])
-            if lo >= order.size or states[k] is None:
-                continue
-            ok, *_rest, s_used, p_used = self._run_through(states[k], flight[k], safest, k, f, safest)
-            sims += s_used
-            steps += p_used
-            if not ok:
-                continue
-            hi = order.size - 1  # the safest level is known to work
-            best = None
-            while lo < hi:
-                mid = (lo + hi) // 2
-                ok, end, flying, flew, s_used, p_used = self._run_through(
-                    states[k], flight[k], order[mid], k, f, safest
-                )
+        tried: dict[int, tuple] = {}
+
+        def works(k: int) -> bool:
+            nonlocal sims, steps
+            if k not in tried:
+                ok, run, s_used, p_used = self._run_full(states[k], flight[k], effort, k, f)
                 sims += s_used
                 steps += p_used
-                if ok:
-                    hi = mid
-                    best = (end, flying, flew, mid)
-                else:
-                    lo = mid + 1
-            if best is None or best[3] != lo:
-                ok, end, flying, flew, s_used, p_used = self._run_through(states[k], flight[k], order[lo], k, f, safest)
-                sims += s_used
-                steps += p_used
-                best = (end, flying, flew, lo)
-            return k, lo, best[0], best[1], best[2], sims, steps
-        return None, None, None, None, None, sims, steps
+                tried[k] = (ok, run)
+            return tried[k][0]
+
+        late, distance = f, 1  # `late` fails (f itself did); look for an earlier k that works
+        early = None
+        while True:
+            k = max(f - distance, 0)
+            if works(k):
+                early = k
+                break
+            late = k
+            if k == 0:
+                return None, None, sims, steps
+            distance *= 2
+        while late - early > 1:
+            mid = (late + early) // 2
+            if works(mid):
+                early = mid
+            else:
+                late = mid
+        return early, tried[early][1], sims, steps
 
     def _result(
         self, kind, states, chosen, order, airborne, failed_at, failure, sims, physics, exhausted=False

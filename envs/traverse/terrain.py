@@ -104,9 +104,13 @@ def incline(angle_deg: float = 20.0, length: float = 60.0) -> TerrainProfile:
 
 
 def single_hill() -> TerrainProfile:
-    """Fig 38: a large hill and a smaller second one."""
+    """Fig 38: a large hill and a smaller second one.
+
+    The big hill's face reaches 26 deg, past the 23.8 deg that full torque holds the Table 1 car
+    on, so that its minimum-velocity trajectory needs a running start (Fig 39).
+    """
     xs = np.linspace(0.0, 100.0, 401)
-    ys = _hill(xs, 35.0, 6.0, 8.0) + _hill(xs, 65.0, 1.5, 5.0)
+    ys = _hill(xs, 35.0, 6.5, 8.0) + _hill(xs, 65.0, 1.5, 5.0)
     return TerrainProfile(xs, ys, name="single_hill")
 
 

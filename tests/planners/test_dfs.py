@@ -124,3 +124,30 @@ def test_different_suspension_states_give_similar_max_trajectories(car):
     spread = np.max(curves, axis=0) - np.min(curves, axis=0)
     assert spread.max() > 1e-3  # they differ
     assert spread.max() < 0.15 * np.max(curves)  # but keep one shape
+
+
+def test_single_hill_min_trajectory_needs_a_running_start(car):
+    """Fig 39: the big hill's face is steeper than full torque holds, so the minimum trajectory
+    gathers speed before it, well above its crawl on the flat."""
+    traj = DepthFirstPlanner(car, make_profile("single_hill"), segments=200, torques=40).plan("min")
+    assert traj.ok
+    x, v = np.array(traj.x), np.array(traj.v)
+    crawl = v[(x > 2.0) & (x < 10.0)].max()
+    run_up = v[(x > 15.0) & (x < 27.0)].max()
+    assert run_up > 2.0 * crawl
+
+
+def test_point_mass_profile_lies_above_the_constrained_nine_dof_one(car):
+    """Figs 44–45: kept to no slip and constant contact, the nine-DOF vehicle must go slower than
+    the point mass: load transfer and the three masses' interaction cost it speed."""
+    from planners.point_mass import time_optimal_profile
+
+    hill = make_profile("single_hill")
+    constrained = DepthFirstPlanner(car, hill, segments=300, torques=40, no_slip=True, no_flight=True).plan("max")
+    assert constrained.ok and not any(constrained.airborne)
+    point_mass = time_optimal_profile(car, hill)
+    xs = np.linspace(2.0, 98.0, 200)
+    nine_dof = np.interp(xs, constrained.x, constrained.v)
+    pm = np.interp(xs, point_mass.x, point_mass.v)
+    assert np.mean(pm >= nine_dof) > 0.8
+    assert np.mean(pm - nine_dof) > 0.5  # m/s
