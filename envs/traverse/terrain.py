@@ -19,6 +19,10 @@ SEGMENT_LENGTH = 0.05
 """Spacing of the polyline the physics reads the spline through, m: 1/10 of the car's wheel radius."""
 LEAD_IN = 10.0
 """Flat ground before x = 0, m, so that a vehicle placed at the start has ground under both wheels."""
+MAX_LENGTH = 5000.0
+"""Longest profile, m (100,000 polyline points)."""
+MAX_HEIGHT = 1000.0
+"""Largest |height|, m."""
 RUN_OUT = 20.0
 """Flat ground past the profile's last point, m: the vehicle can cross the goal and stop."""
 
@@ -47,6 +51,10 @@ class TerrainProfile:
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             bad = int(np.flatnonzero(~(np.isfinite(x) & np.isfinite(y)))[0])
             raise ValueError(f"terrain point {bad} is not finite: x={x[bad]!r}, y={y[bad]!r}")
+        if x[-1] - x[0] > MAX_LENGTH:
+            raise ValueError(f"terrain spans {x[-1] - x[0]:.4g} m of x; at most {MAX_LENGTH:g} m is supported")
+        if np.abs(y).max() > MAX_HEIGHT:
+            raise ValueError(f"terrain height {np.abs(y).max():.4g} m is out of range (|y| <= {MAX_HEIGHT:g} m)")
         steps = np.diff(x)
         if np.any(steps <= 0):
             bad = int(np.flatnonzero(steps <= 0)[0])
