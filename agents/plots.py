@@ -7,14 +7,26 @@ from typing import Any
 import numpy as np
 
 
-def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> None:
-    """Figs 39–41: velocity against x for both trajectories over the terrain, the envelope
-    between them shaded, airborne stretches marked, and the two actuation histories."""
+def _pyplot():
+    """matplotlib's pyplot on the file-only Agg backend (imported lazily: it is an extra)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _save(fig: Any, path: str) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+
+
+def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> None:
+    """Figs 39–41: velocity against x for both trajectories over the terrain, the envelope
+    between them shaded, airborne stretches marked, and the two actuation histories."""
+    plt = _pyplot()
     fig, (ax_v, ax_q) = plt.subplots(2, 1, figsize=(11, 7), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     x_all = np.linspace(min(max_traj.x[0], min_traj.x[0]), profile.goal_x, 600)
     ground = ax_v.twinx()
@@ -44,19 +56,13 @@ def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> 
     ax_q.set_xlabel("x (m)")
     ax_q.legend(loc="lower left", fontsize=8)
     ax_q.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_point_mass(profile: Any, result: Any, path: str, overlays: dict | None = None) -> None:
     """Fig 44: the limit curves, the MVC and the time-optimal profile, over the terrain; with
     ``overlays`` ({label: trajectory}) the nine-DOF maximum trajectories beside it (Fig 45)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(11, 5))
     ground = ax.twinx()
     ground.fill_between(result.x, profile.height(result.x), np.min(profile.height(result.x)) - 1.0, color="0.85")
@@ -75,18 +81,12 @@ def plot_point_mass(profile: Any, result: Any, path: str, overlays: dict | None 
     ax.set_ylabel("speed (m/s)")
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_island_scan(terrain: str, scan: dict, path: str) -> None:
     """Success or failure of the traverse against take-off speed, islands shaded."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(10, 3.2))
     speeds = np.array(scan["speed"])
     ok = np.array(scan["ok"])
@@ -105,18 +105,12 @@ def plot_island_scan(terrain: str, scan: dict, path: str) -> None:
     ax.set_title(f"{terrain}: islands of inadmissibility (shaded) between successful speeds")
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_suspension_states(terrain: str, runs: list, path: str) -> None:
     """Fig 28: maximum trajectories from one body state and several suspension states."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(10, 4))
     for offset, traj in runs:
         ax.plot(traj.x, traj.v, lw=1.5, label=f"wheels {offset * 100:+.1f} cm, {offset * 30:+.2f} m/s")
@@ -125,6 +119,4 @@ def plot_suspension_states(terrain: str, runs: list, path: str) -> None:
     ax.set_title(f"{terrain}: maximum velocity trajectories, same body state, different suspension states")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)

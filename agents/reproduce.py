@@ -95,11 +95,9 @@ def reproduce_srr(episodes: int = 20, plot_dir: str | None = None, progress: Any
 
 
 def _plots(kept: dict[str, dict[str, list[dict[str, Any]]]], out: Path) -> list[str]:
-    import matplotlib
+    from agents.plots import _pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     out.mkdir(parents=True, exist_ok=True)
     written = []
     panels = [

@@ -219,6 +219,14 @@ class DepthFirstPlanner:
         last_failure = np.empty(n, dtype=object)
         sims = 0
         physics = 0
+
+        def accept(seg, level, end, flying, flew):
+            states[seg + 1] = end
+            flight[seg + 1] = flying
+            chosen[seg] = level
+            airborne[seg] = flew
+            next_level[seg] = level + 1
+
         i = 0
         deepest = 0
         while 0 <= i < n:
@@ -289,11 +297,7 @@ class DepthFirstPlanner:
                 first = lo_j
                 if first in cache and cache[first][0] is None:
                     _f, end, flew, flying = cache[first]
-                    states[i + 1] = end
-                    flight[i + 1] = flying
-                    chosen[i] = first
-                    airborne[i] = flew
-                    next_level[i] = first + 1
+                    accept(i, first, end, flying, flew)
                     crossed = True
             if not crossed:
                 for j in range(first, order.size):
@@ -317,11 +321,7 @@ class DepthFirstPlanner:
                     sims += 1
                     physics += steps
                     if failure is None:
-                        states[i + 1] = end
-                        flight[i + 1] = flying
-                        chosen[i] = j
-                        airborne[i] = flew
-                        next_level[i] = j + 1
+                        accept(i, j, end, flying, flew)
                         crossed = True
                         break
                     last_failure[i] = failure
