@@ -494,11 +494,14 @@ class PoseOptimizer:
             float(delta),
             np.asarray(contact_angles, dtype=np.float64),
             np.asarray(force, dtype=np.float64),
-            np.zeros(3) if moment is None else np.asarray(moment, dtype=np.float64),
+            self._moment(moment),
             m,
             workspace(),
         )
         return m
+
+    def _moment(self, moment: np.ndarray | None) -> np.ndarray:
+        return self._no_moment if moment is None else np.asarray(moment, dtype=np.float64)
 
     def index(self, model: np.ndarray, joints: np.ndarray) -> float:
         """Phi at ``joints`` under a :meth:`local_model` (a plain function, for checking the optimizer)."""
@@ -537,7 +540,7 @@ class PoseOptimizer:
             float(delta),
             np.asarray(contact_angles, dtype=np.float64),
             np.asarray(force, dtype=np.float64),
-            self._no_moment if moment is None else np.asarray(moment, dtype=np.float64),
+            self._moment(moment),
             out,
         )
         return out, phi
@@ -566,7 +569,7 @@ class PoseOptimizer:
             np.ascontiguousarray(delta, dtype=np.float64),
             np.ascontiguousarray(contact_angles, dtype=np.float64),
             np.asarray(force, dtype=np.float64),
-            self._no_moment if moment is None else np.asarray(moment, dtype=np.float64),
+            self._moment(moment),
             out,
         )
         return out, phis
