@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 
@@ -71,24 +72,85 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- evaluate
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from agents.evaluation import POLICIES_BY_ENV, evaluate, markdown_table
+    from agents.evaluation import POLICIES_BY_ENV, check_policy_name, evaluate, markdown_table, stats_table
 
     _check_env_id(args.env_id)
     policies = args.policy or list(POLICIES_BY_ENV.get(args.env_id, ()))
-    allowed = POLICIES_BY_ENV.get(args.env_id, ())
     for name in policies:
-        if name not in allowed:
-            raise CLIError(f"unknown policy {name!r} for {args.env_id}; choose from {list(allowed)}")
+        try:
+            check_policy_name(name, args.env_id)
+            if name.startswith("ppo:"):  # a bad model file is refused before any work starts
+                from agents.artifacts import read_bundle
+
+                path = Path(name[4:])
+                read_bundle(path / "model.zip" if path.is_dir() else path)
+        except ValueError as err:
+            raise CLIError(str(err)) from None
     if args.episodes < 1:
         raise CLIError(f"--episodes must be at least 1, got {args.episodes}")
     kwargs = _parse_env_kwargs(args.env_kwargs)
     with _progress(args.episodes * len(policies), "episodes", not args.json) as bar:
         try:
-            report = evaluate(args.env_id, policies, args.episodes, args.seed, kwargs, progress=bar.update)
+            report = evaluate(
+                args.env_id, policies, args.episodes, args.seed, kwargs, progress=bar.update, traces=args.plot_traces
+            )
         except (TypeError, ValueError) as err:
             raise CLIError(str(err).splitlines()[0]) from None
-    _emit(args, report, markdown_table(report))
+    if args.plot_dir:
+        from agents.plots import plot_evaluation
+
+        report["plots"] = plot_evaluation(report, args.plot_dir)
+    report.pop("traces", None)
+    text = markdown_table(report) + "\n\n" + stats_table(report)
+    if report.get("plots"):
+        text += "\n\nplots: " + ", ".join(report["plots"])
+    _emit(args, report, text)
     return 0
+
+
+# ---------------------------------------------------------------------- train
+def cmd_train(args: argparse.Namespace) -> int:
+    from agents.artifacts import ModelFileError
+    from agents.training import train
+
+    _check_env_id(args.env_id)
+    for flag, value in (("--timesteps", args.timesteps), ("--n-envs", args.n_envs), ("--threads", args.threads)):
+        if value is not None and value < 1:
+            raise CLIError(f"{flag} must be at least 1, got {value}")
+    if args.resume is not None and not __import__("os").path.exists(args.resume):
+        raise CLIError(f"--resume: {args.resume} does not exist")
+    try:
+        result = train(
+            args.env_id,
+            timesteps=args.timesteps,
+            seed=args.seed,
+            config_path=args.config,
+            n_envs=args.n_envs,
+            out=args.out,
+            resume=args.resume,
+            exp=args.exp,
+            vec_env=args.vec_env,
+            threads=args.threads,
+            progress=not args.json,
+            command=["rtg", *sys.argv[1:]],
+        )
+    except (ModelFileError, ValueError) as err:
+        raise CLIError(str(err).splitlines()[0]) from None
+    payload = {
+        "run_dir": str(result.run_dir),
+        "model": str(result.model),
+        "num_timesteps": result.num_timesteps,
+        "interrupted": result.interrupted,
+    }
+    if result.interrupted:
+        text = (
+            f"interrupted at {result.num_timesteps} steps; saved {result.model}\n"
+            f"continue with: rtg train {args.env_id} --resume {result.run_dir}"
+        )
+    else:
+        text = f"trained {result.num_timesteps} steps; model {result.model}"
+    _emit(args, payload, text)
+    return 130 if result.interrupted else 0
 
 
 # ---------------------------------------------------------------------- bench
@@ -243,6 +305,22 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- compare
+def cmd_compare(args: argparse.Namespace) -> int:
+    from agents.compare import compare, format_comparison
+
+    if args.episodes < 1:
+        raise CLIError(f"--episodes must be at least 1, got {args.episodes}")
+    total = args.episodes * (3 + 5) + 4 * 2 * (args.robustness_episodes or args.episodes)
+    with _progress(total, "episodes", not args.json) as bar:
+        try:
+            result = compare(args.episodes, args.seed, args.plot_dir, bar, args.robustness_episodes)
+        except ValueError as err:
+            raise CLIError(str(err).splitlines()[0]) from None
+    _emit(args, result, format_comparison(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rtg", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -257,8 +335,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=10, help="episodes per policy (default 10)")
     p.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
     p.add_argument("--env-kwargs", help="JSON object of keyword arguments for gymnasium.make")
+    p.add_argument("--plot-dir", help="write a bar chart with the intervals and per-step traces here")
+    p.add_argument("--plot-traces", type=int, default=3, help="episodes per policy drawn in the trace plot")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("train", help="train PPO with the hyperparameters of configs/ppo.yml")
+    p.add_argument("env_id", help="e.g. SRRReconfig-v0")
+    p.add_argument("--timesteps", type=int, help="total steps (default: the config's n_timesteps)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
+    p.add_argument("--config", help="PPO config in rl-baselines3-zoo's format (default: configs/ppo.yml)")
+    p.add_argument("--n-envs", type=int, help="parallel envs (default: the config's n_envs)")
+    p.add_argument("--out", default="runs", help="folder of run folders (default runs/)")
+    p.add_argument("--resume", help="a checkpoint (zip) or run folder to continue, with its step count")
+    p.add_argument("--exp", default="ppo", help="experiment name in the run folder's name (default ppo)")
+    p.add_argument("--vec-env", default="dummy", choices=["dummy", "subproc"], help="vector env class")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: fastest for small nets)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("bench", help="speed benchmarks")
     p.add_argument("target", choices=["reconfig", "traverse", "plan"], help="what to time")
@@ -300,6 +394,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scan-step", type=float, default=0.5, help="speed step of the scan, m/s")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("compare", help="the main job: shipped PPO agents against the reference policies")
+    p.add_argument("--episodes", type=int, default=20, help="held-out terrains per env (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
+    p.add_argument("--robustness-episodes", type=int, help="episodes per robustness case (default --episodes)")
+    p.add_argument("--plot-dir", help="write the bar charts, traces and robustness plot here")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("reproduce", help="the main job: the thesis's SRR results on our terrain suite")
     p.add_argument("--episodes", type=int, default=20, help="held-out random terrains (default 20)")

@@ -15,6 +15,12 @@ import envs  # noqa: F401  (registers the ids)
 PolicyFactory = Callable[[gym.Env], Any]
 
 
+def _replanning(plan: Callable[[gym.Env], Any]) -> PolicyFactory:
+    from planners.traverse_policies import ReplanEachEpisode
+
+    return lambda env: ReplanEachEpisode(lambda episode_env, seed: plan(episode_env))
+
+
 def _policy_factories() -> dict[str, PolicyFactory]:
     from planners.policies import CGReconfigPolicy, FixedConfigurationPolicy
     from planners.traverse_policies import (
@@ -31,31 +37,49 @@ def _policy_factories() -> dict[str, PolicyFactory]:
         "zero": ZeroTorquePolicy.from_env,
         "full_throttle": FullThrottlePolicy.from_env,
         "speed_hold": SpeedHoldPolicy.from_env,
-        "dfs": DFSReplayPolicy.plan_for,
-        "point_mass": SpeedTrackPolicy.point_mass_for,
+        # The planners plan for each episode's own terrain and start state.
+        "dfs": _replanning(DFSReplayPolicy.plan_for),
+        "point_mass": _replanning(SpeedTrackPolicy.point_mass_for),
     }
 
 
 POLICIES_BY_ENV = {
-    "SRRReconfig-v0": ("fixed", "cg"),
-    "HighSpeedTraverse-v0": ("zero", "full_throttle", "speed_hold", "dfs", "point_mass"),
+    "SRRReconfig-v0": ("fixed", "cg", "ppo"),
+    "HighSpeedTraverse-v0": ("zero", "full_throttle", "speed_hold", "dfs", "point_mass", "ppo"),
 }
-"""The reference policies that each environment offers."""
+"""The policies that each environment offers: its references and ``ppo`` (the shipped model;
+``ppo:PATH`` loads a model bundle or run folder of ``rtg train``)."""
+
+
+def check_policy_name(name: str, env_id: str | None) -> None:
+    """Raise ValueError unless ``name`` is a policy of ``env_id`` (or ``ppo:PATH``)."""
+    allowed = POLICIES_BY_ENV.get(env_id, ())
+    base = name.split(":", 1)[0] if name.startswith("ppo:") else name
+    if base not in allowed:
+        raise ValueError(f"unknown policy {name!r} for {env_id}; choose from {list(allowed)} or ppo:PATH")
+    if name.startswith("ppo:") and not name[4:]:
+        raise ValueError("ppo: needs a path, e.g. ppo:runs/RUN/model.zip")
 
 
 def make_policy(name: str, env: gym.Env) -> Any:
-    """A policy by name for ``env``: one of :data:`POLICIES_BY_ENV` for its id."""
+    """A policy by name for ``env``: one of :data:`POLICIES_BY_ENV` for its id, or ``ppo:PATH``."""
     env_id = env.spec.id if env.spec is not None else None
-    allowed = POLICIES_BY_ENV.get(env_id, ())
-    if name not in allowed:
-        raise ValueError(f"unknown policy {name!r} for {env_id}; choose from {list(allowed)}")
+    check_policy_name(name, env_id)
+    if name == "ppo":
+        from agents.shipped import load_shipped
+
+        return load_shipped(env_id, env)
+    if name.startswith("ppo:"):
+        from agents.training import load_agent
+
+        return load_agent(name[4:], env)
     return _policy_factories()[name](env)
 
 
 @dataclasses.dataclass
 class EpisodeResult:
-    """One episode: its return, length, failure, success, duration (s) and, for the SRR, the
-    per-step minimum stability angles (deg)."""
+    """One episode: its return, length, failure, success, duration (s), and per step the
+    minimum stability angle (deg, SRR), the body's x (m) and forward speed (m/s, traverse)."""
 
     episode_return: float
     length: int
@@ -63,13 +87,20 @@ class EpisodeResult:
     min_stability_deg: list[float]
     success: bool = False
     duration_s: float = 0.0
+    x: list[float] = dataclasses.field(default_factory=list)
+    vx: list[float] = dataclasses.field(default_factory=list)
 
 
 def run_episode(env: gym.Env, policy: Any, seed: int) -> EpisodeResult:
-    """Roll out one deterministic episode from ``reset(seed=seed)``."""
+    """Roll out one deterministic episode from ``reset(seed=seed)``; a policy with an
+    ``on_reset(env, seed)`` method (the planners) is told of the new episode first."""
     obs, info = env.reset(seed=seed)
+    if hasattr(policy, "on_reset"):
+        policy.on_reset(env, seed)
     total = 0.0
-    stability = []
+    stability: list[float] = []
+    xs: list[float] = []
+    vxs: list[float] = []
     length = 0
     while True:
         action, _ = policy.predict(obs, deterministic=True)
@@ -78,6 +109,9 @@ def run_episode(env: gym.Env, policy: Any, seed: int) -> EpisodeResult:
         length += 1
         if "min_stability_deg" in info:
             stability.append(float(info["min_stability_deg"]))
+        if "vx" in info:
+            xs.append(float(info["x"]))
+            vxs.append(float(info["vx"]))
         if terminated or truncated:
             return EpisodeResult(
                 total,
@@ -86,7 +120,47 @@ def run_episode(env: gym.Env, policy: Any, seed: int) -> EpisodeResult:
                 stability,
                 bool(info.get("success", False)),
                 float(info.get("t", 0.0)),
+                xs,
+                vxs,
             )
+
+
+BOOTSTRAP_RESAMPLES = 2000
+
+
+def interval_stats(values: Any, seed: int = 0) -> dict[str, float | int | None]:
+    """Mean, interquartile mean and a 95 % percentile-bootstrap interval of the mean.
+
+    The bootstrap draws from its own seeded generator, so a report is reproducible.
+    """
+    from scipy.stats import trim_mean
+
+    x = np.asarray(values, dtype=np.float64)
+    if x.size == 0:
+        return {"n": 0, "mean": None, "iqm": None, "ci95_low": None, "ci95_high": None}
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(0, x.size, size=(BOOTSTRAP_RESAMPLES, x.size))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return {
+        "n": int(x.size),
+        "mean": float(x.mean()),
+        "iqm": float(trim_mean(x, 0.25)),
+        "ci95_low": float(low),
+        "ci95_high": float(high),
+    }
+
+
+def per_episode_metrics(results: list[EpisodeResult]) -> dict[str, list[float]]:
+    """The per-episode values that the report's statistics are taken over."""
+    out: dict[str, list[float]] = {"return": [r.episode_return for r in results]}
+    if any(r.min_stability_deg for r in results):
+        out["mean_stability_deg"] = [float(np.mean(r.min_stability_deg)) for r in results]
+        out["min_stability_deg"] = [float(np.min(r.min_stability_deg)) for r in results]
+        out["tipover"] = [float(r.failure == "tipover") for r in results]
+    else:
+        out["success"] = [float(r.success) for r in results]
+        out["time_s"] = [r.duration_s for r in results if r.success]
+    return out
 
 
 def summarize(results: list[EpisodeResult]) -> dict[str, Any]:
@@ -111,7 +185,13 @@ def summarize(results: list[EpisodeResult]) -> dict[str, Any]:
         metrics["mean_time_s"] = float(np.mean(times)) if times else None
         for name in ("pitch", "rearward", "stall", "body_contact", "numerical"):
             metrics[f"failures_{name}"] = failures.get(name, 0)
-    return {"mean_return": float(returns.mean()), "std_return": float(returns.std()), "metrics": metrics}
+    stats = {name: interval_stats(values) for name, values in per_episode_metrics(results).items()}
+    return {
+        "mean_return": float(returns.mean()),
+        "std_return": float(returns.std()),
+        "metrics": metrics,
+        "stats": stats,
+    }
 
 
 def evaluate(
@@ -121,19 +201,26 @@ def evaluate(
     seed: int = 0,
     env_kwargs: dict[str, Any] | None = None,
     progress: Callable[[int], None] | None = None,
+    traces: int = 0,
+    policy_factories: dict[str, PolicyFactory] | None = None,
 ) -> dict[str, Any]:
     """Evaluate each policy on the same ``episodes`` held-out episodes (seeds ``seed + k``).
 
-    :return: ``{"env", "episodes", "seed", "env_kwargs", "policies": {name: {"mean_return", "metrics"}}}``.
+    :param traces: keep the per-step traces of this many first episodes (for plots) under
+        ``report["traces"][name]``.
+    :param policy_factories: policies by name that are built by these instead of by name.
+    :return: ``{"env", "episodes", "seed", "env_kwargs", "policies": {name: {"mean_return",
+        "metrics", "stats"}}}``; ``stats`` holds per metric the mean, IQM and 95 % interval.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     kwargs = dict(env_kwargs or {})
     kwargs.setdefault("terrain_split", "test")  # held-out seeds wherever terrain is random
     out: dict[str, Any] = {"env": env_id, "episodes": episodes, "seed": seed, "env_kwargs": kwargs, "policies": {}}
+    factories = policy_factories or {}
     for name in policies:
         env = gym.make(env_id, **kwargs)
-        policy = make_policy(name, env)
+        policy = factories[name](env) if name in factories else make_policy(name, env)
         results = []
         for k in range(episodes):
             results.append(run_episode(env, policy, seed + k))
@@ -141,6 +228,8 @@ def evaluate(
                 progress(1)
         env.close()
         out["policies"][name] = summarize(results)
+        if traces:
+            out.setdefault("traces", {})[name] = [dataclasses.asdict(r) for r in results[:traces]]
     return out
 
 
@@ -161,4 +250,19 @@ def markdown_table(report: dict[str, Any]) -> str:
         fails = entry["metrics"].get("failures", {})
         row.append(", ".join(f"{k}: {v}" for k, v in sorted(fails.items())) or "none")
         lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def stats_table(report: dict[str, Any]) -> str:
+    """Per policy and metric: the mean, the interquartile mean and the 95 % bootstrap interval."""
+    lines = ["| policy | metric | n | mean | IQM | 95% CI |", "|---|---|---|---|---|---|"]
+    for name, entry in report["policies"].items():
+        for metric, st in entry.get("stats", {}).items():
+            if st["n"] == 0:
+                lines.append(f"| {name} | {metric} | 0 | - | - | - |")
+                continue
+            lines.append(
+                f"| {name} | {metric} | {st['n']} | {st['mean']:.2f} | {st['iqm']:.2f} | "
+                f"[{st['ci95_low']:.2f}, {st['ci95_high']:.2f}] |"
+            )
     return "\n".join(lines)

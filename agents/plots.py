@@ -120,3 +120,147 @@ def plot_suspension_states(terrain: str, runs: list, path: str) -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     _save(fig, path)
+
+
+BAR_METRICS = {
+    "SRRReconfig-v0": (("mean_stability_deg", "mean stability (deg)"), ("min_stability_deg", "min stability (deg)")),
+    "HighSpeedTraverse-v0": (("success", "success rate"), ("time_s", "time to goal, successes (s)")),
+}
+
+
+def plot_evaluation(report: dict, plot_dir: str, envelope: bool = True) -> list[str]:
+    """``rtg evaluate``'s plots: a bar chart of the key metrics with their 95 % intervals, and
+    per-step traces (stability against distance for the SRR; speed against x over the DFS
+    envelope for the traverse). Returns the paths written."""
+    from pathlib import Path
+
+    out = Path(plot_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    env_id = report["env"]
+    stem = env_id.split("-")[0].lower()
+    paths = [str(out / f"{stem}_bars.png")]
+    _plot_bars(report, BAR_METRICS.get(env_id, ()), paths[0])
+    if report.get("traces"):
+        paths.append(str(out / f"{stem}_traces.png"))
+        if env_id == "SRRReconfig-v0":
+            _plot_stability_traces(report, paths[1])
+        else:
+            _plot_speed_traces(report, paths[1], envelope)
+    return paths
+
+
+def _plot_bars(report: dict, metrics: tuple, path: str) -> None:
+    plt = _pyplot()
+    names = list(report["policies"])
+    fig, axes = plt.subplots(1, len(metrics), figsize=(5 * len(metrics), 4), squeeze=False)
+    for ax, (key, label) in zip(axes[0], metrics):
+        means, lows, highs = [], [], []
+        for name in names:
+            st = report["policies"][name]["stats"].get(key, {"n": 0})
+            ok = st["n"] > 0
+            means.append(st["mean"] if ok else 0.0)
+            lows.append(st["mean"] - st["ci95_low"] if ok else 0.0)
+            highs.append(st["ci95_high"] - st["mean"] if ok else 0.0)
+        colours = ["tab:orange" if n.startswith("ppo") else "tab:blue" for n in names]
+        ax.bar(names, means, yerr=[lows, highs], capsize=5, color=colours, alpha=0.85)
+        for i, name in enumerate(names):
+            st = report["policies"][name]["stats"].get(key, {"n": 0})
+            if st["n"]:
+                ax.plot(i, st["iqm"], "k_", ms=18, mew=2)
+        ax.set_title(f"{label}\nbar: mean, whiskers: 95% bootstrap CI, dash: IQM", fontsize=9)
+        ax.tick_params(axis="x", rotation=20)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"{report['env']}: {report['episodes']} held-out episodes from seed {report['seed']}", fontsize=10)
+    _save(fig, path)
+
+
+def _plot_stability_traces(report: dict, path: str) -> None:
+    plt = _pyplot()
+    episodes = max(len(v) for v in report["traces"].values())
+    fig, axes = plt.subplots(episodes, 1, figsize=(10, 2.6 * episodes), sharex=True, squeeze=False)
+    colours = {"fixed": "tab:gray", "cg": "tab:blue"}
+    for k, ax in enumerate(axes[:, 0]):
+        for name, runs in report["traces"].items():
+            if k >= len(runs):
+                continue
+            s = runs[k]["min_stability_deg"]
+            dist = 0.1 * np.arange(1, len(s) + 1)  # the env drives 10 cm a step
+            ax.plot(dist, s, lw=1.6, color=colours.get(name, "tab:orange"), label=name)
+        ax.axhline(0.0, color="tab:red", lw=1, ls=":")
+        ax.set_ylabel("min stability (deg)")
+        ax.set_title(f"episode seed {report['seed'] + k}", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+    axes[-1, 0].set_xlabel("distance driven (m)")
+    _save(fig, path)
+
+
+def _plot_speed_traces(report: dict, path: str, envelope: bool) -> None:
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+    from planners.dfs import plan_both
+
+    plt = _pyplot()
+    episodes = max(len(v) for v in report["traces"].values())
+    fig, axes = plt.subplots(episodes, 1, figsize=(10, 3.2 * episodes), sharex=False, squeeze=False)
+    env = gym.make(report["env"], **report["env_kwargs"])
+    colours = {"full_throttle": "tab:gray", "speed_hold": "tab:olive", "dfs": "tab:red", "point_mass": "tab:purple"}
+    for k, ax in enumerate(axes[:, 0]):
+        env.reset(seed=report["seed"] + k)
+        base = env.unwrapped
+        if envelope:
+            both = plan_both(base.params, base.profile, 300, 40)
+            hi, lo = both["max"], both["min"]
+            grid = np.linspace(0.0, base.profile.goal_x, 400)
+            top = min(hi.x[-1], lo.x[-1])
+            span = grid <= top
+            ax.fill_between(
+                grid[span],
+                np.interp(grid[span], lo.x, lo.v),
+                np.interp(grid[span], hi.x, hi.v),
+                color="tab:green",
+                alpha=0.15,
+                label="DFS envelope (min to max)",
+            )
+        for name, runs in report["traces"].items():
+            if k < len(runs):
+                run = runs[k]
+                end = "goal" if run["success"] else run["failure"]
+                ax.plot(run["x"], run["vx"], lw=1.5, color=colours.get(name, "tab:orange"), label=f"{name} ({end})")
+        ground = ax.twinx()
+        xs = np.linspace(0.0, base.profile.goal_x, 600)
+        ground.fill_between(xs, base.profile.height(xs), np.min(base.profile.height(xs)) - 1.0, color="0.88", zorder=0)
+        ground.set_yticks([])
+        ax.set_zorder(ground.get_zorder() + 1)
+        ax.patch.set_visible(False)
+        ax.set_ylabel("speed along x (m/s)")
+        ax.set_title(f"{base.profile.name} (episode seed {report['seed'] + k})", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left", ncol=2)
+    axes[-1, 0].set_xlabel("x (m)")
+    env.close()
+    _save(fig, path)
+
+
+def plot_robustness(robustness: dict, path: str) -> None:
+    """Success rate with its 95 % interval, PPO beside the open-loop DFS replay, per perturbation."""
+    plt = _pyplot()
+    cases = list(robustness)
+    names = list(robustness[cases[0]])
+    width = 0.8 / len(names)
+    fig, ax = plt.subplots(figsize=(10, 4))
+    colours = {"ppo": "tab:orange", "dfs_open_loop": "tab:red"}
+    for j, name in enumerate(names):
+        xs = np.arange(len(cases)) + (j - (len(names) - 1) / 2) * width
+        rates = np.array([robustness[c][name]["success_rate"] for c in cases])
+        lows = rates - np.array([robustness[c][name]["success_ci95"][0] for c in cases])
+        highs = np.array([robustness[c][name]["success_ci95"][1] for c in cases]) - rates
+        ax.bar(xs, rates, width, yerr=[lows, highs], capsize=4, label=name, color=colours.get(name), alpha=0.85)
+    ax.set_xticks(np.arange(len(cases)), cases, fontsize=8)
+    ax.set_ylabel("success rate")
+    ax.set_ylim(0, 1.05)
+    ax.set_title("HighSpeedTraverse-v0, held-out rough profiles: closed-loop PPO against the open-loop DFS plan")
+    ax.legend(fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    _save(fig, path)

@@ -20,8 +20,10 @@ Two things make it fast without changing what it finds where the thesis's search
   the slowing-down starts as late as it can. Where full effort breaks a constraint of its own (a
   braked wheel slipping under ``no_slip``), milder levels from the same end are tried.
 
-The torque is held for ``CONTROL_STEPS`` physics steps at a time (20 ms at dt = 2 ms), so a
-planned trajectory replays exactly through ``HighSpeedTraverse-v0`` at ``control_hz = 50``.
+The torque is held for ``control_steps`` physics steps at a time (by default ``CONTROL_STEPS``,
+20 ms at dt = 2 ms), so a planned trajectory replays exactly through ``HighSpeedTraverse-v0``
+whose control interval is the same (``control_hz = 50`` by default; the replay policy plans
+with the env's own interval).
 
 This module never imports gymnasium.
 """
@@ -103,6 +105,8 @@ class DepthFirstPlanner:
     :param torques: m, torque levels spread evenly over [-max_torque, max_torque].
     :param start_speed: initial forward speed, m/s. :param dt: physics step, s.
     :param no_slip, no_flight: the interaction constraints of Figs 44–45 as extra failures.
+    :param control_steps: physics steps per torque decision; a plan replays exactly through the
+        env whose control interval is ``control_steps * dt``.
     """
 
     def __init__(
@@ -119,7 +123,10 @@ class DepthFirstPlanner:
         initially_in_flight: bool = False,
         no_slip: bool = False,
         no_flight: bool = False,
+        control_steps: int = CONTROL_STEPS,
     ) -> None:
+        if not (isinstance(control_steps, int) and control_steps >= 1):
+            raise ValueError(f"control_steps must be a positive int, got {control_steps!r}")
         if not (isinstance(segments, int) and segments >= 1):
             raise ValueError(f"segments must be a positive int, got {segments!r}")
         if not (isinstance(torques, int) and torques >= 2):
@@ -143,6 +150,7 @@ class DepthFirstPlanner:
         # Figs 44–45's "interaction constraints": keep traction without slipping, keep contact.
         self.no_slip = bool(no_slip)
         self.no_flight = bool(no_flight)
+        self.control_steps = control_steps
         self._max_pitch = math.radians(params.max_pitch_deg)
 
     def flight_torque(self, state: np.ndarray) -> float:
@@ -170,15 +178,15 @@ class DepthFirstPlanner:
         sim.set_state(state)
         steps = 0
         airborne = False
-        limit = int(SEGMENT_TIME_LIMIT / (sim.dt * CONTROL_STEPS))
+        limit = int(SEGMENT_TIME_LIMIT / (sim.dt * self.control_steps))
         both = np.empty(2)
         current = state
         previous_speed = state[3]
         for _ in range(limit):
             tq = self.flight_torque(current) if in_flight else torque
             both[0] = both[1] = tq
-            slip = sim.advance(both, CONTROL_STEPS)
-            steps += CONTROL_STEPS
+            slip = sim.advance(both, self.control_steps)
+            steps += self.control_steps
             current = sim.get_state()
             contact = sim.diag[:, D_CONTACT]
             if self.no_flight and (contact[0] == 0.0 or contact[1] == 0.0):

@@ -87,14 +87,21 @@ class DFSReplayPolicy:
 
     @classmethod
     def plan_for(cls, env: Any, segments: int = 600, torques: int = 80) -> DFSReplayPolicy:
-        """Plan the maximum-velocity trajectory of ``env``'s terrain from its current start."""
+        """Plan the maximum-velocity trajectory of ``env``'s terrain from its current start, with
+        the env's own control interval, so that the replay is exact."""
         from planners.dfs import DepthFirstPlanner
 
         base = env.unwrapped
         if base.sim is None:
             env.reset()
         planner = DepthFirstPlanner(
-            base.params, base.profile, segments, torques, dt=base.dt, initial_state=base.sim.get_state()
+            base.params,
+            base.profile,
+            segments,
+            torques,
+            dt=base.dt,
+            initial_state=base.sim.get_state(),
+            control_steps=base.substeps,
         )
         trajectory = planner.plan("max")
         return cls(
@@ -155,3 +162,25 @@ class SpeedTrackPolicy:
         target = np.interp(x, self.x, self.v)
         command = np.clip(self.gain * (target - obs[..., OBS_BODY_VX]), -1.0, 1.0)
         return command[..., None].astype(np.float32), None
+
+
+class ReplanEachEpisode:
+    """A planning policy that plans afresh for each episode's terrain and start.
+
+    :param plan: ``plan(env, seed)`` returns the policy for the episode that ``env`` has just
+        been reset into (with ``seed``). Evaluation calls :meth:`on_reset` after every reset.
+    """
+
+    def __init__(self, plan: Any) -> None:
+        self.plan = plan
+        self.current: Any = None
+
+    def on_reset(self, env: Any, seed: int | None) -> None:
+        self.current = self.plan(env, seed)
+
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
+        if self.current is None:
+            raise RuntimeError("call on_reset(env, seed) after each reset before predict()")
+        return self.current.predict(observation, state, episode_start, deterministic)

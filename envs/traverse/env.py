@@ -87,7 +87,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     ## Starting State
 
     At rest (a forward speed uniform in [0, 0.5] m/s) with the body's CoM over x = 0, suspension
-    and tires at their static sag plus uniform noise of +-1 cm on each suspension deflection.
+    and tires at their static sag plus uniform noise of +-``start_suspension_noise`` (1 cm) on
+    each wheel's position relative to the body, along x and y.
 
     ## Episode End
 
@@ -111,6 +112,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | ``per_wheel_torque`` | bool | False | one torque per wheel |
     | ``difficulty`` | float | 0.5 | of ``"rough"`` terrains |
     | ``terrain_split`` | str | ``"train"`` | seed range of ``"rough"`` terrains (``"test"`` held out) |
+    | ``start_suspension_noise`` | float | 0.01 | half-width of the uniform start perturbation of each wheel, m |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
     ``terrain`` is a library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``,
@@ -150,8 +152,11 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         per_wheel_torque: bool = False,
         difficulty: float = 0.5,
         terrain_split: str = "train",
+        start_suspension_noise: float = 0.01,
         render_mode: str | None = None,
     ) -> None:
+        if not (isinstance(start_suspension_noise, (int, float)) and 0.0 <= start_suspension_noise <= 0.1):
+            raise ValueError(f"start_suspension_noise must lie in [0, 0.1] m, got {start_suspension_noise!r}")
         if task not in ("max_velocity", "min_velocity"):
             raise ValueError(f"task must be 'max_velocity' or 'min_velocity', got {task!r}")
         if terrain_split not in ("train", "test"):
@@ -177,6 +182,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.per_wheel_torque = bool(per_wheel_torque)
         self.difficulty = float(difficulty)
         self.terrain_split = terrain_split
+        self.start_suspension_noise = float(start_suspension_noise)
         self.terrain_spec = terrain
         if terrain != "rough":
             self._fixed_profile = make_profile(terrain)
@@ -204,8 +210,9 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.profile = profile
         self.sim.place(0.0, speed=float(self.np_random.uniform(0.0, 0.5)))
         state = self.sim.get_state()
-        for o in (6, 12):  # perturb each suspension by up to 1 cm along both body axes
-            state[o : o + 2] += self.np_random.uniform(-0.01, 0.01, size=2)
+        noise = self.start_suspension_noise
+        for o in (6, 12):  # perturb each wheel, so each suspension, along both axes
+            state[o : o + 2] += self.np_random.uniform(-1.0, 1.0, size=2) * noise
         self.sim.set_state(state)
         self.sim.step(np.zeros(2))  # one step so that every diagnostic belongs to this state
         self._history: list[float] = [float(self.sim.get_state()[0])]
