@@ -325,15 +325,47 @@ def vehicle_forces(v, s, torque, xs0, dx, ys, dt, out, diag):
     return worst_slip
 
 
-BODY_CONTACT_STRIDE = 5
-"""Polyline points per terrain quad for the body's contact (0.25 m): the body is metres long."""
+RIM_FRACTION = 0.6
+"""Rim radius as a fraction of the wheel radius: the tire bottoms out at 40 % compression."""
+BODY_CONTACT_TOLERANCE = 0.005
+"""m: the body's ground polygons follow the wheels' polyline within this."""
+BODY_CONTACT_MAX_RUN = 20
+"""Most polyline segments merged into one ground polygon (1 m)."""
+
+
+@njit(cache=True)
+def merged_surface(ys, dx, tolerance, max_run):
+    """Indices of the polyline points kept when runs of segments that one chord follows within
+    ``tolerance`` are merged: few polygons on smooth ground, every point on a sharp ridge."""
+    n = ys.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    keep[0] = 0
+    count = 1
+    i = 0
+    while i < n - 1:
+        j = i + 1
+        while j + 1 < n and j + 1 - i <= max_run:
+            ok = True
+            slope = (ys[j + 1] - ys[i]) / (j + 1 - i)
+            for k in range(i + 1, j + 1):
+                if abs(ys[i] + slope * (k - i) - ys[k]) > tolerance:
+                    ok = False
+                    break
+            if not ok:
+                break
+            j += 1
+        keep[count] = j
+        count += 1
+        i = j
+    return keep[:count]
+
+
 _BODY_TYPE = 1
 _TERRAIN_TYPE = 2
 
 
 def _body_touches(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-    data["body_contact"] = True
-    arbiter.process_collision = False  # a body touching the ground has failed: no need to resolve it
+    data["body_contact"] = True  # a failure; chipmunk still resolves it, so nothing passes through
 
 
 class VehicleSim:
@@ -352,24 +384,41 @@ class VehicleSim:
         self._xs0, self._dx, self._ys = terrain.polyline()
         self.space = pymunk.Space()
         self.space.gravity = (0.0, -params.gravity)
-        self.space.iterations = 1  # the only collision is the body's sensor-like contact
+        # The only collision pymunk resolves is the body hitting the ground (a failure, after
+        # which only not passing through matters); the wheels' contacts are the force laws'.
+        self.space.iterations = 10
+        self.space.collision_slop = 0.01  # m of overlap allowed (chipmunk's default 0.1 is a tenth of a wheel)
+        # Push overlaps apart by a fifth per step (chipmunk's default is ~1 % at this dt): at
+        # speed a single step can carry a rim or a corner centimetres into the ground.
+        self.space.collision_bias = 0.8 ** (1.0 / self.dt)
         self.body = pymunk.Body(params.body_mass, params.body_inertia)
         self.wheels = [pymunk.Body(params.wheel_mass, params.wheel_inertia) for _ in range(2)]
         hl, hh = 0.5 * params.body_length, 0.5 * params.body_height
         box = pymunk.Poly(self.body, [(-hl, -hh), (hl, -hh), (hl, hh), (-hl, hh)])
         box.collision_type = _BODY_TYPE
-        self.space.add(self.body, box, *self.wheels)
+        box.friction = params.mu
+        box.elasticity = 0.0
+        # The rims: where a tire has bottomed out (compressed by (1 - RIM_FRACTION) r), the
+        # ground meets the rim, which pymunk resolves as a hard contact, so no impact, however
+        # fast, drives a wheel into the ground. The vehicle's own parts never collide.
+        rims = [pymunk.Circle(w, RIM_FRACTION * params.wheel_radius) for w in self.wheels]
+        for shape in (box, *rims):
+            shape.filter = pymunk.ShapeFilter(group=1)
+        for rim in rims:
+            rim.friction = params.mu
+            rim.elasticity = 0.0
+        self.space.add(self.body, box, *self.wheels, *rims)
         # The ground as convex quads from the surface down to a floor: anything below the surface
         # is inside a solid, so a fast body cannot pass through it between steps.
         floor = float(self._ys.min()) - 5.0
         xs = self._xs0 + self._dx * np.arange(self._ys.size)
-        stride = BODY_CONTACT_STRIDE
-        for i in range(0, self._ys.size - 1, stride):
-            j = min(i + stride, self._ys.size - 1)
+        kept = merged_surface(self._ys, self._dx, BODY_CONTACT_TOLERANCE, BODY_CONTACT_MAX_RUN)
+        for i, j in zip(kept[:-1], kept[1:]):
             quad = pymunk.Poly(
                 self.space.static_body, [(xs[i], floor), (xs[j], floor), (xs[j], self._ys[j]), (xs[i], self._ys[i])]
             )
             quad.collision_type = _TERRAIN_TYPE
+            quad.friction = 1.0  # chipmunk multiplies the two: the body slides with mu
             self.space.add(quad)
         self.contact_data = {"body_contact": False}
         self.space.on_collision(_BODY_TYPE, _TERRAIN_TYPE, begin=_body_touches, data=self.contact_data)
