@@ -39,7 +39,7 @@ default: &default
 
 SRRReconfig-v0:
   <<: *default
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 1e6
   gamma: 0.95
 
 HighSpeedTraverse-v0:

@@ -79,7 +79,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
 
     ``reward = progress + time + speed + effort + failure + success``, each in ``info`` as
     ``reward_<name>``: ``progress`` = metres gained toward the goal this step;
-    ``time`` = ``-TIME_WEIGHT * dt`` (``max_velocity`` only); ``speed`` =
+    ``time`` = ``-time_weight * dt`` (``max_velocity`` only; ``time_weight`` defaults to
+    ``TIME_WEIGHT``); ``speed`` =
     ``-SPEED_WEIGHT * vx² * dt`` (``min_velocity`` only); ``effort`` =
     ``-EFFORT_WEIGHT * |a|² * dt``; ``failure`` = ``-FAILURE_PENALTY`` on the failing step;
     ``success`` = ``SUCCESS_BONUS`` on reaching the goal.
@@ -113,6 +114,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | ``difficulty`` | float | 0.5 | of ``"rough"`` terrains |
     | ``terrain_split`` | str | ``"train"`` | seed range of ``"rough"`` terrains (``"test"`` held out) |
     | ``start_suspension_noise`` | float | 0.01 | half-width of the uniform start perturbation of each wheel, m |
+    | ``time_weight`` | float | 1.0 | reward lost per second (``max_velocity``): the price of time against safety |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
     ``terrain`` is a library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``,
@@ -128,7 +130,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
 
     TIME_WEIGHT = 1.0
-    """Reward per second spent (max_velocity)."""
+    """Default reward lost per second spent (max_velocity)."""
     SPEED_WEIGHT = 0.05
     """Reward per (m/s)² second (min_velocity)."""
     EFFORT_WEIGHT = 0.01
@@ -153,8 +155,13 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         difficulty: float = 0.5,
         terrain_split: str = "train",
         start_suspension_noise: float = 0.01,
+        time_weight: float | None = None,
         render_mode: str | None = None,
     ) -> None:
+        if time_weight is None:
+            time_weight = self.TIME_WEIGHT
+        if not (isinstance(time_weight, (int, float)) and 0.0 <= time_weight <= 1000.0):
+            raise ValueError(f"time_weight must lie in [0, 1000] per s, got {time_weight!r}")
         if not (isinstance(start_suspension_noise, (int, float)) and 0.0 <= start_suspension_noise <= 0.1):
             raise ValueError(f"start_suspension_noise must lie in [0, 0.1] m, got {start_suspension_noise!r}")
         if task not in ("max_velocity", "min_velocity"):
@@ -183,6 +190,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.difficulty = float(difficulty)
         self.terrain_split = terrain_split
         self.start_suspension_noise = float(start_suspension_noise)
+        self.time_weight = float(time_weight)
         self.terrain_spec = terrain
         if terrain != "rough":
             self._fixed_profile = make_profile(terrain)
@@ -240,7 +248,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         success = failure is None and x_after >= self.profile.goal_x
         terms = {
             "progress": x_after - x_before,
-            "time": -self.TIME_WEIGHT * self.control_dt if self.task == "max_velocity" else 0.0,
+            "time": -self.time_weight * self.control_dt if self.task == "max_velocity" else 0.0,
             "speed": -self.SPEED_WEIGHT * float(state[3]) ** 2 * self.control_dt
             if self.task == "min_velocity"
             else 0.0,
