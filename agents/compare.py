@@ -14,8 +14,10 @@ from agents.evaluation import evaluate, markdown_table, stats_table
 
 SRR_ENV_KWARGS: dict[str, Any] = {"reconfigure": "both"}
 """Random rough terrain (difficulty 0.7) from the held-out seeds."""
-TRAVERSE_ENV_KWARGS: dict[str, Any] = {"terrain": "rough"}
-"""Random rough profiles (difficulty 0.5) from the held-out seeds."""
+TRAVERSE_ENV_KWARGS: dict[str, Any] = {"terrain": "rough", "difficulty": 0.3}
+"""Random rough profiles from the held-out seeds, at the difficulty where the DFS planner finds
+a way over every one of the first 30 (at 0.5 it finds none over about a quarter: ditches that
+catch the body, hills too steep at any speed; ``rtg evaluate`` shows it)."""
 
 SRR_STABILITY_RATIO = 0.95
 """PPO's mean stability must be at least this fraction of CG's."""
@@ -153,19 +155,13 @@ def compare(
 def format_comparison(result: dict[str, Any]) -> str:
     t = result["targets"]
     n = result["episodes"]
-    lines = [
-        f"## SRRReconfig-v0: {n} held-out rough terrains",
-        "",
-        markdown_table(result["srr"]),
-        "",
-        stats_table(result["srr"]),
-        "",
-        f"## HighSpeedTraverse-v0: {n} held-out rough profiles",
-        "",
-        markdown_table(result["traverse"]),
-        "",
-        stats_table(result["traverse"]),
-        "",
+    lines = []
+    for key, title in (
+        ("srr", "SRRReconfig-v0: {n} held-out rough terrains"),
+        ("traverse", "HighSpeedTraverse-v0: {n} held-out rough profiles"),
+    ):
+        lines += [f"## {title.format(n=n)}", "", markdown_table(result[key]), "", stats_table(result[key]), ""]
+    lines += [
         "## Targets",
         "",
         "| target | measured | met |",

@@ -50,7 +50,7 @@ class TerrainProfile:
             raise ValueError(f"a terrain profile needs at least 2 points, got {x.size}")
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             bad = int(np.flatnonzero(~(np.isfinite(x) & np.isfinite(y)))[0])
-            raise ValueError(f"terrain point {bad} is not finite: x={x[bad]!r}, y={y[bad]!r}")
+            raise ValueError(f"terrain point {bad} is not finite: x={float(x[bad])!r}, y={float(y[bad])!r}")
         if x[-1] - x[0] > MAX_LENGTH:
             raise ValueError(f"terrain spans {x[-1] - x[0]:.4g} m of x; at most {MAX_LENGTH:g} m is supported")
         if np.abs(y).max() > MAX_HEIGHT:
@@ -58,7 +58,7 @@ class TerrainProfile:
         steps = np.diff(x)
         if np.any(steps <= 0):
             bad = int(np.flatnonzero(steps <= 0)[0])
-            raise ValueError(f"terrain x must increase strictly: x[{bad}]={x[bad]!r} then x[{bad + 1}]={x[bad + 1]!r}")
+            raise ValueError(f"terrain x must increase strictly: x[{bad}]={float(x[bad])!r} then x[{bad + 1}]={float(x[bad + 1])!r}")
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "y", y)
         goal = float(x[-1]) if self.goal_x is None else float(self.goal_x)
@@ -223,6 +223,9 @@ def _from_csv(path: Path) -> TerrainProfile:
         rows = list(csv.DictReader(handle))
     if not rows or not {"x", "y"} <= set(rows[0]):
         raise ValueError(f"terrain file {str(path)!r} must have a header with columns x,y")
+    for line, row in enumerate(rows, start=2):
+        if None in row:  # csv puts the cells beyond the header's columns under None
+            raise ValueError(f"terrain file {str(path)!r} line {line} has more cells than the header's columns")
     try:
         xs = np.array([float(r["x"]) for r in rows])
         ys = np.array([float(r["y"]) for r in rows])

@@ -66,6 +66,12 @@ def test_bench_json_keys(capsys):
             ["evaluate", "SRRReconfig-v0", "--episodes", "1", "--env-kwargs", '{"terrain": "moon"}'],
             "unknown SRR terrain",
         ),
+        (["train", "Nope-v0"], "unknown environment id"),
+        (["evaluate", "SRRReconfig-v0", "--policy", "ppo:"], "needs a path"),
+        (["evaluate", "SRRReconfig-v0", "--policy", "ppo:/nonexistent/model.zip"], "does not exist"),
+        (["plan", "/nonexistent/profile.csv"], "does not exist"),
+        (["train", "SRRReconfig-v0", "--config", "/nonexistent.yml"], "does not exist"),
+        (["train", "SRRReconfig-v0", "--resume", "/nonexistent"], "does not exist"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
@@ -74,6 +80,42 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+def _assert_one_error_line(err, message):
+    """One line ending in the error: a progress bar may draw first, but it erases itself with carriage returns."""
+    assert "Traceback" not in err
+    assert err.count("\n") == 1 and err.endswith("\n"), f"stderr is not one line: {err!r}"
+    line = err.rsplit("\r", 1)[-1]
+    assert line.startswith("rtg: error: ") and message in line, f"stderr: {err!r}"
+
+
+MALFORMED_PROFILES = {
+    "non-numeric cell": ("x,y\n0,0\n1,abc\n2,0\n3,0\n", "non-numeric"),
+    "decreasing x": ("x,y\n0,0\n2,0\n1,0\n3,0\n", "must increase strictly"),
+}
+
+
+@pytest.mark.parametrize("command", ["plan", "evaluate"])
+@pytest.mark.parametrize("problem", sorted(MALFORMED_PROFILES))
+def test_malformed_terrain_csv_is_one_line_and_exit_2(capsys, tmp_path, command, problem):
+    text, message = MALFORMED_PROFILES[problem]
+    path = tmp_path / "profile.csv"
+    path.write_text(text)
+    if command == "plan":
+        argv = ["plan", str(path)]
+    else:  # the same file reaches the env through --env-kwargs: make_profile must refuse it there too
+        argv = ["evaluate", "HighSpeedTraverse-v0", "--episodes", "1", "--policy", "zero"]
+        argv += ["--env-kwargs", json.dumps({"terrain": str(path)})]
+    assert main(argv) == 2
+    _assert_one_error_line(capsys.readouterr().err, message)
+
+
 def test_console_script_runs_as_a_process():
     proc = subprocess.run([sys.executable, "-m", "agents.cli", "evaluate", "Nope-v0"], capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_train_with_an_unknown_env_exits_2_as_a_process():
+    # The console script's path: sys.exit(main()) must carry the 2 out, and nothing may print a traceback.
+    proc = subprocess.run([sys.executable, "-m", "agents.cli", "train", "Nope-v0"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    _assert_one_error_line(proc.stderr, "unknown environment id")

@@ -292,3 +292,48 @@ def test_checkpoints_are_written_whole(tmp_path):
     evaluations = np.load(result.run_dir / "eval" / "evaluations.npz")
     assert list(evaluations["timesteps"]) == [256, 512]
     assert EVAL_SEED_OFFSET >= 10_000
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.13, 0.31])
+def test_a_run_killed_at_any_moment_leaves_loadable_checkpoints(tmp_path, delay):
+    """SIGKILL (no chance to clean up) while checkpoints are being written every few steps:
+    every bundle the folder shows as complete loads, and the run resumes from the folder."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    config = tmp_path / "ppo.yml"
+    config.write_text(
+        yaml.safe_dump(
+            {
+                "SRRReconfig-v0": {"n_envs": 1, "n_steps": 32, "batch_size": 32, "n_epochs": 1, "n_timesteps": 10**6},
+                "rtg": {"SRRReconfig-v0": {"checkpoint_freq": 32, "eval_freq": 10**9}},
+            }
+        )
+    )
+    out = tmp_path / "runs"
+    argv = [sys.executable, "-m", "agents.cli", "train", "SRRReconfig-v0", "--config", str(config), "--out", str(out)]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("*/checkpoints/*.json")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(delay)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait()
+    (run,) = out.iterdir()
+    complete = list((run / "checkpoints").glob("*.json"))
+    assert complete
+    for sidecar in complete:
+        load_agent(sidecar)
+    resumed = train("SRRReconfig-v0", timesteps=None, resume=run, progress=False, learn_hook=_stop_at_once)
+    assert resumed.interrupted and resumed.num_timesteps >= max(
+        json.loads(s.read_text())["num_timesteps"] for s in complete
+    )
+
+
+def _stop_at_once(model):
+    raise KeyboardInterrupt
