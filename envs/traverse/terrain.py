@@ -58,7 +58,8 @@ class TerrainProfile:
         steps = np.diff(x)
         if np.any(steps <= 0):
             bad = int(np.flatnonzero(steps <= 0)[0])
-            raise ValueError(f"terrain x must increase strictly: x[{bad}]={float(x[bad])!r} then x[{bad + 1}]={float(x[bad + 1])!r}")
+            before, after = float(x[bad]), float(x[bad + 1])
+            raise ValueError(f"terrain x must increase strictly: x[{bad}]={before!r} then x[{bad + 1}]={after!r}")
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "y", y)
         goal = float(x[-1]) if self.goal_x is None else float(self.goal_x)
