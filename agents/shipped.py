@@ -31,7 +31,14 @@ class ShippedModel:
         return self.folder / "model.zip"
 
 
-SHIPPED: dict[str, ShippedModel] = {}
+SHIPPED: dict[str, ShippedModel] = {
+    "SRRReconfig-v0": ShippedModel(
+        env_id="SRRReconfig-v0",
+        model_sha256="5ce2865505d1cf35ff1e53014a193ba2a3f5e922ec4afa6e278560aab9ae8934",
+        normalization_sha256="bc0bcfcd65d6d3603e3eb7fad188cf64d11363d763294065d559c624b0e15c52",
+        command="rtg train SRRReconfig-v0 --seed 0",
+    ),
+}
 """The shipped model of each env id."""
 
 

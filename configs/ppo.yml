@@ -44,7 +44,7 @@ SRRReconfig-v0:
 
 HighSpeedTraverse-v0:
   <<: *default
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 1.5e6
   n_steps: 512
 
 rtg:
@@ -56,6 +56,9 @@ rtg:
   SRRReconfig-v0:
     env_kwargs: {reconfigure: both}
   HighSpeedTraverse-v0:
-    env_kwargs: {terrain: rough}
+    # The held-out comparison's terrain (agents/compare.py): rough profiles that the DFS
+    # planner can cross; the default reward's price of time.
+    env_kwargs: {terrain: rough, difficulty: 0.3, time_weight: 1.0}
     eval_freq: 100000
+    eval_episodes: 20
     checkpoint_freq: 100000
