@@ -155,7 +155,7 @@ def per_episode_metrics(results: list[EpisodeResult]) -> dict[str, list[float]]:
     out: dict[str, list[float]] = {"return": [r.episode_return for r in results]}
     if any(r.min_stability_deg for r in results):
         out["mean_stability_deg"] = [float(np.mean(r.min_stability_deg)) for r in results]
-        out["min_stability_deg"] = [float(np.min(r.min_stability_deg)) for r in results]
+        out["episode_min_stability_deg"] = [float(np.min(r.min_stability_deg)) for r in results]
         out["tipover"] = [float(r.failure == "tipover") for r in results]
     else:
         out["success"] = [float(r.success) for r in results]

@@ -123,7 +123,10 @@ def plot_suspension_states(terrain: str, runs: list, path: str) -> None:
 
 
 BAR_METRICS = {
-    "SRRReconfig-v0": (("mean_stability_deg", "mean stability (deg)"), ("min_stability_deg", "min stability (deg)")),
+    "SRRReconfig-v0": (
+        ("mean_stability_deg", "mean stability (deg)"),
+        ("episode_min_stability_deg", "an episode's minimum stability (deg)"),
+    ),
     "HighSpeedTraverse-v0": (("success", "success rate"), ("time_s", "time to goal, successes (s)")),
 }
 
@@ -166,8 +169,8 @@ def _plot_bars(report: dict, metrics: tuple, path: str) -> None:
         for i, name in enumerate(names):
             st = report["policies"][name]["stats"].get(key, {"n": 0})
             if st["n"]:
-                ax.plot(i, st["iqm"], "k_", ms=18, mew=2)
-        ax.set_title(f"{label}\nbar: mean, whiskers: 95% bootstrap CI, dash: IQM", fontsize=9)
+                ax.plot(i, st["iqm"], "D", color="white", mec="black", ms=7)
+        ax.set_title(f"{label}\nbar: mean, whiskers: 95% bootstrap CI, diamond: IQM", fontsize=9)
         ax.tick_params(axis="x", rotation=20)
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle(f"{report['env']}: {report['episodes']} held-out episodes from seed {report['seed']}", fontsize=10)

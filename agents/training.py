@@ -471,10 +471,11 @@ def train(
         status = "interrupted" if interrupted else "finished"
         _write_run_json(run_dir, env_id, seed, total, command, status=status, steps=model.num_timesteps)
         model.logger.close()
-        venv.close()
-        for callback in callbacks.callbacks:
-            if hasattr(callback, "eval_env"):
-                callback.eval_env.close()
+        for env in [venv] + [c.eval_env for c in callbacks.callbacks if hasattr(c, "eval_env")]:
+            try:
+                env.close()
+            except (EOFError, BrokenPipeError):  # subprocess workers that Ctrl-C already stopped
+                pass
     return TrainResult(run_dir, int(model.num_timesteps), interrupted, run_dir / "model.zip")
 
 

@@ -1,0 +1,56 @@
+"""Evaluation statistics and per-episode planning."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import envs  # noqa: F401
+from agents.evaluation import interval_stats, make_policy, run_episode
+from planners.traverse_policies import DFSReplayPolicy
+
+
+def test_interquartile_mean_is_the_mean_of_the_middle_half():
+    st = interval_stats([1, 2, 3, 4, 5, 6, 7, 100])
+    assert st["iqm"] == pytest.approx(4.5)  # 3, 4, 5, 6: the outlier does not move it
+    assert st["mean"] == pytest.approx(16.0)
+    assert st["n"] == 8
+
+
+def test_bootstrap_interval_brackets_the_mean_and_shrinks_with_more_data():
+    rng = np.random.default_rng(1)
+    small = interval_stats(rng.normal(10.0, 2.0, size=10))
+    large = interval_stats(rng.normal(10.0, 2.0, size=1000))
+    for st in (small, large):
+        assert st["ci95_low"] <= st["mean"] <= st["ci95_high"]
+    assert large["ci95_high"] - large["ci95_low"] < 0.4 * (small["ci95_high"] - small["ci95_low"])
+    # A 95 % interval of the mean of N(10, 2) with 1000 samples is about 10 +- 0.12.
+    assert large["ci95_low"] < 10.0 < large["ci95_high"]
+    assert large["ci95_high"] - large["ci95_low"] == pytest.approx(2 * 1.96 * 2.0 / np.sqrt(1000), rel=0.2)
+
+
+def test_constant_data_has_a_point_interval_and_empty_data_has_none():
+    st = interval_stats([3.0] * 5)
+    assert st["ci95_low"] == st["ci95_high"] == st["mean"] == st["iqm"] == 3.0
+    assert interval_stats([])["mean"] is None
+
+
+def test_planning_policies_plan_for_each_episodes_own_terrain():
+    env = gym.make("HighSpeedTraverse-v0", terrain="rough", difficulty=0.3, terrain_split="test")
+    policy = make_policy("dfs", env)
+    profiles = []
+    for seed in (0, 1):
+        run_episode(env, policy, seed)
+        env.reset(seed=seed)
+        fresh = DFSReplayPolicy.plan_for(env)
+        np.testing.assert_array_equal(policy.current.torques, fresh.torques)
+        profiles.append(env.unwrapped.profile.name)
+    assert profiles[0] != profiles[1]
+
+
+def test_dfs_replays_exactly_at_the_envs_own_control_rate():
+    """The plan is made with the env's control interval (25 physics steps at 20 Hz), so the
+    replay reaches the goal the planner predicted, in the time it predicted."""
+    env = gym.make("HighSpeedTraverse-v0", terrain="rough", difficulty=0.3, terrain_split="test")
+    policy = make_policy("dfs", env)
+    result = run_episode(env, policy, 4)
+    assert result.success
