@@ -3,7 +3,9 @@
 Each lives in ``agents/models/ENV_ID/`` as a bundle of :mod:`agents.artifacts`. The checksums
 below are the ones that count: a shipped file that does not match them is refused before it is
 read, whatever its sidecar says. ``command`` is how each was trained (from a clone, on the
-two-core CPU machine), and the bundle is that run's final ``model.*`` copied here.
+two-core CPU machine); the bundle is that run's ``best.*`` (the EvalCallback's best on the
+validation terrains, seeds 10,000 on, which ``rtg evaluate`` never scores) copied here with
+the run's ``run.json``.
 """
 
 from __future__ import annotations
@@ -28,15 +30,21 @@ class ShippedModel:
 
     @property
     def model_path(self) -> Path:
-        return self.folder / "model.zip"
+        return self.folder / "best.zip"
 
 
 SHIPPED: dict[str, ShippedModel] = {
     "SRRReconfig-v0": ShippedModel(
         env_id="SRRReconfig-v0",
-        model_sha256="5ce2865505d1cf35ff1e53014a193ba2a3f5e922ec4afa6e278560aab9ae8934",
-        normalization_sha256="bc0bcfcd65d6d3603e3eb7fad188cf64d11363d763294065d559c624b0e15c52",
+        model_sha256="99e6d949ac2110738ecdd8ca2998f79f94089a29842a00ee667b1b98db7d2cd4",
+        normalization_sha256="c19d565050bc4e6d05eaf9a33793c0738af1a34ec0e0be9391e14db66b3fb721",
         command="rtg train SRRReconfig-v0 --seed 0",
+    ),
+    "HighSpeedTraverse-v0": ShippedModel(
+        env_id="HighSpeedTraverse-v0",
+        model_sha256="2526a739204cbb040f54e3e6d5aeb26c04f9bdfe271a77a3d6cdb1662b7c2b0c",
+        normalization_sha256="423e6dd2e9e16bb6dc78edf5d9f0b2b8307901d517aa6b33fd7f45c2845061e0",
+        command="rtg train HighSpeedTraverse-v0 --seed 0",
     ),
 }
 """The shipped model of each env id."""
