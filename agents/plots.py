@@ -202,7 +202,7 @@ def _plot_speed_traces(report: dict, path: str, envelope: bool) -> None:
     import gymnasium as gym
 
     import envs  # noqa: F401
-    from planners.dfs import plan_both
+    from planners.dfs import DepthFirstPlanner
 
     plt = _pyplot()
     episodes = max(len(v) for v in report["traces"].values())
@@ -213,8 +213,13 @@ def _plot_speed_traces(report: dict, path: str, envelope: bool) -> None:
         env.reset(seed=report["seed"] + k)
         base = env.unwrapped
         if envelope:
-            both = plan_both(base.params, base.profile, 300, 40)
-            hi, lo = both["max"], both["min"]
+            # From the episode's own start and at the env's control interval, so that the upper
+            # edge is the trajectory the dfs policy replays; the lower edge's crawl is planned
+            # on a coarser grid (it is hundreds of physics steps a segment).
+            start = base.sim.get_state()
+            common = {"dt": base.dt, "initial_state": start, "control_steps": base.substeps}
+            hi = DepthFirstPlanner(base.params, base.profile, 600, 80, **common).plan("max")
+            lo = DepthFirstPlanner(base.params, base.profile, 300, 40, **common).plan("min")
             grid = np.linspace(0.0, base.profile.goal_x, 400)
             top = min(hi.x[-1], lo.x[-1])
             span = grid <= top
