@@ -18,6 +18,7 @@ import dataclasses
 import datetime
 import json
 import math
+import signal
 import sys
 from collections.abc import Callable
 from importlib.resources import files
@@ -458,6 +459,7 @@ def train(
 
     callbacks = _callbacks(run_dir, config, meta, total, seed, progress)
     interrupted = False
+    previous_term = _save_on_sigterm()
     try:
         if learn_hook is not None:
             learn_hook(model)
@@ -467,6 +469,8 @@ def train(
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        if previous_term is not None:
+            signal.signal(signal.SIGTERM, previous_term)
         save_bundle(run_dir / "model", model, meta, model.get_vec_normalize_env())
         status = "interrupted" if interrupted else "finished"
         _write_run_json(run_dir, env_id, seed, total, command, status=status, steps=model.num_timesteps)
@@ -477,6 +481,20 @@ def train(
             except (EOFError, BrokenPipeError):  # subprocess workers that Ctrl-C already stopped
                 pass
     return TrainResult(run_dir, int(model.num_timesteps), interrupted, run_dir / "model.zip")
+
+
+def _save_on_sigterm() -> Any:
+    """Make SIGTERM (a job scheduler's stop, ``kill``) end training as Ctrl-C does: with a save.
+    Returns the previous handler, or None where handlers cannot be set (not the main thread)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, stop)
 
 
 def _resume_target(path: Path) -> tuple[Path, Path]:

@@ -337,3 +337,27 @@ def test_a_run_killed_at_any_moment_leaves_loadable_checkpoints(tmp_path, delay)
 
 def _stop_at_once(model):
     raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_ctrl_c_or_sigterm_to_the_command_saves_and_says_how_to_resume(tmp_path, signame):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "runs"
+    argv = [sys.executable, "-m", "agents.cli", "train", "SRRReconfig-v0", "--n-envs", "2", "--out", str(out)]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(out.glob("*/progress.csv")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)  # well inside learn()
+    os.kill(proc.pid, getattr(signal, signame))
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr[-500:]
+    assert "interrupted at" in stdout and "--resume" in stdout
+    (run,) = out.iterdir()
+    assert json.loads((run / "run.json").read_text())["status"] == "interrupted"
+    load_agent(run)
