@@ -184,14 +184,23 @@ def load_normalization_arrays(path: Path) -> dict[str, np.ndarray]:
         return {key: data[key] for key in data.files}
 
 
-def latest_bundle(folder: Path) -> Path | None:
-    """The stem of the complete bundle with the most steps in ``folder`` (sidecar present)."""
-    best: tuple[int, Path] | None = None
+def complete_bundles(folder: Path) -> list[tuple[int, Path]]:
+    """``(steps, stem)`` of every bundle in ``folder`` whose sidecar is an rtg sidecar and whose
+    model file is there, most steps first (``run.json`` and the like are not bundles)."""
+    found = []
     for json_path in Path(folder).glob("*" + SIDECAR_SUFFIX):
         try:
-            steps = int(json.loads(json_path.read_text())["num_timesteps"])
+            sidecar = json.loads(json_path.read_text())
+            steps = int(sidecar["num_timesteps"])
         except (ValueError, KeyError, TypeError, UnicodeDecodeError):
             continue
-        if best is None or steps > best[0]:
-            best = (steps, stem_of(json_path))
-    return None if best is None else best[1]
+        stem = stem_of(json_path)
+        if sidecar.get("format") == FORMAT_VERSION and bundle_paths(stem)[0].is_file():
+            found.append((steps, stem))
+    return sorted(found, key=lambda item: item[0], reverse=True)
+
+
+def latest_bundle(folder: Path) -> Path | None:
+    """The stem of the complete bundle with the most steps in ``folder``."""
+    bundles = complete_bundles(folder)
+    return bundles[0][1] if bundles else None

@@ -95,7 +95,13 @@ def targets(srr: dict[str, Any], traverse: dict[str, Any]) -> dict[str, Any]:
     s_ppo, s_cg = srr["policies"]["ppo"]["metrics"], srr["policies"]["cg"]["metrics"]
     t_ppo, t_dfs = traverse["policies"]["ppo"]["metrics"], traverse["policies"]["dfs"]["metrics"]
     stability_ratio = _ratio(s_ppo["mean_stability_deg"], s_cg["mean_stability_deg"])
-    time_ratio = _ratio(t_ppo["mean_time_s"], t_dfs["mean_time_s"])
+    # Over the profiles that both crossed, so that failing the slow ones cannot flatter a policy.
+    pairs = [
+        (a["time_s"], b["time_s"])
+        for a, b in zip(traverse["policies"]["ppo"]["episodes"], traverse["policies"]["dfs"]["episodes"])
+        if a["success"] and b["success"]
+    ]
+    time_ratio = _ratio(sum(a for a, _ in pairs), sum(b for _, b in pairs)) if pairs else None
     return {
         "srr_stability_ratio": stability_ratio,
         "srr_ppo_tipovers": s_ppo["tipovers"],
@@ -103,6 +109,8 @@ def targets(srr: dict[str, Any], traverse: dict[str, Any]) -> dict[str, Any]:
         and s_ppo["tipovers"] == 0,
         "traverse_success_rate": t_ppo["success_rate"],
         "traverse_time_ratio": time_ratio,
+        "traverse_time_pairs": len(pairs),
+        "traverse_time_ratio_own_successes": _ratio(t_ppo["mean_time_s"], t_dfs["mean_time_s"]),
         "traverse_met": t_ppo["success_rate"] >= TRAVERSE_SUCCESS
         and time_ratio is not None
         and time_ratio <= TRAVERSE_TIME_RATIO,
@@ -170,7 +178,8 @@ def format_comparison(result: dict[str, Any]) -> str:
         f"{_pct(t['srr_stability_ratio'])} of CG's, {t['srr_ppo_tipovers']} tipovers | {_yes(t['srr_met'])} |",
         f"| Traverse: PPO success >= {TRAVERSE_SUCCESS:.0%}, mean time within "
         f"{TRAVERSE_TIME_RATIO - 1:.0%} of the DFS replay | success {t['traverse_success_rate']:.0%}, time "
-        f"{_pct(t['traverse_time_ratio'])} of DFS's | {_yes(t['traverse_met'])} |",
+        f"{_pct(t['traverse_time_ratio'])} of DFS's on the {t['traverse_time_pairs']} profiles both crossed "
+        f"({_pct(t['traverse_time_ratio_own_successes'])} over each one's own successes) | {_yes(t['traverse_met'])} |",
         "",
         "## Robustness (HighSpeedTraverse-v0): PPO against the open-loop DFS replay",
         "",

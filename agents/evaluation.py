@@ -186,11 +186,16 @@ def summarize(results: list[EpisodeResult]) -> dict[str, Any]:
         for name in ("pitch", "rearward", "stall", "body_contact", "numerical"):
             metrics[f"failures_{name}"] = failures.get(name, 0)
     stats = {name: interval_stats(values) for name, values in per_episode_metrics(results).items()}
+    episodes = [
+        {"return": r.episode_return, "failure": r.failure, "success": r.success, "time_s": r.duration_s}
+        for r in results
+    ]
     return {
         "mean_return": float(returns.mean()),
         "std_return": float(returns.std()),
         "metrics": metrics,
         "stats": stats,
+        "episodes": episodes,
     }
 
 

@@ -34,7 +34,6 @@ from agents.artifacts import (
     ModelFileError,
     apply_normalization,
     atomic_write_bytes,
-    latest_bundle,
     load_normalization_arrays,
     read_bundle,
     save_bundle,
@@ -224,6 +223,10 @@ def load_config(env_id: str, path: str | Path | None = None) -> TrainConfig:
     for key in ("env_kwargs", "eval_env_kwargs"):
         if not isinstance(rtg.get(key, {}), dict):
             raise ValueError(f"{env_id}: rtg.{key} must be a mapping, got {rtg[key]!r}")
+    for key in ("eval_freq", "eval_episodes", "checkpoint_freq"):
+        value = rtg.get(key, 1)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{env_id}: rtg.{key} must be a whole number >= 1, got {value!r}")
     return TrainConfig(env_id, entry, rtg)
 
 
@@ -310,24 +313,35 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
             self.bar.close()
 
     n_envs = config.n_envs
-    eval_env = _wrap_normalize(
-        make_vec_env(config.env_id, 1, seed + EVAL_SEED_OFFSET, config.eval_env_kwargs), config, training=False
-    )
-    callbacks = [
-        Checkpoints(int(config.rtg.get("checkpoint_freq", 50_000))),
-        EvalCallback(
-            eval_env,
-            callback_on_new_best=SaveBundle(run_dir / "best"),
-            n_eval_episodes=int(config.rtg.get("eval_episodes", 10)),
-            eval_freq=max(int(config.rtg.get("eval_freq", 50_000)) // n_envs, 1),
-            log_path=str(run_dir / "eval"),
-            deterministic=True,
-            verbose=0,
+    evaluation = EvalCallback(
+        _wrap_normalize(
+            make_vec_env(config.env_id, 1, seed + EVAL_SEED_OFFSET, config.eval_env_kwargs), config, training=False
         ),
-    ]
+        callback_on_new_best=SaveBundle(run_dir / "best"),
+        n_eval_episodes=int(config.rtg.get("eval_episodes", 10)),
+        eval_freq=max(int(config.rtg.get("eval_freq", 50_000)) // n_envs, 1),
+        log_path=str(run_dir / "eval"),
+        deterministic=True,
+        verbose=0,
+    )
+    _continue_evaluations(evaluation, run_dir / "eval" / "evaluations.npz")
+    callbacks = [Checkpoints(int(config.rtg.get("checkpoint_freq", 50_000))), evaluation]
     if show:
         callbacks.append(Progress())
     return CallbackList(callbacks)
+
+
+def _continue_evaluations(callback: Any, path: Path) -> None:
+    """A resumed run's EvalCallback goes on from the evaluations so far: it appends to them
+    and only a better mean than the best so far replaces ``best.*``."""
+    if not path.is_file():
+        return
+    with np.load(path, allow_pickle=False) as data:
+        callback.evaluations_timesteps = [int(t) for t in data["timesteps"]]
+        callback.evaluations_results = [list(r) for r in data["results"]]
+        callback.evaluations_length = [list(n) for n in data["ep_lengths"]]
+        if data["results"].size:
+            callback.best_mean_reward = float(np.max(np.mean(data["results"], axis=1)))
 
 
 # ---------------------------------------------------------------------- training
@@ -347,11 +361,14 @@ def _versions() -> dict[str, str]:
     }
 
 
-def _logger(run_dir: Path) -> Any:
-    """progress.csv, and TensorBoard event files in ``tb/`` when tensorboard is installed."""
-    from stable_baselines3.common.logger import Logger, make_output_format
+def _logger(run_dir: Path, session: int) -> Any:
+    """``progress.csv`` (``progress-N.csv`` for the N-th session of a resumed run, so that no
+    session's log overwrites another's), and TensorBoard event files in ``tb/`` when
+    tensorboard is installed."""
+    from stable_baselines3.common.logger import CSVOutputFormat, Logger, make_output_format
 
-    outputs = [make_output_format("csv", str(run_dir))]
+    name = "progress.csv" if session <= 1 else f"progress-{session}.csv"
+    outputs = [CSVOutputFormat(str(run_dir / name))]
     try:
         outputs.append(make_output_format("tensorboard", str(run_dir / "tb")))
     except ImportError:
@@ -454,11 +471,11 @@ def train(
         model.num_timesteps = done_steps
         if norm_path is not None:
             apply_normalization(venv, load_normalization_arrays(norm_path))
-    model.set_logger(_logger(run_dir))
-    _write_run_json(run_dir, env_id, seed, total, command, status="running", steps=model.num_timesteps)
+    session = _write_run_json(run_dir, env_id, seed, total, command, status="running", steps=model.num_timesteps)
+    model.set_logger(_logger(run_dir, session))
 
     callbacks = _callbacks(run_dir, config, meta, total, seed, progress)
-    interrupted = False
+    interrupted = failed = False
     previous_term = _save_on_sigterm()
     try:
         if learn_hook is not None:
@@ -468,11 +485,14 @@ def train(
             model.learn(remaining, callback=callbacks, reset_num_timesteps=False)
     except KeyboardInterrupt:
         interrupted = True
+    except BaseException:
+        failed = True
+        raise
     finally:
         if previous_term is not None:
             signal.signal(signal.SIGTERM, previous_term)
         save_bundle(run_dir / "model", model, meta, model.get_vec_normalize_env())
-        status = "interrupted" if interrupted else "finished"
+        status = "failed" if failed else "interrupted" if interrupted else "finished"
         _write_run_json(run_dir, env_id, seed, total, command, status=status, steps=model.num_timesteps)
         model.logger.close()
         for env in [venv] + [c.eval_env for c in callbacks.callbacks if hasattr(c, "eval_env")]:
@@ -498,15 +518,22 @@ def _save_on_sigterm() -> Any:
 
 
 def _resume_target(path: Path) -> tuple[Path, Path]:
-    """``(run folder, bundle stem)`` of what ``--resume`` names."""
-    from agents.artifacts import stem_of
+    """``(run folder, bundle stem)`` of what ``--resume`` names. For a run folder: its bundle
+    with the most steps that passes its checks (a save cut short between two renames leaves
+    a bundle whose files disagree; the one before it is taken instead)."""
+    from agents.artifacts import complete_bundles, stem_of
 
     if path.is_dir():
-        candidates = [s for s in (latest_bundle(path / "checkpoints"), latest_bundle(path)) if s is not None]
-        if not candidates:
-            raise ModelFileError(f"run folder {path} has no complete checkpoint or model to resume from")
-        stem = max(candidates, key=lambda s: json.loads((s.parent / (s.name + ".json")).read_text())["num_timesteps"])
-        return path, stem
+        candidates = sorted(
+            complete_bundles(path / "checkpoints") + complete_bundles(path), key=lambda c: c[0], reverse=True
+        )
+        for _steps, stem in candidates:
+            try:
+                read_bundle(stem)
+            except ModelFileError:
+                continue
+            return path, stem
+        raise ModelFileError(f"run folder {path} has no complete checkpoint or model to resume from")
     stem = stem_of(path)
     run_dir = stem.parent.parent if stem.parent.name == "checkpoints" else stem.parent
     return run_dir, stem
@@ -514,7 +541,8 @@ def _resume_target(path: Path) -> tuple[Path, Path]:
 
 def _write_run_json(
     run_dir: Path, env_id: str, seed: int, total: int, command: list[str] | None, status: str, steps: int
-) -> None:
+) -> int:
+    """Update ``run.json``; returns the number of the session it records (1 for a fresh run)."""
     path = run_dir / "run.json"
     record = json.loads(path.read_text()) if path.is_file() else {"sessions": []}
     record.update(
@@ -534,6 +562,7 @@ def _write_run_json(
         record["sessions"][-1]["ended"] = now
         record["sessions"][-1]["status"] = status
     atomic_write_bytes(path, (json.dumps(record, indent=2) + "\n").encode())
+    return len(record["sessions"])
 
 
 # ---------------------------------------------------------------------- inference
@@ -580,6 +609,14 @@ def load_agent(path: str | Path, env: gym.Env | None = None, expected_sha256: di
         raise ValueError(f"model {model_zip} was trained on {env_id}, not {env.spec.id}")
     if env is None:
         env = gym.make(env_id, **sidecar["env_kwargs"])
+    trained_on = gym.make(env_id, **sidecar["env_kwargs"]) if env.spec is not None else env
+    for name in ("observation_space", "action_space"):
+        ours, theirs = getattr(env, name), getattr(trained_on, name)
+        if ours.shape != theirs.shape:
+            raise ValueError(
+                f"model {model_zip} was trained with {name} of shape {theirs.shape} "
+                f"(env kwargs {sidecar['env_kwargs']}), this env's is {ours.shape}"
+            )
     config = TrainConfig(env_id, sidecar["hyperparams"], sidecar["rtg"])
     policy = ActorCriticPolicy(
         env.observation_space, env.action_space, lambda _: 0.0, **config.ppo_kwargs()["policy_kwargs"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import gymnasium as gym
@@ -38,6 +39,11 @@ OBS_LIMITS = np.array(
     dtype=np.float32,
 )
 FAILURES = ("pitch", "rearward", "stall", "body_contact", "numerical")
+
+
+def _is_real(value: Any) -> bool:
+    """A real number (numpy's too), finite, and not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)
 
 
 class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
@@ -160,9 +166,9 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     ) -> None:
         if time_weight is None:
             time_weight = self.TIME_WEIGHT
-        if not (isinstance(time_weight, (int, float)) and 0.0 <= time_weight <= 1000.0):
+        if not (_is_real(time_weight) and 0.0 <= time_weight <= 1000.0):
             raise ValueError(f"time_weight must lie in [0, 1000] per s, got {time_weight!r}")
-        if not (isinstance(start_suspension_noise, (int, float)) and 0.0 <= start_suspension_noise <= 0.1):
+        if not (_is_real(start_suspension_noise) and 0.0 <= start_suspension_noise <= 0.1):
             raise ValueError(f"start_suspension_noise must lie in [0, 0.1] m, got {start_suspension_noise!r}")
         if task not in ("max_velocity", "min_velocity"):
             raise ValueError(f"task must be 'max_velocity' or 'min_velocity', got {task!r}")

@@ -408,6 +408,7 @@ class VehicleSim:
             rim.friction = params.mu
             rim.elasticity = 0.0
         self.space.add(self.body, box, *self.wheels, *rims)
+        self._shapes = (box, *rims)
         # The ground as convex quads from the surface down to a floor: anything below the surface
         # is inside a solid, so a fast body cannot pass through it between steps.
         floor = float(self._ys.min()) - 5.0
@@ -493,7 +494,11 @@ class VehicleSim:
             b.angle = state[6 * k + 2]
             b.velocity = (state[6 * k + 3], state[6 * k + 4])
             b.angular_velocity = state[6 * k + 5]
-        self.space.reindex_shapes_for_body(self.body)
+        # Removing and re-adding the shapes drops chipmunk's cached contacts: a new state must
+        # not inherit the old one's impulses (warm starting), nor miss a contact's "begin"
+        # because the same pair was touching before the jump.
+        self.space.remove(*self._shapes)
+        self.space.add(*self._shapes)
         self.contact_data["body_contact"] = False
         self._state[:] = state
 

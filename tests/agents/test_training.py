@@ -361,3 +361,76 @@ def test_ctrl_c_or_sigterm_to_the_command_saves_and_says_how_to_resume(tmp_path,
     (run,) = out.iterdir()
     assert json.loads((run / "run.json").read_text())["status"] == "interrupted"
     load_agent(run)
+
+
+def _tiny_config(tmp_path, **rtg):
+    config = tmp_path / "ppo.yml"
+    settings = {"checkpoint_freq": 64, "eval_freq": 64, "eval_episodes": 1, **rtg}
+    config.write_text(
+        yaml.safe_dump(
+            {
+                "SRRReconfig-v0": {"n_envs": 1, "n_steps": 32, "batch_size": 32, "n_epochs": 1, "n_timesteps": 128},
+                "rtg": {"SRRReconfig-v0": settings},
+            }
+        )
+    )
+    return config
+
+
+def test_resume_keeps_the_evaluation_history_and_every_sessions_log(tmp_path):
+    first = train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False)
+    evaluations = np.load(first.run_dir / "eval" / "evaluations.npz")
+    assert list(evaluations["timesteps"]) == [64, 128]
+    train("SRRReconfig-v0", timesteps=256, resume=first.run_dir, progress=False)
+    evaluations = np.load(first.run_dir / "eval" / "evaluations.npz")
+    assert list(evaluations["timesteps"]) == [64, 128, 192, 256]
+    assert (first.run_dir / "progress.csv").stat().st_size > 0
+    assert (first.run_dir / "progress-2.csv").stat().st_size > 0
+
+
+def test_resume_from_a_folder_skips_a_bundle_whose_files_disagree(srr_run, tmp_path):
+    """A kill between a bundle's renames leaves a new zip beside the old sidecar: the run
+    resumes from the newest bundle that passes its checks instead of stopping."""
+    import shutil
+
+    from agents.training import _resume_target
+
+    run = tmp_path / srr_run.name
+    shutil.copytree(srr_run, run)
+    ckpt = run / "checkpoints"
+    ckpt.mkdir(exist_ok=True)
+    for path in bundle_paths(run / "model"):
+        shutil.copy(path, ckpt / path.name.replace("model", "step_000001024"))
+    sidecar = json.loads((ckpt / "step_000001024.json").read_text())
+    sidecar["num_timesteps"] = 1024
+    (ckpt / "step_000001024.json").write_text(json.dumps(sidecar))
+    (run / "model.zip").write_bytes((run / "model.zip").read_bytes()[::-1])  # torn: disagrees with model.json
+    assert _resume_target(run) == (run, ckpt / "step_000001024")
+
+
+def test_run_json_is_not_taken_for_a_bundle(srr_run):
+    from agents.artifacts import complete_bundles
+
+    assert [stem.name for _steps, stem in complete_bundles(srr_run)] == ["model"]
+
+
+def test_a_run_that_fails_says_so_in_run_json(tmp_path):
+    def explode(model):
+        raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError, match="boom"):
+        train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", learn_hook=explode)
+    (run,) = (tmp_path / "runs").iterdir()
+    assert json.loads((run / "run.json").read_text())["status"] == "failed"
+
+
+@pytest.mark.parametrize("key", ["checkpoint_freq", "eval_freq", "eval_episodes"])
+def test_rtg_frequencies_must_be_whole_numbers(tmp_path, key):
+    with pytest.raises(ValueError, match=f"rtg.{key} must be a whole number"):
+        load_config("SRRReconfig-v0", _tiny_config(tmp_path, **{key: 0}))
+
+
+def test_a_model_for_other_spaces_is_refused_by_shape_not_as_corrupt(srr_run):
+    env = gym.make("SRRReconfig-v0", reconfigure="shoulders")
+    with pytest.raises(ValueError, match=r"action_space of shape \(5,\)"):
+        load_agent(srr_run, env)

@@ -134,6 +134,11 @@ def test_bad_actions_raise_value_error(bad):
         ({"vehicle_set": "tank"}, "unknown vehicle"),
         ({"terrain": {"x": [0.0, 0.0], "y": [0.0, 1.0]}}, "increase strictly"),
         ({"render_mode": "ascii"}, "render_mode"),
+        ({"time_weight": True}, "time_weight"),
+        ({"time_weight": float("nan")}, "time_weight"),
+        ({"time_weight": -1.0}, "time_weight"),
+        ({"start_suspension_noise": 0.5}, "start_suspension_noise"),
+        ({"start_suspension_noise": "1cm"}, "start_suspension_noise"),
     ],
 )
 def test_bad_settings_raise_value_error_naming_them(kwargs, message):
@@ -198,3 +203,22 @@ def test_render_frames_and_close_twice(mode):
         assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 10
     env.close()
     env.close()
+
+
+def test_numpy_numbers_are_accepted_as_settings():
+    env = gym.make("HighSpeedTraverse-v0", time_weight=np.float32(2.0), start_suspension_noise=np.int64(0))
+    env.reset(seed=0)
+    assert env.unwrapped.time_weight == 2.0 and env.unwrapped.start_suspension_noise == 0.0
+
+
+def test_the_start_perturbation_scales_with_start_suspension_noise():
+    """The same seed draws the same unit noise: 5 cm of it is five times 1 cm of it."""
+    offsets = []
+    for noise in (0.0, 0.01, 0.05):
+        env = gym.make("HighSpeedTraverse-v0", start_suspension_noise=noise)
+        env.reset(seed=3)
+        offsets.append(env.unwrapped.sim.get_state()[[6, 7, 12, 13]])
+    # compare before the settling step moved anything much: the wheels' offsets from the unperturbed start
+    d1, d5 = offsets[1] - offsets[0], offsets[2] - offsets[0]
+    np.testing.assert_allclose(d5, 5.0 * d1, rtol=0.05, atol=2e-4)
+    assert np.abs(d1).max() > 1e-3

@@ -160,3 +160,20 @@ def test_a_hill_steeper_than_the_torque_limit_needs_a_running_start(car):
     assert end_from_rest < 20.0 + 0.5 * run
     best, _end = furthest(0.0, 12.0)
     assert best > top
+
+
+def test_a_body_already_touching_is_seen_touching_after_a_jump_back():
+    """The planner backtracks with set_state: a body that touches the ground in the restored
+    state must be reported, though chipmunk saw the same pair touching just before (its
+    "begin" would not fire again if set_state kept the cached contacts)."""
+    from envs.traverse.terrain import make_profile
+    from envs.traverse.vehicle import VehicleSim
+
+    sim = VehicleSim(VehicleParams.load("passenger"), make_profile("flat"))
+    sim.place(20.0)
+    sunk = sim.get_state()
+    sunk[1] -= 0.8  # the body's box pushed 2 cm into the ground (its bottom was 0.78 m up)
+    for _ in range(3):
+        sim.set_state(sunk)
+        sim.step(np.zeros(2))
+        assert sim.contact_data["body_contact"]
