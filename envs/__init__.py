@@ -22,6 +22,7 @@ VARIANTS = {
         {"per_wheel_torque": True},
         {"vehicle_set": "mars_rover", "terrain": "rough"},
         {"terrain": "two_ramps", "vehicle": {"mu": 0.5}},
+        {"terrain": "rough", "difficulty": 0.3, "start_suspension_noise": 0.05, "time_weight": 5.0},
     ),
 }
 """Keyword sets that the checkers and reliability tests run each id with."""
