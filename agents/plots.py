@@ -23,22 +23,33 @@ def _save(fig: Any, path: str) -> None:
     _pyplot().close(fig)
 
 
+def _ground_behind(ax: Any, profile: Any, xs: np.ndarray, colour: str = "0.85") -> Any:
+    """The terrain profile shaded behind ``ax`` on its own y axis (returned)."""
+    ground = ax.twinx()
+    heights = profile.height(xs)
+    ground.fill_between(xs, heights, np.min(heights) - 1.0, color=colour, zorder=0)
+    ax.set_zorder(ground.get_zorder() + 1)
+    ax.patch.set_visible(False)
+    return ground
+
+
+def _envelope(ax: Any, xs: np.ndarray, min_traj: Any, max_traj: Any, label: str) -> None:
+    """Shade between the minimum and maximum velocity trajectories where both reach."""
+    span = xs <= min(max_traj.x[-1], min_traj.x[-1])
+    lo = np.interp(xs[span], min_traj.x, min_traj.v)
+    hi = np.interp(xs[span], max_traj.x, max_traj.v)
+    ax.fill_between(xs[span], lo, hi, color="tab:green", alpha=0.15, label=label)
+
+
 def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> None:
     """Figs 39–41: velocity against x for both trajectories over the terrain, the envelope
     between them shaded, airborne stretches marked, and the two actuation histories."""
     plt = _pyplot()
     fig, (ax_v, ax_q) = plt.subplots(2, 1, figsize=(11, 7), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     x_all = np.linspace(min(max_traj.x[0], min_traj.x[0]), profile.goal_x, 600)
-    ground = ax_v.twinx()
-    ground.fill_between(x_all, profile.height(x_all), np.min(profile.height(x_all)) - 1.0, color="0.85", zorder=0)
-    ground.set_ylabel("terrain height (m)", color="0.4")
-    ax_v.set_zorder(ground.get_zorder() + 1)
-    ax_v.patch.set_visible(False)
+    _ground_behind(ax_v, profile, x_all).set_ylabel("terrain height (m)", color="0.4")
     if max_traj.x and min_traj.x:
-        lo = np.interp(x_all, min_traj.x, min_traj.v)
-        hi = np.interp(x_all, max_traj.x, max_traj.v)
-        span = x_all <= min(max_traj.x[-1], min_traj.x[-1])
-        ax_v.fill_between(x_all[span], lo[span], hi[span], color="tab:green", alpha=0.15, label="envelope")
+        _envelope(ax_v, x_all, min_traj, max_traj, "envelope")
     for traj, colour, name in ((max_traj, "tab:red", "maximum"), (min_traj, "tab:blue", "minimum")):
         ax_v.plot(traj.x, traj.v, color=colour, lw=2, label=f"{name} velocity")
         flying = np.array(traj.airborne, dtype=bool)
@@ -220,28 +231,13 @@ def _plot_speed_traces(report: dict, path: str, envelope: bool) -> None:
             common = {"dt": base.dt, "initial_state": start, "control_steps": base.substeps}
             hi = DepthFirstPlanner(base.params, base.profile, 600, 80, **common).plan("max")
             lo = DepthFirstPlanner(base.params, base.profile, 300, 40, **common).plan("min")
-            grid = np.linspace(0.0, base.profile.goal_x, 400)
-            top = min(hi.x[-1], lo.x[-1])
-            span = grid <= top
-            ax.fill_between(
-                grid[span],
-                np.interp(grid[span], lo.x, lo.v),
-                np.interp(grid[span], hi.x, hi.v),
-                color="tab:green",
-                alpha=0.15,
-                label="DFS envelope (min to max)",
-            )
+            _envelope(ax, np.linspace(0.0, base.profile.goal_x, 400), lo, hi, "DFS envelope (min to max)")
         for name, runs in report["traces"].items():
             if k < len(runs):
                 run = runs[k]
                 end = "goal" if run["success"] else run["failure"]
                 ax.plot(run["x"], run["vx"], lw=1.5, color=colours.get(name, "tab:orange"), label=f"{name} ({end})")
-        ground = ax.twinx()
-        xs = np.linspace(0.0, base.profile.goal_x, 600)
-        ground.fill_between(xs, base.profile.height(xs), np.min(base.profile.height(xs)) - 1.0, color="0.88", zorder=0)
-        ground.set_yticks([])
-        ax.set_zorder(ground.get_zorder() + 1)
-        ax.patch.set_visible(False)
+        _ground_behind(ax, base.profile, np.linspace(0.0, base.profile.goal_x, 600), "0.88").set_yticks([])
         ax.set_ylabel("speed along x (m/s)")
         ax.set_title(f"{base.profile.name} (episode seed {report['seed'] + k})", fontsize=9)
         ax.grid(alpha=0.3)

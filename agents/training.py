@@ -607,16 +607,18 @@ def load_agent(path: str | Path, env: gym.Env | None = None, expected_sha256: di
     env_id = sidecar["env_id"]
     if env is not None and env.spec is not None and env.spec.id != env_id:
         raise ValueError(f"model {model_zip} was trained on {env_id}, not {env.spec.id}")
+    trained_on = gym.make(env_id, **sidecar["env_kwargs"])  # the spaces the weights fit
     if env is None:
-        env = gym.make(env_id, **sidecar["env_kwargs"])
-    trained_on = gym.make(env_id, **sidecar["env_kwargs"]) if env.spec is not None else env
-    for name in ("observation_space", "action_space"):
-        ours, theirs = getattr(env, name), getattr(trained_on, name)
-        if ours.shape != theirs.shape:
-            raise ValueError(
-                f"model {model_zip} was trained with {name} of shape {theirs.shape} "
-                f"(env kwargs {sidecar['env_kwargs']}), this env's is {ours.shape}"
-            )
+        env = trained_on
+    else:
+        trained_on.close()
+        for name in ("observation_space", "action_space"):
+            ours, theirs = getattr(env, name), getattr(trained_on, name)
+            if ours.shape != theirs.shape:
+                raise ValueError(
+                    f"model {model_zip} was trained with {name} of shape {theirs.shape} "
+                    f"(env kwargs {sidecar['env_kwargs']}), this env's is {ours.shape}"
+                )
     config = TrainConfig(env_id, sidecar["hyperparams"], sidecar["rtg"])
     policy = ActorCriticPolicy(
         env.observation_space, env.action_space, lambda _: 0.0, **config.ppo_kwargs()["policy_kwargs"]
