@@ -29,16 +29,49 @@ differenced, along the geometry's tangents, which is what makes a call take micr
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
+import math
 
-from envs.srr.index import nominal_stability_angles, stability_terms
-from envs.srr.rover import MODES, P_R, RoverParams, attitude_partials, body_geometry_partials
-from envs.srr.stability import stability_angles_kernel
+import numpy as np
+from numba import literally, njit
+
+from envs.srr.index import barrier_derivatives, nominal_stability_angles
+from envs.srr.rover import (
+    MODES,
+    P_BX,
+    P_BZ,
+    P_D2,
+    P_M_AF,
+    P_M_AU,
+    P_M_BODY,
+    P_M_TOTAL,
+    P_M_UPPER,
+    P_M_WHEEL,
+    P_MX,
+    P_MZ,
+    P_R,
+    RoverParams,
+    arm_constants,
+    arm_moment_partials,
+    attitude_partials,
+    body_geometry_partials,
+    leg_constants,
+    leg_partials,
+    tilt_partials,
+)
+from envs.srr.stability import axis_sin_cos
+from planners.lane_math import atan2, sincos
 
 _FD_STAB = 1e-7  # step along the analytic geometry tangents for the stability angles' derivative
 _ARMIJO = 1e-4
-_NO_CAP = 1e300
+_MAX_BACKTRACKS = 40
+_FIRST_STEP = 0.05  # rad: the largest joint's first move where the model sees no curvature
+_SINGULAR = 1e-12  # relative pivot below which the contact constraints do not fix the pose
+
+LANES = 128
+"""Poses optimized side by side. Each round evaluates them all in one vectorized loop; 128
+keeps the round's working set (about 1 kB a pose) in the L2 cache. The lane arrays are flat,
+row r of lane s at ``r * LANES + s``: with a row stride known when compiling, LLVM sees that
+rows never overlap, where a run-time stride would have it check every pair of rows."""
 
 PRECONDITIONER = np.array([1.0, 1.0, 8.0, 8.0, 8.0])
 """Diagonal of the CG preconditioner: the arm joints' clearance weight is a tenth of the
@@ -62,14 +95,35 @@ C_STEP = 18  # (5,) largest change of each joint per call
 C_JLO = 23  # (5,) lower joint limits
 C_JHI = 28  # (5,) upper joint limits
 C_PRE = 33  # (5,) diagonal preconditioner
-C_MAXIT = 38  # CG iteration cap
-C_GTOL = 39  # projected-gradient tolerance
-C_SIZE = 40
+C_ACTIVE = 38  # (5,) 1 for a joint this optimizer moves, else 0
+C_MAXIT = 43  # CG iteration cap
+C_GTOL = 44  # projected-gradient tolerance
+C_SIZE = 45
+
+# Layout of the evaluator's scratch, R_SIZE rows of LANES: what the primal pass leaves for
+# the tangent passes.
+R_TRIG = 0  # (4,) cos roll, sin roll, cos pitch, sin pitch
+R_WHEEL = 4  # (4, W_SIZE) per wheel, the ``W_*`` fields below
+R_COM = 48  # (3,) centre of mass, world orientation, m
+R_BCOM = 51  # (3,) centre of mass, body frame, m
+R_DCOM = 54  # (6, 3) dCoM/d(psi_l, psi_r, delta, yaw, shoulder, elbow), body frame, m/rad
+R_ATAN_COS = 72  # (4,) cos_j / (sin_j^2 + cos_j^2) of the stability angles' atan2 arguments
+R_ATAN_SIN = 76  # (4,) sin_j / (sin_j^2 + cos_j^2)
+R_DPHI = 80  # (4,) dPhi/dgamma_j
+R_B2 = 84  # (4,) d2Phi/dgamma_j^2
+R_PHI = 88  # Phi
+R_SIZE = 89
+# Layout of the evaluator's derivatives, O_SIZE rows of LANES.
+O_GRAD = 0  # (5,) dPhi/dtheta, zero off the active joints, per rad
+O_JAC = 5  # (5, 4) dgamma_j/dtheta_k at O_JAC + 4 k + j
+O_SIZE = 25
+# Per wheel: centre x and z (body), d(x, z)/dpsi, d(x, z)/ddelta, n.e_y, 1/|v|, contact (world).
+W_X, W_Z, W_DPSI, W_DDELTA, W_NY, W_INV_VLEN, W_CONTACT, W_SIZE = 0, 1, 2, 4, 6, 7, 8, 11
 
 
 @njit(cache=True)
-def workspace():
-    """Scratch arrays for :func:`evaluate`, allocated once per optimization."""
+def model_workspace():
+    """Scratch arrays for :func:`local_model`, allocated once per batch."""
     return (
         np.empty((4, 3)),
         np.empty((4, 2)),
@@ -79,11 +133,9 @@ def workspace():
         np.empty((3, 3)),
         np.empty((3, 3)),
         np.empty((3, 3)),
-        np.empty((4, 3)),
         np.empty(3),
-        np.empty((4, 3)),
-        np.empty(3),
-        np.empty(4),
+        np.empty((4, 4)),
+        np.empty((4, 5)),
     )
 
 
@@ -92,7 +144,42 @@ def _dot_rot(rot, x, y, z, a):
     return rot[a, 0] * x + rot[a, 1] * y + rot[a, 2] * z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _solve_in_place(a, b):
+    """Overwrite ``b`` with ``a^-1 b`` by Gaussian elimination with partial pivoting (``a`` is
+    destroyed). Returns False, leaving ``b`` undefined, when ``a`` is singular."""
+    n = a.shape[0]
+    scale = 0.0
+    for r in range(n):
+        for col in range(n):
+            scale = max(scale, abs(a[r, col]))
+    for col in range(n):
+        piv = col
+        for r in range(col + 1, n):
+            if abs(a[r, col]) > abs(a[piv, col]):
+                piv = r
+        if not abs(a[piv, col]) > _SINGULAR * scale:
+            return False
+        for q in range(n):
+            a[col, q], a[piv, q] = a[piv, q], a[col, q]
+        for q in range(b.shape[1]):
+            b[col, q], b[piv, q] = b[piv, q], b[col, q]
+        for r in range(col + 1, n):
+            f = a[r, col] / a[col, col]
+            for q in range(col, n):
+                a[r, q] -= f * a[col, q]
+            for q in range(b.shape[1]):
+                b[r, q] -= f * b[col, q]
+    for col in range(n - 1, -1, -1):
+        for q in range(b.shape[1]):
+            v = b[col, q]
+            for r in range(col + 1, n):
+                v -= a[col, r] * b[r, q]
+            b[col, q] = v / a[col, col]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
 def local_model(p, joints, roll, pitch, delta, lam, force, moment, m, ws):
     """Build the local model ``m`` (``M_SIZE``,) of one measured pose.
 
@@ -100,9 +187,11 @@ def local_model(p, joints, roll, pitch, delta, lam, force, moment, m, ws):
     in the body's xz plane, whose centre stands ``r |v|`` off that plane, v = n - (n.e_y) e_y
     (e_y the body's y axis), so the residual is ``(W_i - W_i0).n_i - r (|v| - |v_0|)``;
     S = -(dres/du)^-1 dres/dtheta from the analytic partials. The arm does not move the
-    wheels, so its columns of S are zero.
+    wheels, so its columns of S are zero. Where the four constraints do not fix the pose (a
+    singular dres/du, which needs every contact normal horizontal), S is zero: the attitude
+    is held, as in Appendix B's sample code.
     """
-    bc, dpsi, ddel, com, dcom, rot, drr, drp, _c, _m, _tc, _tm, _g = ws
+    bc, dpsi, ddel, com, dcom, rot, drr, drp, n, ju, jt = ws
     r_w = p[P_R]
     body_geometry_partials(p, joints, delta, bc, dpsi, ddel, com, dcom)
     attitude_partials(roll, pitch, 0.0, rot, drr, drp)
@@ -111,13 +200,11 @@ def local_model(p, joints, roll, pitch, delta, lam, force, moment, m, ws):
     m[M_U0 + 1] = roll
     m[M_U0 + 2] = pitch
     m[M_U0 + 3] = delta
-    ju = np.empty((4, 4))
-    jt = np.zeros((4, 5))
+    jt[:] = 0.0
     for i in range(4):
         # Contact direction in the body's wheel plane is (sin lam, 0, -cos lam); the normal is its opposite.
-        bx = -np.sin(lam[i])
-        bz = np.cos(lam[i])
-        n = _c[i]  # scratch row for this wheel's normal
+        bx = -math.sin(lam[i])
+        bz = math.cos(lam[i])
         for a in range(3):
             n[a] = rot[a, 0] * bx + rot[a, 2] * bz
             m[M_N + 3 * i + a] = n[a]
@@ -125,7 +212,7 @@ def local_model(p, joints, roll, pitch, delta, lam, force, moment, m, ws):
         # The wheel is a disk in the body's xz plane: its centre stands r*|v| off the plane,
         # v the normal's part in the wheel plane, so turning the body about x lowers it.
         ny = n[0] * rot[0, 1] + n[1] * rot[1, 1] + n[2] * rot[2, 1]
-        v_len = np.sqrt(max(1.0 - ny * ny, 1e-12))
+        v_len = math.sqrt(max(1.0 - ny * ny, 1e-12))
         ny_roll = n[0] * drr[0, 1] + n[1] * drr[1, 1] + n[2] * drr[2, 1]
         ny_pitch = n[0] * drp[0, 1] + n[1] * drp[1, 1] + n[2] * drp[2, 1]
         ju[i, 0] = n[2]
@@ -138,297 +225,578 @@ def local_model(p, joints, roll, pitch, delta, lam, force, moment, m, ws):
             ju[i, 2] += n[a] * _dot_rot(drp, x, y, z, a)
             ju[i, 3] += n[a] * _dot_rot(rot, ddel[i, 0], 0.0, ddel[i, 1], a)
             jt[i, own] += n[a] * _dot_rot(rot, dpsi[i, 0], 0.0, dpsi[i, 1], a)
-    s = -np.linalg.solve(ju, jt)
+    solved = _solve_in_place(ju, jt)
     for i in range(4):
         for k in range(5):
-            m[M_S + 5 * i + k] = s[i, k]
+            m[M_S + 5 * i + k] = -jt[i, k] if solved else 0.0
     m[M_FORCE : M_FORCE + 3] = force
     m[M_MOMENT : M_MOMENT + 3] = moment
 
 
-@njit(cache=True)
-def evaluate(p, c, m, joints, want_grad, active, grad, ws):
-    """Phi at ``joints``; with ``want_grad`` also its gradient over ``active`` into ``grad``.
-
-    The pose follows the joints to first order, ``u = u0 + S (theta - theta0)``. The geometry's
-    derivatives are analytic; the stability angles are differentiated along those tangents by
-    a forward difference, which costs four ``atan2`` per joint instead of a whole model.
-    """
-    bc, dpsi, ddel, bcom, dcom, rot, drr, drp, contacts, com, tc, tm, gamma = ws
-    z = m[M_U0]
-    roll = m[M_U0 + 1]
-    pitch = m[M_U0 + 2]
-    delta = m[M_U0 + 3]
-    for k in range(5):
-        dk = joints[k] - m[M_THETA0 + k]
-        z += m[M_S + k] * dk
-        roll += m[M_S + 5 + k] * dk
-        pitch += m[M_S + 10 + k] * dk
-        delta += m[M_S + 15 + k] * dk
-    body_geometry_partials(p, joints, delta, bc, dpsi, ddel, bcom, dcom)
-    attitude_partials(roll, pitch, 0.0, rot, drr, drp)
-    r_w = p[P_R]
-    for i in range(4):
-        # Lowest rim point on the local plane: along v = n - (n.e_y) e_y, normalized.
-        ny = m[M_N + 3 * i] * rot[0, 1] + m[M_N + 3 * i + 1] * rot[1, 1] + m[M_N + 3 * i + 2] * rot[2, 1]
-        v_len = np.sqrt(max(1.0 - ny * ny, 1e-12))
-        for a in range(3):
-            contacts[i, a] = (
-                _dot_rot(rot, bc[i, 0], bc[i, 1], bc[i, 2], a) - r_w * (m[M_N + 3 * i + a] - ny * rot[a, 1]) / v_len
-            )
-        contacts[i, 2] += z
-    for a in range(3):
-        com[a] = _dot_rot(rot, bcom[0], bcom[1], bcom[2], a)
-    com[2] += z
-    force = m[M_FORCE : M_FORCE + 3]
-    moment = m[M_MOMENT : M_MOMENT + 3]
-    stability_angles_kernel(contacts, com, force, moment, gamma)
-    gnom = c[C_GNOM : C_GNOM + 4]
-    kstab = c[C_KSTAB : C_KSTAB + 4]
-    phi_stab = stability_terms(gamma, gnom, kstab, _NO_CAP)
-    phi = phi_stab
-    for i in range(5):
-        d = joints[i] - c[C_TNOM + i]
-        phi += c[C_KCLEAR + i] * d * d
-    if not want_grad:
-        return phi
-    for k in active:
-        dz = m[M_S + k]
-        dr = m[M_S + 5 + k]
-        dp = m[M_S + 10 + k]
-        dd = m[M_S + 15 + k]
-        # Tangents of the contacts and the CoM: joint k directly, and through the pose it moves.
-        for i in range(4):
-            own = (k == 0 and (i == 0 or i == 3)) or (k == 1 and (i == 1 or i == 2))
-            tx = ddel[i, 0] * dd + (dpsi[i, 0] if own else 0.0)
-            tz = ddel[i, 1] * dd + (dpsi[i, 1] if own else 0.0)
-            x, y, z = bc[i, 0], bc[i, 1], bc[i, 2]
-            # The rim direction turns with the body's y axis: d(v/|v|) = (dv - w (w.dv)) / |v|.
-            ny = 0.0
-            dny = 0.0
-            for a in range(3):
-                ny += m[M_N + 3 * i + a] * rot[a, 1]
-                dny += m[M_N + 3 * i + a] * (dr * drr[a, 1] + dp * drp[a, 1])
-            v_len = np.sqrt(max(1.0 - ny * ny, 1e-12))
-            w_dv = 0.0
-            for a in range(3):
-                dv = -dny * rot[a, 1] - ny * (dr * drr[a, 1] + dp * drp[a, 1])
-                w_dv += (m[M_N + 3 * i + a] - ny * rot[a, 1]) / v_len * dv
-            for a in range(3):
-                w = (m[M_N + 3 * i + a] - ny * rot[a, 1]) / v_len
-                dv = -dny * rot[a, 1] - ny * (dr * drr[a, 1] + dp * drp[a, 1])
-                tc[i, a] = contacts[i, a] + _FD_STAB * (
-                    _dot_rot(rot, tx, 0.0, tz, a)
-                    + dr * _dot_rot(drr, x, y, z, a)
-                    + dp * _dot_rot(drp, x, y, z, a)
-                    - r_w * (dv - w * w_dv) / v_len
-                )
-            tc[i, 2] += _FD_STAB * dz
-        jk = k if k < 2 else k + 1  # dcom's columns: (psi_l, psi_r, delta, yaw, e_u, elbow)
-        tmx = dcom[0, jk] + dcom[0, 2] * dd
-        tmy = dcom[1, jk] + dcom[1, 2] * dd
-        tmz = dcom[2, jk] + dcom[2, 2] * dd
-        for a in range(3):
-            tm[a] = com[a] + _FD_STAB * (
-                _dot_rot(rot, tmx, tmy, tmz, a)
-                + dr * _dot_rot(drr, bcom[0], bcom[1], bcom[2], a)
-                + dp * _dot_rot(drp, bcom[0], bcom[1], bcom[2], a)
-            )
-        tm[2] += _FD_STAB * dz
-        stability_angles_kernel(tc, tm, force, moment, gamma)
-        grad[k] = (stability_terms(gamma, gnom, kstab, _NO_CAP) - phi_stab) / _FD_STAB + 2.0 * c[C_KCLEAR + k] * (
-            joints[k] - c[C_TNOM + k]
-        )
-    return phi
+# The evaluator. One pass over the lanes computes Phi and leaves its pieces in the scratch;
+# then one pass per active joint differentiates the stability angles along that joint's
+# tangent. Every pass is straight-line code over the lanes, which LLVM vectorizes: the
+# trigonometry is ``lane_math``'s, tuples are only ever unpacked or sliced by constants (an
+# index computed at run time becomes a switch), and nothing inside a lane loop allocates.
 
 
-@njit(cache=True)
-def index_value(p, c, m, joints):
-    """Phi of eq 11/12 at ``joints`` under the local model ``m``."""
-    return evaluate(p, c, m, joints, False, np.zeros(0, dtype=np.int64), np.empty(5), workspace())
+@njit(cache=True, inline="always", error_model="numpy")
+def _rotate(r, x, y, z):
+    """The row-major 3x3 matrix ``r`` (a 9-tuple) times (x, y, z)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    return r00 * x + r01 * y + r02 * z, r10 * x + r11 * y + r12 * z, r20 * x + r21 * y + r22 * z
 
 
-@njit(cache=True)
-def index_gradient(p, c, m, joints, active):
-    """The gradient of Phi over ``active`` (the others are zero), shape (5,), per rad."""
-    grad = np.zeros(5)
-    evaluate(p, c, m, joints, True, active, grad, workspace())
-    return grad
+@njit(cache=True, inline="always", error_model="numpy")
+def _place_wheel(M, SC, s, i, rot, leg, y, r_wheel, z):
+    """Wheel i's contact: the lowest rim point on its contact plane, along v = n - (n.e_y) e_y
+    normalized (e_y the body's y axis, in which the rim is a disk). Keeps what the tangent
+    passes need in the scratch and returns the contact (3-tuple, world orientation, m)."""
+    x, zb, _kx, _kz, dx_psi, dz_psi, dx_del, dz_del = leg
+    nx = M[(M_N + 3 * i) * LANES + s]
+    ny = M[(M_N + 3 * i + 1) * LANES + s]
+    nz = M[(M_N + 3 * i + 2) * LANES + s]
+    _r00, ex, _r02, _r10, ey, _r12, _r20, ez, _r22 = rot
+    e_n = nx * ex + ny * ey + nz * ez
+    # |v| >= 1e-6, written as a select: numba's max() here keeps LLVM from vectorizing the loop.
+    v_sq = 1.0 - e_n * e_n
+    inv_v = 1.0 / math.sqrt(v_sq if v_sq > 1e-12 else 1e-12)
+    rx, ry, rz = _rotate(rot, x, y, zb)
+    r_w = r_wheel * inv_v
+    contact = (rx - r_w * (nx - e_n * ex), ry - r_w * (ny - e_n * ey), rz - r_w * (nz - e_n * ez) + z)
+    b = R_WHEEL + W_SIZE * i
+    SC[(b + W_X) * LANES + s] = x
+    SC[(b + W_Z) * LANES + s] = zb
+    SC[(b + W_DPSI) * LANES + s] = dx_psi
+    SC[(b + W_DPSI + 1) * LANES + s] = dz_psi
+    SC[(b + W_DDELTA) * LANES + s] = dx_del
+    SC[(b + W_DDELTA + 1) * LANES + s] = dz_del
+    SC[(b + W_NY) * LANES + s] = e_n
+    SC[(b + W_INV_VLEN) * LANES + s] = inv_v
+    SC[(b + W_CONTACT) * LANES + s] = contact[0]
+    SC[(b + W_CONTACT + 1) * LANES + s] = contact[1]
+    SC[(b + W_CONTACT + 2) * LANES + s] = contact[2]
+    return contact
 
 
-@njit(cache=True)
-def cg_minimize(x, lo, hi, active, p, c, m, ws):
-    """Projected Polak–Ribière CG on the box [lo, hi]; ``x`` (5,) is the start, overwritten.
-
-    Returns ``(phi, iterations, converged)``.
-    """
-    max_iter = int(c[C_MAXIT])
-    gtol = c[C_GTOL]
-    precond = c[C_PRE : C_PRE + 5]
-    n = x.shape[0]
-    g = np.zeros(n)
-    gp_old = np.zeros(n)
-    g_ls = np.empty(n)
-    gp = np.zeros(n)
-    d = np.zeros(n)
-    trial = np.empty(n)
-    for i in range(n):
-        x[i] = min(max(x[i], lo[i]), hi[i])
-    f = evaluate(p, c, m, x, True, active, g, ws)
-    gp_sq_old = 0.0
-    f_prev = f + 1.0
-    t_last = 0.0
-    slope_last = 0.0
-    for it in range(max_iter):
-        # Projected gradient: a joint pressed against its bound by the gradient is held there.
-        gp_sq = 0.0
-        gmax = 0.0
-        restart = it == 0
-        for a in active:
-            at_bound = (x[a] <= lo[a] and g[a] > 0.0) or (x[a] >= hi[a] and g[a] < 0.0)
-            new = 0.0 if at_bound else g[a]
-            if (new == 0.0) != (gp[a] == 0.0):
-                restart = True  # the active set changed: conjugacy is lost
-            gp[a] = new
-            gp_sq += precond[a] * new * new
-            gmax = max(gmax, abs(new))
-        if gmax < gtol:
-            return f, it, True
-        beta = 0.0
-        if not restart and gp_sq_old > 0.0:
-            num = 0.0
-            for a in active:
-                num += precond[a] * gp[a] * (gp[a] - gp_old[a])
-            beta = max(0.0, num / gp_sq_old)
-        slope = 0.0
-        for a in active:
-            d[a] = -precond[a] * gp[a] + beta * d[a]
-            if gp[a] == 0.0:
-                d[a] = 0.0
-            slope += d[a] * gp[a]
-        if slope >= 0.0:
-            slope = 0.0
-            for a in active:
-                d[a] = -precond[a] * gp[a]
-                slope -= precond[a] * gp[a] * gp[a]
-        for a in active:
-            gp_old[a] = gp[a]  # keep this iteration's projected gradient for the next beta
-        gp_sq_old = gp_sq
-        # Projected backtracking line search along P(x + t d): a joint that reaches its bound
-        # stops there while the others go on (the next iteration then restarts the conjugacy).
-        dmax = 0.0
-        for a in active:
-            dmax = max(dmax, abs(d[a]))
-        if dmax == 0.0:
-            return f, it, True
-        # First trial step: the last accepted step scaled by the change of slope (Nocedal and
-        # Wright, eq 3.60), else 0.05 rad.
-        if it == 0 or t_last <= 0.0:
-            t = 0.05 / dmax
-        else:
-            t = min(max(t_last * slope_last / slope, 1e-3 / dmax), 1.0 / dmax)
-        slope_last = slope
-        f_best = f
-        t_best = 0.0
-        for _ls in range(40):
-            pred = 0.0
-            for i in range(n):
-                trial[i] = min(max(x[i] + t * d[i], lo[i]), hi[i])
-                pred += g[i] * (trial[i] - x[i])
-            ft = evaluate(p, c, m, trial, False, active, g_ls, ws)
-            if ft <= f + _ARMIJO * pred and pred < 0.0:
-                f_best = ft
-                t_best = t
-                # One quadratic-interpolation refinement toward the line minimum.
-                curv = ft - f - slope * t
-                if curv > 0.0:
-                    tq = min(-slope * t * t / (2.0 * curv), 4.0 * t)
-                    if tq > 0.0 and abs(tq - t) > 1e-3 * t:
-                        for i in range(n):
-                            trial[i] = min(max(x[i] + tq * d[i], lo[i]), hi[i])
-                        fq = evaluate(p, c, m, trial, False, active, g_ls, ws)
-                        if fq < f_best:
-                            f_best = fq
-                            t_best = tq
-                break
-            curv = ft - f - slope * t
-            tq = -slope * t * t / (2.0 * curv) if curv > 0.0 else 0.5 * t
-            t = min(max(tq, 0.1 * t), 0.5 * t)
-        if t_best == 0.0:
-            if beta == 0.0:
-                return f, it, True  # not even steepest descent decreases Phi: a minimum to rounding
-            d[:] = 0.0  # retry from steepest descent
-            gp_sq_old = 0.0
-            continue
-        for i in range(n):
-            x[i] = min(max(x[i] + t_best * d[i], lo[i]), hi[i])
-        t_last = t_best
-        f_prev = f
-        f = evaluate(p, c, m, x, True, active, g, ws)
-        if f_prev - f <= 1e-13 * (1.0 + abs(f)):
-            return f, it + 1, True
-    return f, max_iter, False
+@njit(cache=True, inline="always", error_model="numpy")
+def _angle_parts(c0, c1, c2, c3, com, force, moment):
+    """The four stability angles of contacts c0..c3 (3-tuples, clockwise) about ``com``, as
+    ``atan2``'s arguments: ``(sin_0, cos_0, ..., sin_3, cos_3)``."""
+    gx, gy, gz = com
+    fx, fy, fz = force
+    mx, my, mz = moment
+    x0, y0, z0 = c0[0] - gx, c0[1] - gy, c0[2] - gz
+    x1, y1, z1 = c1[0] - gx, c1[1] - gy, c1[2] - gz
+    x2, y2, z2 = c2[0] - gx, c2[1] - gy, c2[2] - gz
+    x3, y3, z3 = c3[0] - gx, c3[1] - gy, c3[2] - gz
+    s0, k0 = axis_sin_cos(x0, y0, z0, x1, y1, z1, fx, fy, fz, mx, my, mz)
+    s1, k1 = axis_sin_cos(x1, y1, z1, x2, y2, z2, fx, fy, fz, mx, my, mz)
+    s2, k2 = axis_sin_cos(x2, y2, z2, x3, y3, z3, fx, fy, fz, mx, my, mz)
+    s3, k3 = axis_sin_cos(x3, y3, z3, x0, y0, z0, fx, fy, fz, mx, my, mz)
+    return s0, k0, s1, k1, s2, k2, s3, k3
 
 
-@njit(cache=True)
-def _box(joints, c, active, lo, hi):
-    for i in range(5):
-        lo[i] = joints[i]
-        hi[i] = joints[i]
-    for a in active:
-        lo[a] = max(c[C_JLO + a], joints[a] - c[C_STEP + a])
-        hi[a] = min(c[C_JHI + a], joints[a] + c[C_STEP + a])
-
-
-@njit(cache=True)
-def optimize_pose_kernel(p, c, active, joints, roll, pitch, delta, lam, force, moment, out, m, lo, hi, ws):
-    """Optimize one measured pose into ``out`` (5,); ``m``, ``lo``, ``hi``, ``ws`` are scratch. Returns Phi."""
-    local_model(p, joints, roll, pitch, delta, lam, force, moment, m, ws)
-    _box(joints, c, active, lo, hi)
-    out[:] = joints
-    phi, _it, _ok = cg_minimize(out, lo, hi, active, p, c, m, ws)
-    return phi
-
-
-@njit(cache=True)
-def optimize_single_kernel(p, c, active, joints, roll, pitch, delta, lam, force, moment, out):
-    """:func:`optimize_pose_kernel` with its own scratch, for one call from Python."""
-    return optimize_pose_kernel(
-        p,
-        c,
-        active,
-        joints,
-        roll,
-        pitch,
-        delta,
-        lam,
-        force,
-        moment,
-        out,
-        np.empty(M_SIZE),
-        np.empty(5),
-        np.empty(5),
-        workspace(),
+@njit(cache=True, inline="always", error_model="numpy")
+def _force_moment(M, s):
+    return (
+        (M[M_FORCE * LANES + s], M[(M_FORCE + 1) * LANES + s], M[(M_FORCE + 2) * LANES + s]),
+        (M[M_MOMENT * LANES + s], M[(M_MOMENT + 1) * LANES + s], M[(M_MOMENT + 2) * LANES + s]),
     )
 
 
-@njit(cache=True)
-def optimize_batch_kernel(p, c, active, joints, roll, pitch, delta, lam, force, moment, out):
+@njit(cache=True, inline="always", error_model="numpy")
+def _stability_term(SC, s, j, sin_part, cos_part, g_nom, k_j):
+    """K_j barrier(gamma_j / gamma'_j) of gamma_j = atan2(sin_part, cos_part); keeps
+    dPhi/dgamma_j, d2Phi/dgamma_j^2 and what turns a move of the parts into one of gamma_j:
+    dgamma = (cos d(sin) - sin d(cos)) / (sin^2 + cos^2)."""
+    value, slope, curvature = barrier_derivatives(atan2(sin_part, cos_part) / g_nom)
+    norm = 1.0 / (sin_part * sin_part + cos_part * cos_part)
+    SC[(R_ATAN_COS + j) * LANES + s] = cos_part * norm
+    SC[(R_ATAN_SIN + j) * LANES + s] = sin_part * norm
+    SC[(R_DPHI + j) * LANES + s] = k_j * slope / g_nom
+    SC[(R_B2 + j) * LANES + s] = k_j * curvature / (g_nom * g_nom)
+    return k_j * value
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _put3(SC, row, s, v):
+    SC[row * LANES + s] = v[0]
+    SC[(row + 1) * LANES + s] = v[1]
+    SC[(row + 2) * LANES + s] = v[2]
+
+
+@njit(cache=True, error_model="numpy")
+def _primal_pass(p, c, M, X, n, SC):
+    """Phi at the joints ``X[:, s]`` under the models ``M[:, s]``, for lanes s < n, into the
+    scratch ``SC`` with what the tangent passes need, among it the Gauss–Newton curvature
+    weights ``d2Phi/dgamma_j^2``.
+
+    Every constant is read before the loop: a load from ``p`` or ``c`` inside it would be one
+    more array that LLVM must check at run time against the stores, and past eight such
+    checks it does not vectorize.
+    """
+    m_up = p[P_M_UPPER]
+    m_wh = p[P_M_WHEEL]
+    mtot = p[P_M_TOTAL]
+    m_arm = p[P_M_AU] + p[P_M_AF]
+    body_x = p[P_M_BODY] * p[P_BX] + m_arm * p[P_MX]
+    body_z = p[P_M_BODY] * p[P_BZ] + m_arm * p[P_MZ]
+    link = leg_constants(p)
+    arm = arm_constants(p)
+    r_wheel = p[P_R]
+    d2 = p[P_D2]
+    g_nom = (c[C_GNOM], c[C_GNOM + 1], c[C_GNOM + 2], c[C_GNOM + 3])
+    k_stab = (c[C_KSTAB], c[C_KSTAB + 1], c[C_KSTAB + 2], c[C_KSTAB + 3])
+    k0, k1, k2, k3, k4 = c[C_KCLEAR], c[C_KCLEAR + 1], c[C_KCLEAR + 2], c[C_KCLEAR + 3], c[C_KCLEAR + 4]
+    n0, n1, n2, n3, n4 = c[C_TNOM], c[C_TNOM + 1], c[C_TNOM + 2], c[C_TNOM + 3], c[C_TNOM + 4]
+    for s in range(n):
+        # The pose follows the joints to first order: u = u0 + S (theta - theta0).
+        z = M[M_U0 * LANES + s]
+        roll = M[(M_U0 + 1) * LANES + s]
+        pitch = M[(M_U0 + 2) * LANES + s]
+        delta = M[(M_U0 + 3) * LANES + s]
+        for k in range(5):
+            dk = X[k * LANES + s] - M[(M_THETA0 + k) * LANES + s]
+            z += M[(M_S + k) * LANES + s] * dk
+            roll += M[(M_S + 5 + k) * LANES + s] * dk
+            pitch += M[(M_S + 10 + k) * LANES + s] * dk
+            delta += M[(M_S + 15 + k) * LANES + s] * dk
+        s_left, c_left = sincos(X[0 * LANES + s])
+        s_right, c_right = sincos(X[1 * LANES + s])
+        s_del, c_del = sincos(delta)
+        s_roll, c_roll = sincos(roll)
+        s_pitch, c_pitch = sincos(pitch)
+        SC[R_TRIG * LANES + s] = c_roll
+        SC[(R_TRIG + 1) * LANES + s] = s_roll
+        SC[(R_TRIG + 2) * LANES + s] = c_pitch
+        SC[(R_TRIG + 3) * LANES + s] = s_pitch
+        rot = tilt_partials(c_roll, s_roll, c_pitch, s_pitch)[0:9]
+        leg0 = leg_partials(link, 1.0, 1.0, c_left, s_left, c_del, s_del)
+        leg1 = leg_partials(link, -1.0, 1.0, c_right, s_right, c_del, s_del)
+        leg2 = leg_partials(link, -1.0, -1.0, c_right, s_right, c_del, s_del)
+        leg3 = leg_partials(link, 1.0, -1.0, c_left, s_left, c_del, s_del)
+        c0 = _place_wheel(M, SC, s, 0, rot, leg0, d2, r_wheel, z)
+        c1 = _place_wheel(M, SC, s, 1, rot, leg1, -d2, r_wheel, z)
+        c2 = _place_wheel(M, SC, s, 2, rot, leg2, -d2, r_wheel, z)
+        c3 = _place_wheel(M, SC, s, 3, rot, leg3, d2, r_wheel, z)
+        # Centre of mass in the body frame, summed as in ``body_geometry_partials``; the
+        # upper links' delta partial is side * front times their psi partial.
+        x0, z0, kx0, kz0, dxp0, dzp0, dxd0, dzd0 = leg0
+        x1, z1, kx1, kz1, dxp1, dzp1, dxd1, dzd1 = leg1
+        x2, z2, kx2, kz2, dxp2, dzp2, dxd2, dzd2 = leg2
+        x3, z3, kx3, kz3, dxp3, dzp3, dxd3, dzd3 = leg3
+        mx = body_x + 0.5 * m_up * (kx0 + kx1 + kx2 + kx3) + m_wh * (x0 + x1 + x2 + x3)
+        mz = body_z + 0.5 * m_up * (kz0 + kz1 + kz2 + kz3) + m_wh * (z0 + z1 + z2 + z3)
+        s_yaw, c_yaw = sincos(X[2 * LANES + s])
+        s_up, c_up = sincos(X[3 * LANES + s])
+        s_fore, c_fore = sincos(X[3 * LANES + s] - X[4 * LANES + s])
+        horiz, vert, dh_eu, dh_el, dv_eu, dv_el = arm_moment_partials(arm, c_up, s_up, c_fore, s_fore)
+        bcom = ((mx + c_yaw * horiz) / mtot, s_yaw * horiz / mtot, (mz + vert) / mtot)
+        w = (0.5 * m_up + m_wh) / mtot
+        _put3(SC, R_DCOM, s, (w * (dxp0 + dxp3), 0.0, w * (dzp0 + dzp3)))
+        _put3(SC, R_DCOM + 3, s, (w * (dxp1 + dxp2), 0.0, w * (dzp1 + dzp2)))
+        d_del_x = 0.5 * m_up * (dxp0 - dxp1 + dxp2 - dxp3) + m_wh * (dxd0 + dxd1 + dxd2 + dxd3)
+        d_del_z = 0.5 * m_up * (dzp0 - dzp1 + dzp2 - dzp3) + m_wh * (dzd0 + dzd1 + dzd2 + dzd3)
+        _put3(SC, R_DCOM + 6, s, (d_del_x / mtot, 0.0, d_del_z / mtot))
+        _put3(SC, R_DCOM + 9, s, (-s_yaw * horiz / mtot, c_yaw * horiz / mtot, 0.0))
+        _put3(SC, R_DCOM + 12, s, (c_yaw * dh_eu / mtot, s_yaw * dh_eu / mtot, dv_eu / mtot))
+        _put3(SC, R_DCOM + 15, s, (c_yaw * dh_el / mtot, s_yaw * dh_el / mtot, dv_el / mtot))
+        gx, gy, gz = _rotate(rot, bcom[0], bcom[1], bcom[2])
+        com = (gx, gy, gz + z)
+        _put3(SC, R_BCOM, s, bcom)
+        _put3(SC, R_COM, s, com)
+        force, moment = _force_moment(M, s)
+        s0, k0_, s1, k1_, s2, k2_, s3, k3_ = _angle_parts(c0, c1, c2, c3, com, force, moment)
+        e0, e1, e2, e3, e4 = (
+            X[0 * LANES + s] - n0,
+            X[1 * LANES + s] - n1,
+            X[2 * LANES + s] - n2,
+            X[3 * LANES + s] - n3,
+            X[4 * LANES + s] - n4,
+        )
+        SC[R_PHI * LANES + s] = (
+            _stability_term(SC, s, 0, s0, k0_, g_nom[0], k_stab[0])
+            + _stability_term(SC, s, 1, s1, k1_, g_nom[1], k_stab[1])
+            + _stability_term(SC, s, 2, s2, k2_, g_nom[2], k_stab[2])
+            + _stability_term(SC, s, 3, s3, k3_, g_nom[3], k_stab[3])
+            + k0 * e0 * e0
+            + k1 * e1 * e1
+            + k2 * e2 * e2
+            + k3 * e3 * e3
+            + k4 * e4 * e4
+        )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _moved_contact(M, SC, s, i, y, r_wheel, own, rot, drr, drp, dz, dr, dp, dd, h):
+    """Wheel i's contact moved by ``h`` along a joint's tangent: the leg's own partials
+    (``own`` = 1 when the joint is this leg's shoulder) and the pose's (dz, droll, dpitch,
+    ddelta) through the model's S."""
+    b = R_WHEEL + W_SIZE * i
+    x = SC[(b + W_X) * LANES + s]
+    zb = SC[(b + W_Z) * LANES + s]
+    nx = M[(M_N + 3 * i) * LANES + s]
+    ny = M[(M_N + 3 * i + 1) * LANES + s]
+    nz = M[(M_N + 3 * i + 2) * LANES + s]
+    e_n = SC[(b + W_NY) * LANES + s]
+    inv_v = SC[(b + W_INV_VLEN) * LANES + s]
+    tx = SC[(b + W_DDELTA) * LANES + s] * dd + own * SC[(b + W_DPSI) * LANES + s]
+    tz = SC[(b + W_DDELTA + 1) * LANES + s] * dd + own * SC[(b + W_DPSI + 1) * LANES + s]
+    # The rim direction w = v/|v| turns with the body's y axis: dw = (dv - w (w.dv)) / |v|.
+    _r00, ex, _r02, _r10, ey, _r12, _r20, ez, _r22 = rot
+    _a00, drx, _a02, _a10, dry, _a12, _a20, drz, _a22 = drr
+    _b00, dpx, _b02, _b10, dpy, _b12, _b20, dpz, _b22 = drp
+    dex = dr * drx + dp * dpx
+    dey = dr * dry + dp * dpy
+    dez = dr * drz + dp * dpz
+    de_n = nx * dex + ny * dey + nz * dez
+    wx = (nx - e_n * ex) * inv_v
+    wy = (ny - e_n * ey) * inv_v
+    wz = (nz - e_n * ez) * inv_v
+    dvx = -de_n * ex - e_n * dex
+    dvy = -de_n * ey - e_n * dey
+    dvz = -de_n * ez - e_n * dez
+    w_dv = wx * dvx + wy * dvy + wz * dvz
+    ax, ay, az = _rotate(rot, tx, 0.0, tz)
+    rx, ry, rz = _rotate(drr, x, y, zb)
+    px, py, pz = _rotate(drp, x, y, zb)
+    r_w = r_wheel * inv_v
+    q = b + W_CONTACT
+    return (
+        SC[q * LANES + s] + h * (ax + dr * rx + dp * px - r_w * (dvx - wx * w_dv)),
+        SC[(q + 1) * LANES + s] + h * (ay + dr * ry + dp * py - r_w * (dvy - wy * w_dv)),
+        SC[(q + 2) * LANES + s] + h * (az + dr * rz + dp * pz - r_w * (dvz - wz * w_dv) + dz),
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _angle_derivative(SC, OUT, s, k, j, sin_part, cos_part, h):
+    # (cos sin' - sin cos') / (sin^2 + cos^2) = sin(gamma' - gamma) |v'| / |v| = dgamma + O(h^2)
+    d_gamma = (SC[(R_ATAN_COS + j) * LANES + s] * sin_part - SC[(R_ATAN_SIN + j) * LANES + s] * cos_part) / h
+    OUT[(O_JAC + 4 * k + j) * LANES + s] = d_gamma
+    return SC[(R_DPHI + j) * LANES + s] * d_gamma
+
+
+@njit(cache=True, error_model="numpy")
+def _tangent_pass(p, c, M, X, n, k, SC, OUT):
+    """dgamma/dtheta_k and dPhi/dtheta_k into ``OUT``, for lanes s < n, by a forward difference
+    of the stability angles along the analytic geometry tangent (constants read before the
+    loop, as in :func:`_primal_pass`)."""
+    k = literally(k)
+    h = _FD_STAB
+    r_wheel = p[P_R]
+    d2 = p[P_D2]
+    k_clear = c[C_KCLEAR + k]
+    t_nom = c[C_TNOM + k]
+    own_left = 1.0 if k == 0 else 0.0
+    own_right = 1.0 if k == 1 else 0.0
+    col = R_DCOM + 3 * (k if k < 2 else k + 1)  # dcom's columns skip delta's
+    for s in range(n):
+        dz = M[(M_S + k) * LANES + s]
+        dr = M[(M_S + 5 + k) * LANES + s]
+        dp = M[(M_S + 10 + k) * LANES + s]
+        dd = M[(M_S + 15 + k) * LANES + s]
+        t = tilt_partials(
+            SC[R_TRIG * LANES + s],
+            SC[(R_TRIG + 1) * LANES + s],
+            SC[(R_TRIG + 2) * LANES + s],
+            SC[(R_TRIG + 3) * LANES + s],
+        )
+        rot = t[0:9]
+        drr = t[9:18]
+        drp = t[18:27]
+        c0 = _moved_contact(M, SC, s, 0, d2, r_wheel, own_left, rot, drr, drp, dz, dr, dp, dd, h)
+        c1 = _moved_contact(M, SC, s, 1, -d2, r_wheel, own_right, rot, drr, drp, dz, dr, dp, dd, h)
+        c2 = _moved_contact(M, SC, s, 2, -d2, r_wheel, own_right, rot, drr, drp, dz, dr, dp, dd, h)
+        c3 = _moved_contact(M, SC, s, 3, d2, r_wheel, own_left, rot, drr, drp, dz, dr, dp, dd, h)
+        bx = SC[R_BCOM * LANES + s]
+        by = SC[(R_BCOM + 1) * LANES + s]
+        bz = SC[(R_BCOM + 2) * LANES + s]
+        ax, ay, az = _rotate(
+            rot,
+            SC[col * LANES + s] + SC[(R_DCOM + 6) * LANES + s] * dd,
+            SC[(col + 1) * LANES + s] + SC[(R_DCOM + 7) * LANES + s] * dd,
+            SC[(col + 2) * LANES + s] + SC[(R_DCOM + 8) * LANES + s] * dd,
+        )
+        rx, ry, rz = _rotate(drr, bx, by, bz)
+        px, py, pz = _rotate(drp, bx, by, bz)
+        com = (
+            SC[R_COM * LANES + s] + h * (ax + dr * rx + dp * px),
+            SC[(R_COM + 1) * LANES + s] + h * (ay + dr * ry + dp * py),
+            SC[(R_COM + 2) * LANES + s] + h * (az + dr * rz + dp * pz + dz),
+        )
+        force, moment = _force_moment(M, s)
+        s0, k0, s1, k1, s2, k2, s3, k3 = _angle_parts(c0, c1, c2, c3, com, force, moment)
+        OUT[(O_GRAD + k) * LANES + s] = (
+            2.0 * k_clear * (X[k * LANES + s] - t_nom)
+            + _angle_derivative(SC, OUT, s, k, 0, s0, k0, h)
+            + _angle_derivative(SC, OUT, s, k, 1, s1, k1, h)
+            + _angle_derivative(SC, OUT, s, k, 2, s2, k2, h)
+            + _angle_derivative(SC, OUT, s, k, 3, s3, k3, h)
+        )
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_lanes(p, c, M, X, n, SC, OUT):
+    """At the joints ``X`` (5 rows of ``LANES``) under the models ``M``, for lanes s < n: Phi
+    and the curvature weights into ``SC`` (rows ``R_PHI``, ``R_B2``), its gradient (zero off
+    the active joints) and the stability angles' Jacobian into ``OUT``."""
+    _primal_pass(p, c, M, X, n, SC)
+    # One tangent loop per joint, compiled for that joint (``literally``): every row it touches
+    # is then a constant, as the vectorizer needs.
+    if c[C_ACTIVE] > 0.0:
+        _tangent_pass(p, c, M, X, n, 0, SC, OUT)
+    if c[C_ACTIVE + 1] > 0.0:
+        _tangent_pass(p, c, M, X, n, 1, SC, OUT)
+    if c[C_ACTIVE + 2] > 0.0:
+        _tangent_pass(p, c, M, X, n, 2, SC, OUT)
+    if c[C_ACTIVE + 3] > 0.0:
+        _tangent_pass(p, c, M, X, n, 3, SC, OUT)
+    if c[C_ACTIVE + 4] > 0.0:
+        _tangent_pass(p, c, M, X, n, 4, SC, OUT)
+    for k in range(5):
+        if not c[C_ACTIVE + k] > 0.0:
+            for r in range(O_GRAD + k, O_GRAD + k + 1):
+                OUT[r * LANES : r * LANES + n] = 0.0
+            OUT[(O_JAC + 4 * k) * LANES : (O_JAC + 4 * k + 4) * LANES] = 0.0
+
+
+# The batch driver: projected Polak–Ribière CG, one pose a lane. A round evaluates every lane's
+# trial point in one call of ``evaluate_lanes``; then each lane accepts or backtracks and
+# plans its next trial. A lane whose pose has converged takes the next pose of the batch, so
+# the lanes stay full however many iterations each pose needs.
+
+_PHASE_START = 0  # the lane's trial is its start point
+_PHASE_TRIAL = 1  # the lane's trial is a step along its search direction
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _plan_direction(c, s, restart, X, G, J, B2, D, GP, GP_OLD, GP_SQ, LO, HI, XT, T, SLOPE, STEEP, NBT, PHASE):
+    """Set lane s's next search direction and trial point; True when there is none (converged)."""
+    gp_sq = 0.0
+    gmax = 0.0
+    for a in range(5):
+        g = G[a, s]
+        # Projected gradient: a joint pressed against its bound by the gradient is held there.
+        at_bound = (X[a * LANES + s] <= LO[a, s] and g > 0.0) or (X[a * LANES + s] >= HI[a, s] and g < 0.0)
+        new = 0.0 if at_bound else g
+        if (new == 0.0) != (GP_OLD[a, s] == 0.0):
+            restart = True  # the active set changed: conjugacy is lost
+        GP[a, s] = new
+        gp_sq += c[C_PRE + a] * new * new
+        gmax = max(gmax, abs(new))
+    if gmax < c[C_GTOL]:
+        return True
+    beta = 0.0
+    if not restart and GP_SQ[s] > 0.0:
+        num = 0.0
+        for a in range(5):
+            num += c[C_PRE + a] * GP[a, s] * (GP[a, s] - GP_OLD[a, s])
+        beta = max(0.0, num / GP_SQ[s])
+    slope = 0.0
+    for a in range(5):
+        d = -c[C_PRE + a] * GP[a, s] + beta * D[a, s]
+        D[a, s] = 0.0 if GP[a, s] == 0.0 else d
+        slope += D[a, s] * GP[a, s]
+    if slope >= 0.0:  # not a descent direction: steepest descent instead
+        beta = 0.0
+        slope = 0.0
+        for a in range(5):
+            D[a, s] = -c[C_PRE + a] * GP[a, s]
+            slope += D[a, s] * GP[a, s]
+    d_max = 0.0
+    for a in range(5):
+        GP_OLD[a, s] = GP[a, s]
+        d_max = max(d_max, abs(D[a, s]))
+    GP_SQ[s] = gp_sq
+    if d_max == 0.0:
+        return True
+    # First trial: the minimum along d of the Gauss–Newton model of Phi, whose curvature is
+    # sum_j Phi''(gamma_j) (J d)_j^2 + 2 sum_i K_i d_i^2; the line search rarely moves it.
+    curvature = 0.0
+    for j in range(4):
+        jd = 0.0
+        for a in range(5):
+            jd += J[4 * a + j, s] * D[a, s]
+        curvature += B2[j, s] * jd * jd
+    for a in range(5):
+        curvature += 2.0 * c[C_KCLEAR + a] * D[a, s] * D[a, s]
+    t = -slope / curvature if curvature > 0.0 else _FIRST_STEP / d_max
+    T[s] = t
+    SLOPE[s] = slope
+    STEEP[s] = beta == 0.0
+    NBT[s] = 0
+    PHASE[s] = _PHASE_TRIAL
+    for a in range(5):
+        XT[a * LANES + s] = min(max(X[a * LANES + s] + t * D[a, s], LO[a, s]), HI[a, s])
+    return False
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _start_lane(p, c, s, k, joints, roll, pitch, delta, lam, force, moment, m, ws, lane_state):
+    """Give lane s pose k: its local model, its box, and its start as the first trial."""
+    M, X, XT, LO, HI, GP_OLD, D, GP_SQ, PHASE, POSE, IT, DONE = lane_state
+    local_model(p, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, m, ws)
+    for r in range(M_SIZE):
+        M[r * LANES + s] = m[r]
+    for a in range(5):
+        lo = joints[k, a]
+        hi = joints[k, a]
+        if c[C_ACTIVE + a] > 0.0:
+            lo = max(c[C_JLO + a], joints[k, a] - c[C_STEP + a])
+            hi = min(c[C_JHI + a], joints[k, a] + c[C_STEP + a])
+        LO[a, s] = lo
+        HI[a, s] = hi
+        X[a * LANES + s] = min(max(joints[k, a], lo), hi)
+        XT[a * LANES + s] = X[a * LANES + s]
+        GP_OLD[a, s] = 0.0
+        D[a, s] = 0.0
+    GP_SQ[s] = 0.0
+    PHASE[s] = _PHASE_START
+    POSE[s] = k
+    IT[s] = 0
+    DONE[s] = False
+
+
+@njit(cache=True, error_model="numpy")
+def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, out, phis, iterations):
     """Optimize N measured poses: ``joints`` (N, 5), ``roll``/``pitch``/``delta`` (N,), ``lam`` (N, 4).
 
-    Writes the optimal joints into ``out`` (N, 5) and returns Phi (N,).
+    Writes the optimal joints into ``out`` (N, 5), Phi into ``phis`` (N,) and each pose's CG
+    iterations into ``iterations`` (N,; ``C_MAXIT`` where the cap stopped it).
     """
     n = joints.shape[0]
-    phis = np.empty(n)
+    w = LANES
+    M = np.empty(M_SIZE * LANES)
+    SC = np.empty(R_SIZE * LANES)
+    X = np.empty(5 * LANES)
+    XT = np.empty(5 * LANES)
+    G = np.zeros((5, w))
+    J = np.zeros((20, w))
+    B2 = np.zeros((4, w))
+    D = np.zeros((5, w))
+    GP = np.zeros((5, w))
+    GP_OLD = np.zeros((5, w))
+    LO = np.empty((5, w))
+    HI = np.empty((5, w))
+    F = np.zeros(w)
+    OUT = np.empty(O_SIZE * LANES)
+    GP_SQ = np.zeros(w)
+    T = np.zeros(w)
+    SLOPE = np.zeros(w)
+    PHASE = np.zeros(w, dtype=np.int64)
+    IT = np.zeros(w, dtype=np.int64)
+    NBT = np.zeros(w, dtype=np.int64)
+    POSE = np.zeros(w, dtype=np.int64)
+    STEEP = np.zeros(w, dtype=np.bool_)
+    DONE = np.zeros(w, dtype=np.bool_)
     m = np.empty(M_SIZE)
-    lo = np.empty(5)
-    hi = np.empty(5)
-    ws = workspace()
-    for k in range(n):
-        phis[k] = optimize_pose_kernel(
-            p, c, active, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, out[k], m, lo, hi, ws
-        )
-    return phis
+    ws = model_workspace()
+    lane_state = (M, X, XT, LO, HI, GP_OLD, D, GP_SQ, PHASE, POSE, IT, DONE)
+    max_iter = int(c[C_MAXIT])
+
+    active = 0
+    next_pose = 0
+    while True:
+        while active < w and next_pose < n:
+            _start_lane(p, c, active, next_pose, joints, roll, pitch, delta, lam, force, moment, m, ws, lane_state)
+            active += 1
+            next_pose += 1
+        if active == 0:
+            break
+        evaluate_lanes(p, c, M, XT, active, SC, OUT)
+        for s in range(active):
+            accept = PHASE[s] == _PHASE_START
+            pred = 0.0
+            for a in range(5):
+                pred += G[a, s] * (XT[a * LANES + s] - X[a * LANES + s])
+            if not accept:
+                accept = SC[R_PHI * LANES + s] <= F[s] + _ARMIJO * pred and pred < 0.0
+            if accept:
+                f_prev = F[s]
+                F[s] = SC[R_PHI * LANES + s]
+                for a in range(5):
+                    X[a * LANES + s] = XT[a * LANES + s]
+                    G[a, s] = OUT[(O_GRAD + a) * LANES + s]
+                for r in range(20):
+                    J[r, s] = OUT[(O_JAC + r) * LANES + s]
+                for j in range(4):
+                    B2[j, s] = SC[(R_B2 + j) * LANES + s]
+                if PHASE[s] == _PHASE_START:
+                    DONE[s] = _plan_direction(
+                        c, s, True, X, G, J, B2, D, GP, GP_OLD, GP_SQ, LO, HI, XT, T, SLOPE, STEEP, NBT, PHASE
+                    )
+                    continue
+                IT[s] += 1
+                if f_prev - F[s] <= 1e-13 * (1.0 + abs(F[s])) or IT[s] >= max_iter:
+                    DONE[s] = True
+                    continue
+                DONE[s] = _plan_direction(
+                    c, s, False, X, G, J, B2, D, GP, GP_OLD, GP_SQ, LO, HI, XT, T, SLOPE, STEEP, NBT, PHASE
+                )
+                continue
+            NBT[s] += 1
+            if NBT[s] > _MAX_BACKTRACKS:
+                if STEEP[s]:
+                    DONE[s] = True  # not even steepest descent decreases Phi: a minimum to rounding
+                    continue
+                GP_SQ[s] = 0.0  # retry from steepest descent
+                DONE[s] = _plan_direction(
+                    c, s, True, X, G, J, B2, D, GP, GP_OLD, GP_SQ, LO, HI, XT, T, SLOPE, STEEP, NBT, PHASE
+                )
+                continue
+            # Backtrack to the minimum of the quadratic through f, the slope and the failed trial.
+            t = T[s]
+            excess = SC[R_PHI * LANES + s] - F[s] - SLOPE[s] * t
+            tq = -SLOPE[s] * t * t / (2.0 * excess) if excess > 0.0 else 0.5 * t
+            t = min(max(tq, 0.1 * t), 0.5 * t)
+            T[s] = t
+            for a in range(5):
+                XT[a * LANES + s] = min(max(X[a * LANES + s] + t * D[a, s], LO[a, s]), HI[a, s])
+        # Retire the converged lanes; the last busy lane moves into a hole once no pose waits.
+        s = 0
+        while s < active:
+            if not DONE[s]:
+                s += 1
+                continue
+            k = POSE[s]
+            for a in range(5):
+                out[k, a] = X[a * LANES + s]
+            phis[k] = F[s]
+            iterations[k] = IT[s]
+            if next_pose < n:
+                _start_lane(p, c, s, next_pose, joints, roll, pitch, delta, lam, force, moment, m, ws, lane_state)
+                next_pose += 1
+                s += 1
+                continue
+            active -= 1
+            last = active
+            if s < last:
+                for r in range(M_SIZE):
+                    M[r * LANES + s] = M[r * LANES + last]
+                for a in range(5):
+                    X[a * LANES + s] = X[a * LANES + last]
+                    XT[a * LANES + s] = XT[a * LANES + last]
+                    G[a, s] = G[a, last]
+                    D[a, s] = D[a, last]
+                    GP_OLD[a, s] = GP_OLD[a, last]
+                    LO[a, s] = LO[a, last]
+                    HI[a, s] = HI[a, last]
+                for r in range(20):
+                    J[r, s] = J[r, last]
+                for j in range(4):
+                    B2[j, s] = B2[j, last]
+                F[s] = F[last]
+                GP_SQ[s] = GP_SQ[last]
+                T[s] = T[last]
+                SLOPE[s] = SLOPE[last]
+                PHASE[s] = PHASE[last]
+                IT[s] = IT[last]
+                NBT[s] = NBT[last]
+                POSE[s] = POSE[last]
+                STEEP[s] = STEEP[last]
+                DONE[s] = DONE[last]
 
 
 class PoseOptimizer:
@@ -469,6 +837,8 @@ class PoseOptimizer:
         c[C_JLO : C_JLO + 5] = params.joint_lower
         c[C_JHI : C_JHI + 5] = params.joint_upper
         c[C_PRE : C_PRE + 5] = PRECONDITIONER
+        c[C_ACTIVE : C_ACTIVE + 5] = 0.0
+        c[C_ACTIVE + self.active] = 1.0
         c[C_MAXIT] = self.max_iter
         c[C_GTOL] = self.gtol
         self._c = c  # the settings above, fixed at construction
@@ -496,26 +866,42 @@ class PoseOptimizer:
             np.asarray(force, dtype=np.float64),
             self._moment(moment),
             m,
-            workspace(),
+            model_workspace(),
         )
         return m
 
     def _moment(self, moment: np.ndarray | None) -> np.ndarray:
         return self._no_moment if moment is None else np.asarray(moment, dtype=np.float64)
 
+    def _evaluate(self, model: np.ndarray, joints: np.ndarray) -> tuple[float, np.ndarray]:
+        # Lane 0 of the flat lane arrays (see ``LANES``).
+        lanes_model = np.zeros((M_SIZE, LANES))
+        lanes_model[:, 0] = model
+        lanes_joints = np.zeros((5, LANES))
+        lanes_joints[:, 0] = joints
+        scratch = np.empty((R_SIZE, LANES))
+        derivatives = np.empty((O_SIZE, LANES))
+        evaluate_lanes(
+            self._p, self._c, lanes_model.ravel(), lanes_joints.ravel(), 1, scratch.ravel(), derivatives.ravel()
+        )
+        return float(scratch[R_PHI, 0]), derivatives[O_GRAD : O_GRAD + 5, 0].copy()
+
     def index(self, model: np.ndarray, joints: np.ndarray) -> float:
         """Phi at ``joints`` under a :meth:`local_model` (a plain function, for checking the optimizer)."""
-        return float(index_value(self._p, self._c, model, np.asarray(joints, dtype=np.float64)))
+        return self._evaluate(model, joints)[0]
 
     def gradient(self, model: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """dPhi/dtheta over this optimizer's joints (zeros elsewhere), shape (5,), per rad."""
-        return index_gradient(self._p, self._c, model, np.asarray(joints, dtype=np.float64), self.active)
+        return self._evaluate(model, joints)[1]
 
     def bounds(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The box of one call: joint limits intersected with ``max_step`` of the current joints."""
-        lo = np.empty(5)
-        hi = np.empty(5)
-        _box(np.asarray(joints, dtype=np.float64), self._c, self.active, lo, hi)
+        joints = np.asarray(joints, dtype=np.float64)
+        lo = joints.copy()
+        hi = joints.copy()
+        a = self.active
+        lo[a] = np.maximum(self.params.joint_lower[a], joints[a] - self.max_step[a])
+        hi[a] = np.minimum(self.params.joint_upper[a], joints[a] + self.max_step[a])
         return lo, hi
 
     def optimize(
@@ -529,21 +915,16 @@ class PoseOptimizer:
         moment: np.ndarray | None = None,
     ) -> tuple[np.ndarray, float]:
         """Optimal joints (5,) and their Phi for one measured pose (angles in rad, force in N)."""
-        out = np.empty(5)
-        phi = optimize_single_kernel(
-            self._p,
-            self._c,
-            self.active,
-            np.asarray(joints, dtype=np.float64),
-            float(roll),
-            float(pitch),
-            float(delta),
-            np.asarray(contact_angles, dtype=np.float64),
-            np.asarray(force, dtype=np.float64),
-            self._moment(moment),
-            out,
+        out, phis, _iterations = self._run(
+            np.asarray(joints, dtype=np.float64).reshape(1, 5),
+            np.array([roll], dtype=np.float64),
+            np.array([pitch], dtype=np.float64),
+            np.array([delta], dtype=np.float64),
+            np.asarray(contact_angles, dtype=np.float64).reshape(1, 4),
+            force,
+            moment,
         )
-        return out, phi
+        return out[0], float(phis[0])
 
     def optimize_batch(
         self,
@@ -554,25 +935,43 @@ class PoseOptimizer:
         contact_angles: np.ndarray,
         force: np.ndarray,
         moment: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
+        *,
+        return_iterations: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`optimize` over N poses: ``joints`` (N, 5), ``roll``, ``pitch``, ``delta`` (N,),
-        ``contact_angles`` (N, 4); returns joints (N, 5) and Phi (N,)."""
-        joints = np.ascontiguousarray(joints, dtype=np.float64)
-        out = np.empty_like(joints)
-        phis = optimize_batch_kernel(
-            self._p,
-            self._c,
-            self.active,
-            joints,
+        ``contact_angles`` (N, 4); returns joints (N, 5) and Phi (N,), and with
+        ``return_iterations`` each pose's CG iterations (N,) as well."""
+        out, phis, iterations = self._run(
+            np.ascontiguousarray(joints, dtype=np.float64),
             np.ascontiguousarray(roll, dtype=np.float64),
             np.ascontiguousarray(pitch, dtype=np.float64),
             np.ascontiguousarray(delta, dtype=np.float64),
             np.ascontiguousarray(contact_angles, dtype=np.float64),
+            force,
+            moment,
+        )
+        return (out, phis, iterations) if return_iterations else (out, phis)
+
+    def _run(self, joints, roll, pitch, delta, contact_angles, force, moment):
+        n = joints.shape[0]
+        out = np.empty((n, 5))
+        phis = np.empty(n)
+        iterations = np.empty(n, dtype=np.int64)
+        optimize_batch_kernel(
+            self._p,
+            self._c,
+            joints,
+            roll,
+            pitch,
+            delta,
+            contact_angles,
             np.asarray(force, dtype=np.float64),
             self._moment(moment),
             out,
+            phis,
+            iterations,
         )
-        return out, phis
+        return out, phis, iterations
 
 
-__all__ = ["MODES", "PoseOptimizer"]
+__all__ = ["LANES", "MODES", "PoseOptimizer"]

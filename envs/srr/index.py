@@ -38,6 +38,18 @@ def barrier(g):
     return 1.0 / e - d / (e * e) + d * d / (e * e * e)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def barrier_derivatives(g):
+    """``(barrier(g), barrier'(g), barrier''(g))``, branch-free so that loops over poses vectorize."""
+    e = BARRIER_EPS
+    d = g - e
+    inv = 1.0 / (g if g >= e else e)
+    value = inv if g >= e else 1.0 / e - d / (e * e) + d * d / (e * e * e)
+    slope = -inv * inv if g >= e else -1.0 / (e * e) + 2.0 * d / (e * e * e)
+    curvature = 2.0 * inv * inv * inv
+    return value, slope, curvature
+
+
 @njit(cache=True)
 def stability_terms(gamma, gamma_nom, weights, cap):
     """sum_j K_j * min(barrier(gamma_j / gamma'_j), cap): the stability part of Phi."""

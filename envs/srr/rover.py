@@ -447,6 +447,66 @@ def link_points(params: RoverParams, joints: np.ndarray, delta: float = 0.0) -> 
     }
 
 
+@njit(cache=True, inline="always")
+def leg_constants(p):
+    """The leg's fixed dimensions as :func:`leg_partials` takes them: ``(a2, a3, cos tilt, sin tilt)``."""
+    return p[P_A2], p[P_A3], p[P_COS_TILT], p[P_SIN_TILT]
+
+
+@njit(cache=True, inline="always")
+def leg_partials(link, side, front, cos_psi, sin_psi, cos_delta, sin_delta):
+    """One leg's wheel centre and knee in the body's xz plane, with their partials.
+
+    Takes the leg's dimensions (:func:`leg_constants`) and sines and cosines, not angles, so
+    that a caller vectorizing over poses can hoist the one and supply its own of the other.
+    ``side`` is +1 left, -1 right; ``front`` +1 for a front leg, -1 for a rear one.
+
+    :return: ``(x, z, knee_x, knee_z, dx_dpsi, dz_dpsi, dx_ddelta, dz_ddelta)``, m and m/rad.
+        The knee moves with psi exactly as the centre does; its delta partial is
+        ``side * front`` times its psi partial.
+    """
+    a2, a3, ct, st = link
+    # sin/cos of (front*psi + side*delta) and (front*tilt + side*delta) by angle addition.
+    s_u = front * sin_psi * cos_delta + side * cos_psi * sin_delta
+    c_u = cos_psi * cos_delta - front * side * sin_psi * sin_delta
+    s_l = front * st * cos_delta + side * ct * sin_delta
+    c_l = ct * cos_delta - front * side * st * sin_delta
+    kx = a2 * s_u
+    kz = -a2 * c_u
+    return (
+        kx + a3 * s_l,
+        kz - a3 * c_l,
+        kx,
+        kz,
+        front * a2 * c_u,
+        front * a2 * s_u,
+        side * (a2 * c_u + a3 * c_l),
+        side * (a2 * s_u + a3 * s_l),
+    )
+
+
+@njit(cache=True, inline="always")
+def arm_constants(p):
+    """The manipulator as :func:`arm_moment_partials` takes it: ``(l_upper, l_fore, m_upper, m_fore)``."""
+    return p[P_L_AU], p[P_L_AF], p[P_M_AU], p[P_M_AF]
+
+
+@njit(cache=True, inline="always")
+def arm_moment_partials(arm, cos_up, sin_up, cos_fore, sin_fore):
+    """The manipulator's mass moment about its mount, in its own vertical plane, with partials.
+
+    ``arm`` is :func:`arm_constants`; ``up`` is the upper arm's elevation (``arm_shoulder``),
+    ``fore`` the forearm's (``arm_shoulder - arm_elbow``).
+
+    :return: ``(horizontal, vertical, dh_dshoulder, dh_delbow, dv_dshoulder, dv_delbow)``, kg m
+        and kg m/rad; the yaw turns ``horizontal`` about body z.
+    """
+    lu, lf, m_au, m_af = arm
+    horiz = m_au * 0.5 * lu * cos_up + m_af * (lu * cos_up + 0.5 * lf * cos_fore)
+    vert = m_au * 0.5 * lu * sin_up + m_af * (lu * sin_up + 0.5 * lf * sin_fore)
+    return horiz, vert, -vert, m_af * 0.5 * lf * sin_fore, horiz, -m_af * 0.5 * lf * cos_fore
+
+
 @njit(cache=True)
 def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_delta, com, d_com):
     """Body-frame wheel centres and CoM with their partial derivatives (compiled kernel).
@@ -457,15 +517,11 @@ def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_d
     :param d_centres_delta: out (4, 2): d(x, z)/d(delta), m/rad. :param com: out (3,), m.
     :param d_com: out (3, 6): dCoM/d(psi_l, psi_r, delta, arm_yaw, arm_shoulder, arm_elbow), m/rad.
     """
-    a2 = p[P_A2]
-    a3 = p[P_A3]
     m_up = p[P_M_UPPER]
     m_wh = p[P_M_WHEEL]
     mtot = p[P_M_TOTAL]
     cd = math.cos(delta)
     sd = math.sin(delta)
-    ct = p[P_COS_TILT]
-    st = p[P_SIN_TILT]
     cos_psi = (math.cos(joints[0]), math.cos(joints[1]))
     sin_psi = (math.sin(joints[0]), math.sin(joints[1]))
     mx = p[P_M_BODY] * p[P_BX]
@@ -474,55 +530,35 @@ def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_d
     for r in range(3):
         for k in range(6):
             d_com[r, k] = 0.0
+    link = leg_constants(p)
     for i in range(4):
         side = 1.0 if (i == 0 or i == 3) else -1.0
         front = 1.0 if i < 2 else -1.0
         jp = 0 if side > 0 else 1
-        cps = cos_psi[jp]
-        sps = sin_psi[jp]
-        # sin/cos of (front*psi + side*delta) and (front*tilt + side*delta) by angle addition.
-        s_u = front * sps * cd + side * cps * sd
-        c_u = cps * cd - front * side * sps * sd
-        s_l = front * st * cd + side * ct * sd
-        c_l = ct * cd - front * side * st * sd
-        kx = a2 * s_u
-        kz = -a2 * c_u
-        centres[i, 0] = kx + a3 * s_l
+        x, z, kx, kz, dx_psi, dz_psi, dx_del, dz_del = leg_partials(link, side, front, cos_psi[jp], sin_psi[jp], cd, sd)
+        centres[i, 0] = x
         centres[i, 1] = side * p[P_D2]
-        centres[i, 2] = kz - a3 * c_l
-        d_centres_psi[i, 0] = front * a2 * c_u
-        d_centres_psi[i, 1] = front * a2 * s_u
-        d_centres_delta[i, 0] = side * (a2 * c_u + a3 * c_l)
-        d_centres_delta[i, 1] = side * (a2 * s_u + a3 * s_l)
-        mx += 0.5 * m_up * kx + m_wh * centres[i, 0]
+        centres[i, 2] = z
+        d_centres_psi[i, 0] = dx_psi
+        d_centres_psi[i, 1] = dz_psi
+        d_centres_delta[i, 0] = dx_del
+        d_centres_delta[i, 1] = dz_del
+        mx += 0.5 * m_up * kx + m_wh * x
         my += (m_up + m_wh) * centres[i, 1]
-        mz += 0.5 * m_up * kz + m_wh * centres[i, 2]
-        d_com[0, jp] += (0.5 * m_up * front * a2 * c_u + m_wh * d_centres_psi[i, 0]) / mtot
-        d_com[2, jp] += (0.5 * m_up * front * a2 * s_u + m_wh * d_centres_psi[i, 1]) / mtot
-        d_com[0, 2] += (0.5 * m_up * side * a2 * c_u + m_wh * d_centres_delta[i, 0]) / mtot
-        d_com[2, 2] += (0.5 * m_up * side * a2 * s_u + m_wh * d_centres_delta[i, 1]) / mtot
+        mz += 0.5 * m_up * kz + m_wh * z
+        d_com[0, jp] += (0.5 * m_up + m_wh) * dx_psi / mtot
+        d_com[2, jp] += (0.5 * m_up + m_wh) * dz_psi / mtot
+        d_com[0, 2] += (0.5 * m_up * side * front * dx_psi + m_wh * dx_del) / mtot
+        d_com[2, 2] += (0.5 * m_up * side * front * dz_psi + m_wh * dz_del) / mtot
     cyaw = math.cos(joints[2])
     syaw = math.sin(joints[2])
-    e_u = joints[3]
     e_f = joints[3] - joints[4]
-    ceu = math.cos(e_u)
-    seu = math.sin(e_u)
-    cef = math.cos(e_f)
-    sef = math.sin(e_f)
-    lu = p[P_L_AU]
-    lf = p[P_L_AF]
-    m_au = p[P_M_AU]
-    m_af = p[P_M_AF]
-    # Horizontal reach and height of the arm's mass moment, and their partials.
-    horiz = m_au * 0.5 * lu * ceu + m_af * (lu * ceu + 0.5 * lf * cef)
-    vert = m_au * 0.5 * lu * seu + m_af * (lu * seu + 0.5 * lf * sef)
-    dh_eu = -(m_au * 0.5 * lu * seu + m_af * (lu * seu + 0.5 * lf * sef))
-    dh_el = m_af * 0.5 * lf * sef
-    dv_eu = m_au * 0.5 * lu * ceu + m_af * (lu * ceu + 0.5 * lf * cef)
-    dv_el = -m_af * 0.5 * lf * cef
-    mx += (m_au + m_af) * p[P_MX] + cyaw * horiz
+    horiz, vert, dh_eu, dh_el, dv_eu, dv_el = arm_moment_partials(
+        arm_constants(p), math.cos(joints[3]), math.sin(joints[3]), math.cos(e_f), math.sin(e_f)
+    )
+    mx += (p[P_M_AU] + p[P_M_AF]) * p[P_MX] + cyaw * horiz
     my += syaw * horiz
-    mz += (m_au + m_af) * p[P_MZ] + vert
+    mz += (p[P_M_AU] + p[P_M_AF]) * p[P_MZ] + vert
     com[0] = mx / mtot
     com[1] = my / mtot
     com[2] = mz / mtot
@@ -536,28 +572,37 @@ def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_d
     d_com[2, 5] = dv_el / mtot
 
 
+@njit(cache=True, inline="always")
+def tilt_partials(cos_roll, sin_roll, cos_pitch, sin_pitch):
+    """``Ry(-pitch) Rx(roll)`` and its partials over roll and pitch, from sines and cosines.
+
+    :return: 27 numbers: the matrix, then d/droll, then d/dpitch, each row-major (3, 3).
+    """
+    cr = cos_roll
+    sr = sin_roll
+    cp = cos_pitch
+    sp = sin_pitch
+    return (
+        cp, -sp * sr, -sp * cr, 0.0, cr, -sr, sp, cp * sr, cp * cr,
+        0.0, -sp * cr, sp * sr, 0.0, -sr, -cr, 0.0, cp * cr, -cp * sr,
+        -sp, -cp * sr, -cp * cr, 0.0, 0.0, 0.0, cp, -sp * sr, -sp * cr,
+    )  # fmt: skip
+
+
 @njit(cache=True)
 def attitude_partials(roll, pitch, heading, rot, d_roll, d_pitch):
     """``R = Rz(heading) Ry(-pitch) Rx(roll)`` and its partials over roll and pitch, each (3, 3)."""
-    cr = math.cos(roll)
-    sr = math.sin(roll)
-    cp = math.cos(pitch)
-    sp = math.sin(pitch)
+    t = tilt_partials(math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch))
     ch = math.cos(heading)
     sh = math.sin(heading)
-    # Ry(-pitch) Rx(roll) and its partials, row by row; Rz(heading) then mixes rows 0 and 1.
-    rows = (
-        (cp, -sp * sr, -sp * cr, 0.0, -sp * cr, sp * sr, -sp, -cp * sr, -cp * cr),
-        (0.0, cr, -sr, 0.0, -sr, -cr, 0.0, 0.0, 0.0),
-        (sp, cp * sr, cp * cr, 0.0, cp * cr, -cp * sr, cp, -sp * sr, -sp * cr),
-    )
+    # Rz(heading) mixes rows 0 and 1 of the tilt and of its partials.
     for c in range(3):
-        rot[0, c] = ch * rows[0][c] - sh * rows[1][c]
-        rot[1, c] = sh * rows[0][c] + ch * rows[1][c]
-        rot[2, c] = rows[2][c]
-        d_roll[0, c] = ch * rows[0][3 + c] - sh * rows[1][3 + c]
-        d_roll[1, c] = sh * rows[0][3 + c] + ch * rows[1][3 + c]
-        d_roll[2, c] = rows[2][3 + c]
-        d_pitch[0, c] = ch * rows[0][6 + c] - sh * rows[1][6 + c]
-        d_pitch[1, c] = sh * rows[0][6 + c] + ch * rows[1][6 + c]
-        d_pitch[2, c] = rows[2][6 + c]
+        rot[0, c] = ch * t[c] - sh * t[3 + c]
+        rot[1, c] = sh * t[c] + ch * t[3 + c]
+        rot[2, c] = t[6 + c]
+        d_roll[0, c] = ch * t[9 + c] - sh * t[12 + c]
+        d_roll[1, c] = sh * t[9 + c] + ch * t[12 + c]
+        d_roll[2, c] = t[15 + c]
+        d_pitch[0, c] = ch * t[18 + c] - sh * t[21 + c]
+        d_pitch[1, c] = sh * t[18 + c] + ch * t[21 + c]
+        d_pitch[2, c] = t[24 + c]

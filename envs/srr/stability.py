@@ -65,6 +65,46 @@ def force_angle_stability(
     return np.arctan2(sin_part, cos_part)
 
 
+@njit(cache=True, inline="always")
+def axis_sin_cos(px, py, pz, qx, qy, qz, fx, fy, fz, mx, my, mz):
+    """The signed angle of one tipover axis as the two arguments of ``atan2`` (compiled).
+
+    ``p`` and ``q`` are the axis's contacts relative to the centre of mass, ``f`` the net force
+    and ``m`` the net moment. Straight-line arithmetic, so that a caller looping over poses
+    is vectorized by the compiler.
+
+    :return: ``(sin_part, cos_part)``: the angle is ``atan2(sin_part, cos_part)``.
+    """
+    ax = qx - px
+    ay = qy - py
+    az = qz - pz
+    inv = 1.0 / math.sqrt(ax * ax + ay * ay + az * az)
+    ax *= inv
+    ay *= inv
+    az *= inv
+    d = qx * ax + qy * ay + qz * az
+    lx = qx - d * ax
+    ly = qy - d * ay
+    lz = qz - d * az
+    # eq 9: the moment's axial part, as a force couple at the axis normal (adds zero without one).
+    dn = mx * ax + my * ay + mz * az
+    nx = dn * ax
+    ny = dn * ay
+    nz = dn * az
+    inv_l_sq = 1.0 / (lx * lx + ly * ly + lz * lz)
+    fx += (ly * nz - lz * ny) * inv_l_sq
+    fy += (lz * nx - lx * nz) * inv_l_sq
+    fz += (lx * ny - ly * nx) * inv_l_sq
+    d = fx * ax + fy * ay + fz * az
+    fx -= d * ax
+    fy -= d * ay
+    fz -= d * az
+    cx = ly * fz - lz * fy
+    cy = lz * fx - lx * fz
+    cz = lx * fy - ly * fx
+    return -(cx * ax + cy * ay + cz * az), lx * fx + ly * fy + lz * fz
+
+
 @njit(cache=True)
 def stability_angles_kernel(contacts, com, force, moment, out):
     """Compiled :func:`force_angle_stability` for one pose with four contacts.
@@ -74,40 +114,18 @@ def stability_angles_kernel(contacts, com, force, moment, out):
     """
     for i in range(4):
         j = (i + 1) % 4
-        px = contacts[i, 0] - com[0]
-        py = contacts[i, 1] - com[1]
-        pz = contacts[i, 2] - com[2]
-        qx = contacts[j, 0] - com[0]
-        qy = contacts[j, 1] - com[1]
-        qz = contacts[j, 2] - com[2]
-        ax = qx - px
-        ay = qy - py
-        az = qz - pz
-        inv = 1.0 / math.sqrt(ax * ax + ay * ay + az * az)
-        ax *= inv
-        ay *= inv
-        az *= inv
-        d = qx * ax + qy * ay + qz * az
-        lx = qx - d * ax
-        ly = qy - d * ay
-        lz = qz - d * az
-        fx = force[0]
-        fy = force[1]
-        fz = force[2]
-        dn = moment[0] * ax + moment[1] * ay + moment[2] * az
-        if dn != 0.0:
-            nx = dn * ax
-            ny = dn * ay
-            nz = dn * az
-            l_sq = lx * lx + ly * ly + lz * lz
-            fx += (ly * nz - lz * ny) / l_sq
-            fy += (lz * nx - lx * nz) / l_sq
-            fz += (lx * ny - ly * nx) / l_sq
-        d = fx * ax + fy * ay + fz * az
-        fx -= d * ax
-        fy -= d * ay
-        fz -= d * az
-        cx = ly * fz - lz * fy
-        cy = lz * fx - lx * fz
-        cz = lx * fy - ly * fx
-        out[i] = math.atan2(-(cx * ax + cy * ay + cz * az), lx * fx + ly * fy + lz * fz)
+        s, c = axis_sin_cos(
+            contacts[i, 0] - com[0],
+            contacts[i, 1] - com[1],
+            contacts[i, 2] - com[2],
+            contacts[j, 0] - com[0],
+            contacts[j, 1] - com[1],
+            contacts[j, 2] - com[2],
+            force[0],
+            force[1],
+            force[2],
+            moment[0],
+            moment[1],
+            moment[2],
+        )
+        out[i] = math.atan2(s, c)
