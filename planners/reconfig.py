@@ -112,11 +112,9 @@ R_ATAN_SIN = 76  # (4,) sin_j / (sin_j^2 + cos_j^2)
 R_DPHI = 80  # (4,) dPhi/dgamma_j
 R_B2 = 84  # (4,) d2Phi/dgamma_j^2
 R_PHI = 88  # Phi
-R_SIZE = 89
-# Layout of the evaluator's derivatives, O_SIZE rows of LANES.
-O_GRAD = 0  # (5,) dPhi/dtheta, zero off the active joints, per rad
-O_JAC = 5  # (5, 4) dgamma_j/dtheta_k at O_JAC + 4 k + j
-O_SIZE = 25
+R_GRAD = 89  # (5,) dPhi/dtheta, zero off the active joints, per rad
+R_JAC = 94  # (5, 4) dgamma_j/dtheta_k at R_JAC + 4 k + j
+R_SIZE = 114
 # Per wheel: centre x and z (body), d(x, z)/dpsi, d(x, z)/ddelta, n.e_y, 1/|v|, contact (world).
 W_X, W_Z, W_DPSI, W_DDELTA, W_NY, W_INV_VLEN, W_CONTACT, W_SIZE = 0, 1, 2, 4, 6, 7, 8, 11
 
@@ -471,16 +469,16 @@ def _moved_contact(M, SC, s, i, y, r_wheel, own, rot, drr, drp, dz, dr, dp, dd, 
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _angle_derivative(SC, OUT, s, k, j, sin_part, cos_part, h):
+def _angle_derivative(SC, s, k, j, sin_part, cos_part, h):
     # (cos sin' - sin cos') / (sin^2 + cos^2) = sin(gamma' - gamma) |v'| / |v| = dgamma + O(h^2)
     d_gamma = (SC[(R_ATAN_COS + j) * LANES + s] * sin_part - SC[(R_ATAN_SIN + j) * LANES + s] * cos_part) / h
-    OUT[(O_JAC + 4 * k + j) * LANES + s] = d_gamma
+    SC[(R_JAC + 4 * k + j) * LANES + s] = d_gamma
     return SC[(R_DPHI + j) * LANES + s] * d_gamma
 
 
 @njit(cache=True, error_model="numpy")
-def _tangent_pass(p, c, M, X, n, k, SC, OUT):
-    """dgamma/dtheta_k and dPhi/dtheta_k into ``OUT``, for lanes s < n, by a forward difference
+def _tangent_pass(p, c, M, X, n, k, SC):
+    """dgamma/dtheta_k and dPhi/dtheta_k into ``SC``, for lanes s < n, by a forward difference
     of the stability angles along the analytic geometry tangent (constants read before the
     loop, as in :func:`_primal_pass`)."""
     k = literally(k)
@@ -528,135 +526,344 @@ def _tangent_pass(p, c, M, X, n, k, SC, OUT):
         )
         force, moment = _force_moment(M, s)
         s0, k0, s1, k1, s2, k2, s3, k3 = _angle_parts(c0, c1, c2, c3, com, force, moment)
-        OUT[(O_GRAD + k) * LANES + s] = (
+        SC[(R_GRAD + k) * LANES + s] = (
             2.0 * k_clear * (X[k * LANES + s] - t_nom)
-            + _angle_derivative(SC, OUT, s, k, 0, s0, k0, h)
-            + _angle_derivative(SC, OUT, s, k, 1, s1, k1, h)
-            + _angle_derivative(SC, OUT, s, k, 2, s2, k2, h)
-            + _angle_derivative(SC, OUT, s, k, 3, s3, k3, h)
+            + _angle_derivative(SC, s, k, 0, s0, k0, h)
+            + _angle_derivative(SC, s, k, 1, s1, k1, h)
+            + _angle_derivative(SC, s, k, 2, s2, k2, h)
+            + _angle_derivative(SC, s, k, 3, s3, k3, h)
         )
 
 
 @njit(cache=True, error_model="numpy")
-def evaluate_lanes(p, c, M, X, n, SC, OUT):
+def evaluate_lanes(p, c, M, X, n, SC):
     """At the joints ``X`` (5 rows of ``LANES``) under the models ``M``, for lanes s < n: Phi
-    and the curvature weights into ``SC`` (rows ``R_PHI``, ``R_B2``), its gradient (zero off
-    the active joints) and the stability angles' Jacobian into ``OUT``."""
+    and the curvature weights, its gradient (zero off the active joints) and the stability
+    angles' Jacobian into ``SC`` (rows ``R_PHI``, ``R_B2``, ``R_GRAD``, ``R_JAC``)."""
     _primal_pass(p, c, M, X, n, SC)
     # One tangent loop per joint, compiled for that joint (``literally``): every row it touches
     # is then a constant, as the vectorizer needs.
     if c[C_ACTIVE] > 0.0:
-        _tangent_pass(p, c, M, X, n, 0, SC, OUT)
+        _tangent_pass(p, c, M, X, n, 0, SC)
     if c[C_ACTIVE + 1] > 0.0:
-        _tangent_pass(p, c, M, X, n, 1, SC, OUT)
+        _tangent_pass(p, c, M, X, n, 1, SC)
     if c[C_ACTIVE + 2] > 0.0:
-        _tangent_pass(p, c, M, X, n, 2, SC, OUT)
+        _tangent_pass(p, c, M, X, n, 2, SC)
     if c[C_ACTIVE + 3] > 0.0:
-        _tangent_pass(p, c, M, X, n, 3, SC, OUT)
+        _tangent_pass(p, c, M, X, n, 3, SC)
     if c[C_ACTIVE + 4] > 0.0:
-        _tangent_pass(p, c, M, X, n, 4, SC, OUT)
+        _tangent_pass(p, c, M, X, n, 4, SC)
     for k in range(5):
         if not c[C_ACTIVE + k] > 0.0:
-            for r in range(O_GRAD + k, O_GRAD + k + 1):
-                OUT[r * LANES : r * LANES + n] = 0.0
-            OUT[(O_JAC + 4 * k) * LANES : (O_JAC + 4 * k + 4) * LANES] = 0.0
+            for r in range(R_GRAD + k, R_GRAD + k + 1):
+                SC[r * LANES : r * LANES + n] = 0.0
+            SC[(R_JAC + 4 * k) * LANES : (R_JAC + 4 * k + 4) * LANES] = 0.0
 
 
 # The batch driver: projected Polak–Ribière CG, one pose a lane. A round evaluates every lane's
-# trial point in one call of ``evaluate_lanes``; then each lane accepts or backtracks and
-# plans its next trial. A lane whose pose has converged takes the next pose of the batch, so
-# the lanes stay full however many iterations each pose needs.
+# trial point in one call of ``evaluate_lanes``, then ``_advance_lanes`` lets each lane accept
+# or backtrack and plan its next trial, in straight-line code that is vectorized like the
+# evaluator. A lane whose pose has converged takes the next pose of the batch, so the lanes
+# stay full however many iterations each pose needs.
 
-_PHASE_START = 0  # the lane's trial is its start point
-_PHASE_TRIAL = 1  # the lane's trial is a step along its search direction
+# Layout of the lanes' CG state, S_SIZE rows of LANES (flags as 0.0 / 1.0).
+S_TRIAL = 0  # (5,) the joints to evaluate next, rad: the evaluator's X
+S_X = 5  # (5,) current joints, rad
+S_G = 10  # (5,) gradient there
+S_D = 15  # (5,) search direction
+S_GP = 20  # (5,) the projected gradient the direction was built from
+S_LO = 25  # (5,) box, rad
+S_HI = 30  # (5,)
+S_JAC = 35  # (20,) dgamma_j/dtheta_k at S_JAC + 4 k + j
+S_B2 = 55  # (4,) d2Phi/dgamma_j^2
+S_F = 59  # Phi
+S_GP_SQ = 60  # preconditioned |gp|^2 of the last direction
+S_T = 61  # step of the pending trial
+S_SLOPE = 62  # dPhi/dt along the direction at t = 0
+S_START = 63  # 1: the pending trial is the lane's start point
+S_STEEP = 64  # 1: the direction is steepest descent
+S_BACKTRACKS = 65
+S_ITERATIONS = 66
+S_DONE = 67
+S_EVALUATED = 68  # (R_SIZE - R_B2,) the evaluator's results for the trial, rows R_B2.. of its scratch
+S_SIZE = S_EVALUATED + R_SIZE - R_B2
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _plan_direction(c, s, restart, X, G, J, B2, D, GP, GP_OLD, GP_SQ, LO, HI, XT, T, SLOPE, STEEP, NBT, PHASE):
-    """Set lane s's next search direction and trial point; True when there is none (converged)."""
-    gp_sq = 0.0
-    gmax = 0.0
-    for a in range(5):
-        g = G[a, s]
-        # Projected gradient: a joint pressed against its bound by the gradient is held there.
-        at_bound = (X[a * LANES + s] <= LO[a, s] and g > 0.0) or (X[a * LANES + s] >= HI[a, s] and g < 0.0)
-        new = 0.0 if at_bound else g
-        if (new == 0.0) != (GP_OLD[a, s] == 0.0):
-            restart = True  # the active set changed: conjugacy is lost
-        GP[a, s] = new
-        gp_sq += c[C_PRE + a] * new * new
-        gmax = max(gmax, abs(new))
-    if gmax < c[C_GTOL]:
-        return True
-    beta = 0.0
-    if not restart and GP_SQ[s] > 0.0:
-        num = 0.0
-        for a in range(5):
-            num += c[C_PRE + a] * GP[a, s] * (GP[a, s] - GP_OLD[a, s])
-        beta = max(0.0, num / GP_SQ[s])
-    slope = 0.0
-    for a in range(5):
-        d = -c[C_PRE + a] * GP[a, s] + beta * D[a, s]
-        D[a, s] = 0.0 if GP[a, s] == 0.0 else d
-        slope += D[a, s] * GP[a, s]
-    if slope >= 0.0:  # not a descent direction: steepest descent instead
-        beta = 0.0
-        slope = 0.0
-        for a in range(5):
-            D[a, s] = -c[C_PRE + a] * GP[a, s]
-            slope += D[a, s] * GP[a, s]
-    d_max = 0.0
-    for a in range(5):
-        GP_OLD[a, s] = GP[a, s]
-        d_max = max(d_max, abs(D[a, s]))
-    GP_SQ[s] = gp_sq
-    if d_max == 0.0:
-        return True
-    # First trial: the minimum along d of the Gauss–Newton model of Phi, whose curvature is
-    # sum_j Phi''(gamma_j) (J d)_j^2 + 2 sum_i K_i d_i^2; the line search rarely moves it.
-    curvature = 0.0
-    for j in range(4):
-        jd = 0.0
-        for a in range(5):
-            jd += J[4 * a + j, s] * D[a, s]
-        curvature += B2[j, s] * jd * jd
-    for a in range(5):
-        curvature += 2.0 * c[C_KCLEAR + a] * D[a, s] * D[a, s]
-    t = -slope / curvature if curvature > 0.0 else _FIRST_STEP / d_max
-    T[s] = t
-    SLOPE[s] = slope
-    STEEP[s] = beta == 0.0
-    NBT[s] = 0
-    PHASE[s] = _PHASE_TRIAL
-    for a in range(5):
-        XT[a * LANES + s] = min(max(X[a * LANES + s] + t * D[a, s], LO[a, s]), HI[a, s])
-    return False
+# Five-vectors as tuples, for the lane loops: unpacked, never indexed (see the evaluator's note).
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _start_lane(p, c, s, k, joints, roll, pitch, delta, lam, force, moment, m, ws, lane_state):
+def _sel(flag, a, b):
+    return a if flag else b
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _get5(A, row, stride, s):
+    L = LANES
+    return (
+        A[row * L + s],
+        A[(row + stride) * L + s],
+        A[(row + 2 * stride) * L + s],
+        A[(row + 3 * stride) * L + s],
+        A[(row + 4 * stride) * L + s],
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _put5(A, row, stride, s, v):
+    L = LANES
+    v0, v1, v2, v3, v4 = v
+    A[row * L + s] = v0
+    A[(row + stride) * L + s] = v1
+    A[(row + 2 * stride) * L + s] = v2
+    A[(row + 3 * stride) * L + s] = v3
+    A[(row + 4 * stride) * L + s] = v4
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _sel5(flag, a, b):
+    a0, a1, a2, a3, a4 = a
+    b0, b1, b2, b3, b4 = b
+    return (_sel(flag, a0, b0), _sel(flag, a1, b1), _sel(flag, a2, b2), _sel(flag, a3, b3), _sel(flag, a4, b4))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _dot5(a, b):
+    a0, a1, a2, a3, a4 = a
+    b0, b1, b2, b3, b4 = b
+    return a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _max_abs5(a):
+    a0, a1, a2, a3, a4 = a
+    m = _sel(abs(a0) > abs(a1), abs(a0), abs(a1))
+    m = _sel(abs(a2) > m, abs(a2), m)
+    m = _sel(abs(a3) > m, abs(a3), m)
+    return _sel(abs(a4) > m, abs(a4), m)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _clamp(x, lo, hi):
+    x = _sel(x > lo, x, lo)
+    return _sel(x < hi, x, hi)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _trial5(x, t, d, lo, hi):
+    """P(x + t d): the step projected on the box."""
+    x0, x1, x2, x3, x4 = x
+    d0, d1, d2, d3, d4 = d
+    l0, l1, l2, l3, l4 = lo
+    h0, h1, h2, h3, h4 = hi
+    return (
+        _clamp(x0 + t * d0, l0, h0),
+        _clamp(x1 + t * d1, l1, h1),
+        _clamp(x2 + t * d2, l2, h2),
+        _clamp(x3 + t * d3, l3, h3),
+        _clamp(x4 + t * d4, l4, h4),
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _projected(x, g, lo, hi):
+    """The projected gradient of one joint: zero where the gradient presses it against its bound."""
+    return _sel(((x <= lo) & (g > 0.0)) | ((x >= hi) & (g < 0.0)), 0.0, g)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _projected5(x, g, lo, hi):
+    x0, x1, x2, x3, x4 = x
+    g0, g1, g2, g3, g4 = g
+    l0, l1, l2, l3, l4 = lo
+    h0, h1, h2, h3, h4 = hi
+    return (
+        _projected(x0, g0, l0, h0),
+        _projected(x1, g1, l1, h1),
+        _projected(x2, g2, l2, h2),
+        _projected(x3, g3, l3, h3),
+        _projected(x4, g4, l4, h4),
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _free_set_changed(gp, gp_old):
+    """Whether a joint came to, or left, its bound: then conjugacy is lost."""
+    a0, a1, a2, a3, a4 = gp
+    b0, b1, b2, b3, b4 = gp_old
+    return (
+        ((a0 == 0.0) != (b0 == 0.0))
+        | ((a1 == 0.0) != (b1 == 0.0))
+        | ((a2 == 0.0) != (b2 == 0.0))
+        | ((a3 == 0.0) != (b3 == 0.0))
+        | ((a4 == 0.0) != (b4 == 0.0))
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _direction5(gp, pre, beta, d_old):
+    """-P gp + beta d_old, zero on the joints held at a bound."""
+    g0, g1, g2, g3, g4 = gp
+    p0, p1, p2, p3, p4 = pre
+    d0, d1, d2, d3, d4 = d_old
+    return (
+        _sel(g0 == 0.0, 0.0, -p0 * g0 + beta * d0),
+        _sel(g1 == 0.0, 0.0, -p1 * g1 + beta * d1),
+        _sel(g2 == 0.0, 0.0, -p2 * g2 + beta * d2),
+        _sel(g3 == 0.0, 0.0, -p3 * g3 + beta * d3),
+        _sel(g4 == 0.0, 0.0, -p4 * g4 + beta * d4),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _advance_lanes(c, n, ST):
+    """One CG step of every lane s < n after its trial was evaluated: accept the trial (the
+    start point, or an Armijo step) or backtrack, then plan the next search direction and
+    trial. Sets ``S_DONE`` on a lane that has converged or hit the iteration cap.
+
+    It reads and writes ``ST`` alone (the evaluator's results copied in): with a second array
+    LLVM checks at run time that the two do not overlap, and gives up on vectorizing.
+    """
+    E = S_EVALUATED - R_B2  # the evaluator's row r is ST's row E + r
+    max_iter = c[C_MAXIT]
+    gtol = c[C_GTOL]
+    pre = (c[C_PRE], c[C_PRE + 1], c[C_PRE + 2], c[C_PRE + 3], c[C_PRE + 4])
+    k0, k1, k2, k3, k4 = c[C_KCLEAR], c[C_KCLEAR + 1], c[C_KCLEAR + 2], c[C_KCLEAR + 3], c[C_KCLEAR + 4]
+    L = LANES
+    for s in range(n):
+        start = ST[S_START * L + s] > 0.0
+        f_old = ST[S_F * L + s]
+        f_trial = ST[(E + R_PHI) * L + s]
+        x_old = _get5(ST, S_X, 1, s)
+        g_old = _get5(ST, S_G, 1, s)
+        x_trial = _get5(ST, S_TRIAL, 1, s)
+        xt0, xt1, xt2, xt3, xt4 = x_trial
+        xo0, xo1, xo2, xo3, xo4 = x_old
+        pred = _dot5(g_old, (xt0 - xo0, xt1 - xo1, xt2 - xo2, xt3 - xo3, xt4 - xo4))
+        accept = start | ((f_trial <= f_old + _ARMIJO * pred) & (pred < 0.0))
+        x = _sel5(accept, x_trial, x_old)
+        g = _sel5(accept, _get5(ST, E + R_GRAD, 1, s), g_old)
+        # The Jacobian by stability angle j: (dgamma_j/dtheta_0, ..., dgamma_j/dtheta_4).
+        jac0 = _sel5(accept, _get5(ST, E + R_JAC, 4, s), _get5(ST, S_JAC, 4, s))
+        jac1 = _sel5(accept, _get5(ST, E + R_JAC + 1, 4, s), _get5(ST, S_JAC + 1, 4, s))
+        jac2 = _sel5(accept, _get5(ST, E + R_JAC + 2, 4, s), _get5(ST, S_JAC + 2, 4, s))
+        jac3 = _sel5(accept, _get5(ST, E + R_JAC + 3, 4, s), _get5(ST, S_JAC + 3, 4, s))
+        b0 = _sel(accept, ST[(E + R_B2) * L + s], ST[S_B2 * L + s])
+        b1 = _sel(accept, ST[(E + R_B2 + 1) * L + s], ST[(S_B2 + 1) * L + s])
+        b2 = _sel(accept, ST[(E + R_B2 + 2) * L + s], ST[(S_B2 + 2) * L + s])
+        b3 = _sel(accept, ST[(E + R_B2 + 3) * L + s], ST[(S_B2 + 3) * L + s])
+        f = _sel(accept, f_trial, f_old)
+        stepped = accept & (not start)
+        iterations = ST[S_ITERATIONS * L + s] + _sel(stepped, 1.0, 0.0)
+        stalled = stepped & ((f_old - f <= 1e-13 * (1.0 + abs(f))) | (iterations >= max_iter))
+        backtracks = _sel(accept, 0.0, ST[S_BACKTRACKS * L + s] + 1.0)
+        exhausted = backtracks > _MAX_BACKTRACKS
+        steep = ST[S_STEEP * L + s] > 0.0
+        # A failed steepest descent means a minimum to rounding; a failed conjugate direction
+        # is retried as steepest descent.
+        given_up = exhausted & steep
+        restart = start | exhausted
+
+        # The next direction, from the (new) current point.
+        lo = _get5(ST, S_LO, 1, s)
+        hi = _get5(ST, S_HI, 1, s)
+        gp = _projected5(x, g, lo, hi)
+        gp_old = _get5(ST, S_GP, 1, s)
+        g0, g1, g2, g3, g4 = gp
+        o0, o1, o2, o3, o4 = gp_old
+        p0, p1, p2, p3, p4 = pre
+        pgp = (p0 * g0, p1 * g1, p2 * g2, p3 * g3, p4 * g4)
+        gp_sq = _dot5(pgp, gp)
+        num = _dot5(pgp, (g0 - o0, g1 - o1, g2 - o2, g3 - o3, g4 - o4))
+        gp_sq_old = ST[S_GP_SQ * L + s]
+        conjugate = (not (restart | _free_set_changed(gp, gp_old))) & (gp_sq_old > 0.0)
+        beta = _sel(conjugate, num / _sel(gp_sq_old > 0.0, gp_sq_old, 1.0), 0.0)
+        beta = _sel(beta > 0.0, beta, 0.0)  # Polak–Ribière+
+        d_old = _get5(ST, S_D, 1, s)
+        d_conj = _direction5(gp, pre, beta, d_old)
+        slope_conj = _dot5(d_conj, gp)
+        d_steep = _direction5(gp, pre, 0.0, d_old)
+        descent = slope_conj < 0.0  # else steepest descent instead
+        d_new = _sel5(descent, d_conj, d_steep)
+        slope = _sel(descent, slope_conj, _dot5(d_steep, gp))
+        beta = _sel(descent, beta, 0.0)
+        d_max = _max_abs5(d_new)
+        # First trial: the minimum along d of the Gauss–Newton model of Phi, whose curvature is
+        # sum_j Phi''(gamma_j) (J d)_j^2 + 2 sum_i K_i d_i^2; the line search rarely moves it.
+        e0, e1, e2, e3, e4 = d_new
+        j0 = _dot5(jac0, d_new)
+        j1 = _dot5(jac1, d_new)
+        j2 = _dot5(jac2, d_new)
+        j3 = _dot5(jac3, d_new)
+        curvature = (
+            b0 * j0 * j0
+            + b1 * j1 * j1
+            + b2 * j2 * j2
+            + b3 * j3 * j3
+            + 2.0 * (k0 * e0 * e0 + k1 * e1 * e1 + k2 * e2 * e2 + k3 * e3 * e3 + k4 * e4 * e4)
+        )
+        t_new = _sel(
+            curvature > 0.0,
+            -slope / _sel(curvature > 0.0, curvature, 1.0),
+            _FIRST_STEP / _sel(d_max > 0.0, d_max, 1.0),
+        )
+        plan = (accept & (not stalled)) | (exhausted & (not steep))
+        none_left = (_max_abs5(gp) < gtol) | (d_max == 0.0)
+        done = stalled | given_up | (plan & none_left)
+        plan = plan & (not none_left)
+
+        # Backtrack: the minimum of the quadratic through f, the slope and the failed trial.
+        t_old = ST[S_T * L + s]
+        slope_old = ST[S_SLOPE * L + s]
+        excess = f_trial - f_old - slope_old * t_old
+        t_quad = _sel(excess > 0.0, -slope_old * t_old * t_old / (2.0 * _sel(excess > 0.0, excess, 1.0)), 0.5 * t_old)
+        t_back = _clamp(t_quad, 0.1 * t_old, 0.5 * t_old)
+
+        t = _sel(plan, t_new, t_back)
+        d = _sel5(plan, d_new, d_old)
+        _put5(ST, S_X, 1, s, x)
+        _put5(ST, S_G, 1, s, g)
+        _put5(ST, S_JAC, 4, s, jac0)
+        _put5(ST, S_JAC + 1, 4, s, jac1)
+        _put5(ST, S_JAC + 2, 4, s, jac2)
+        _put5(ST, S_JAC + 3, 4, s, jac3)
+        ST[S_B2 * L + s] = b0
+        ST[(S_B2 + 1) * L + s] = b1
+        ST[(S_B2 + 2) * L + s] = b2
+        ST[(S_B2 + 3) * L + s] = b3
+        ST[S_F * L + s] = f
+        ST[S_ITERATIONS * L + s] = iterations
+        _put5(ST, S_D, 1, s, d)
+        _put5(ST, S_GP, 1, s, _sel5(plan, gp, gp_old))
+        _put5(ST, S_TRIAL, 1, s, _trial5(x, t, d, lo, hi))
+        ST[S_GP_SQ * L + s] = _sel(plan, gp_sq, gp_sq_old)
+        ST[S_SLOPE * L + s] = _sel(plan, slope, slope_old)
+        ST[S_STEEP * L + s] = _sel(plan, _sel(beta == 0.0, 1.0, 0.0), ST[S_STEEP * L + s])
+        ST[S_T * L + s] = t
+        ST[S_BACKTRACKS * L + s] = _sel(plan, 0.0, backtracks)
+        ST[S_START * L + s] = 0.0
+        ST[S_DONE * L + s] = _sel(done, 1.0, 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def _start_lane(p, c, s, k, joints, roll, pitch, delta, lam, force, moment, m, ws, M, ST, pose_of_lane):
     """Give lane s pose k: its local model, its box, and its start as the first trial."""
-    M, X, XT, LO, HI, GP_OLD, D, GP_SQ, PHASE, POSE, IT, DONE = lane_state
     local_model(p, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, m, ws)
     for r in range(M_SIZE):
         M[r * LANES + s] = m[r]
+    for r in range(S_SIZE):
+        ST[r * LANES + s] = 0.0
     for a in range(5):
         lo = joints[k, a]
         hi = joints[k, a]
         if c[C_ACTIVE + a] > 0.0:
             lo = max(c[C_JLO + a], joints[k, a] - c[C_STEP + a])
             hi = min(c[C_JHI + a], joints[k, a] + c[C_STEP + a])
-        LO[a, s] = lo
-        HI[a, s] = hi
-        X[a * LANES + s] = min(max(joints[k, a], lo), hi)
-        XT[a * LANES + s] = X[a * LANES + s]
-        GP_OLD[a, s] = 0.0
-        D[a, s] = 0.0
-    GP_SQ[s] = 0.0
-    PHASE[s] = _PHASE_START
-    POSE[s] = k
-    IT[s] = 0
-    DONE[s] = False
+        ST[(S_LO + a) * LANES + s] = lo
+        ST[(S_HI + a) * LANES + s] = hi
+        ST[(S_TRIAL + a) * LANES + s] = min(max(joints[k, a], lo), hi)
+    ST[S_START * LANES + s] = 1.0
+    pose_of_lane[s] = k
 
 
 @njit(cache=True, error_model="numpy")
@@ -667,106 +874,41 @@ def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, 
     iterations into ``iterations`` (N,; ``C_MAXIT`` where the cap stopped it).
     """
     n = joints.shape[0]
-    w = LANES
     M = np.empty(M_SIZE * LANES)
     SC = np.empty(R_SIZE * LANES)
-    X = np.empty(5 * LANES)
-    XT = np.empty(5 * LANES)
-    G = np.zeros((5, w))
-    J = np.zeros((20, w))
-    B2 = np.zeros((4, w))
-    D = np.zeros((5, w))
-    GP = np.zeros((5, w))
-    GP_OLD = np.zeros((5, w))
-    LO = np.empty((5, w))
-    HI = np.empty((5, w))
-    F = np.zeros(w)
-    OUT = np.empty(O_SIZE * LANES)
-    GP_SQ = np.zeros(w)
-    T = np.zeros(w)
-    SLOPE = np.zeros(w)
-    PHASE = np.zeros(w, dtype=np.int64)
-    IT = np.zeros(w, dtype=np.int64)
-    NBT = np.zeros(w, dtype=np.int64)
-    POSE = np.zeros(w, dtype=np.int64)
-    STEEP = np.zeros(w, dtype=np.bool_)
-    DONE = np.zeros(w, dtype=np.bool_)
+    ST = np.empty(S_SIZE * LANES)  # each lane's rows are zeroed when it takes a pose
+    pose_of_lane = np.zeros(LANES, dtype=np.int64)
     m = np.empty(M_SIZE)
     ws = model_workspace()
-    lane_state = (M, X, XT, LO, HI, GP_OLD, D, GP_SQ, PHASE, POSE, IT, DONE)
-    max_iter = int(c[C_MAXIT])
-
     active = 0
     next_pose = 0
-    while True:
-        while active < w and next_pose < n:
-            _start_lane(p, c, active, next_pose, joints, roll, pitch, delta, lam, force, moment, m, ws, lane_state)
-            active += 1
-            next_pose += 1
-        if active == 0:
-            break
-        evaluate_lanes(p, c, M, XT, active, SC, OUT)
-        for s in range(active):
-            accept = PHASE[s] == _PHASE_START
-            pred = 0.0
-            for a in range(5):
-                pred += G[a, s] * (XT[a * LANES + s] - X[a * LANES + s])
-            if not accept:
-                accept = SC[R_PHI * LANES + s] <= F[s] + _ARMIJO * pred and pred < 0.0
-            if accept:
-                f_prev = F[s]
-                F[s] = SC[R_PHI * LANES + s]
-                for a in range(5):
-                    X[a * LANES + s] = XT[a * LANES + s]
-                    G[a, s] = OUT[(O_GRAD + a) * LANES + s]
-                for r in range(20):
-                    J[r, s] = OUT[(O_JAC + r) * LANES + s]
-                for j in range(4):
-                    B2[j, s] = SC[(R_B2 + j) * LANES + s]
-                if PHASE[s] == _PHASE_START:
-                    DONE[s] = _plan_direction(
-                        c, s, True, X, G, J, B2, D, GP, GP_OLD, GP_SQ, LO, HI, XT, T, SLOPE, STEEP, NBT, PHASE
-                    )
-                    continue
-                IT[s] += 1
-                if f_prev - F[s] <= 1e-13 * (1.0 + abs(F[s])) or IT[s] >= max_iter:
-                    DONE[s] = True
-                    continue
-                DONE[s] = _plan_direction(
-                    c, s, False, X, G, J, B2, D, GP, GP_OLD, GP_SQ, LO, HI, XT, T, SLOPE, STEEP, NBT, PHASE
-                )
-                continue
-            NBT[s] += 1
-            if NBT[s] > _MAX_BACKTRACKS:
-                if STEEP[s]:
-                    DONE[s] = True  # not even steepest descent decreases Phi: a minimum to rounding
-                    continue
-                GP_SQ[s] = 0.0  # retry from steepest descent
-                DONE[s] = _plan_direction(
-                    c, s, True, X, G, J, B2, D, GP, GP_OLD, GP_SQ, LO, HI, XT, T, SLOPE, STEEP, NBT, PHASE
-                )
-                continue
-            # Backtrack to the minimum of the quadratic through f, the slope and the failed trial.
-            t = T[s]
-            excess = SC[R_PHI * LANES + s] - F[s] - SLOPE[s] * t
-            tq = -SLOPE[s] * t * t / (2.0 * excess) if excess > 0.0 else 0.5 * t
-            t = min(max(tq, 0.1 * t), 0.5 * t)
-            T[s] = t
-            for a in range(5):
-                XT[a * LANES + s] = min(max(X[a * LANES + s] + t * D[a, s], LO[a, s]), HI[a, s])
-        # Retire the converged lanes; the last busy lane moves into a hole once no pose waits.
+    while active < LANES and next_pose < n:
+        _start_lane(p, c, active, next_pose, joints, roll, pitch, delta, lam, force, moment, m, ws, M, ST, pose_of_lane)
+        active += 1
+        next_pose += 1
+    while active > 0:
+        evaluate_lanes(p, c, M, ST, active, SC)  # the trial joints are ST's first rows
+        for r in range(R_SIZE - R_B2):
+            ST[(S_EVALUATED + r) * LANES : (S_EVALUATED + r) * LANES + active] = SC[
+                (R_B2 + r) * LANES : (R_B2 + r) * LANES + active
+            ]
+        _advance_lanes(c, active, ST)
+        # Retire the converged lanes: the next pose takes the lane, or, once none waits, the
+        # last busy lane moves into it.
         s = 0
         while s < active:
-            if not DONE[s]:
+            if ST[S_DONE * LANES + s] == 0.0:
                 s += 1
                 continue
-            k = POSE[s]
+            k = pose_of_lane[s]
             for a in range(5):
-                out[k, a] = X[a * LANES + s]
-            phis[k] = F[s]
-            iterations[k] = IT[s]
+                out[k, a] = ST[(S_X + a) * LANES + s]
+            phis[k] = ST[S_F * LANES + s]
+            iterations[k] = int(ST[S_ITERATIONS * LANES + s])
             if next_pose < n:
-                _start_lane(p, c, s, next_pose, joints, roll, pitch, delta, lam, force, moment, m, ws, lane_state)
+                _start_lane(
+                    p, c, s, next_pose, joints, roll, pitch, delta, lam, force, moment, m, ws, M, ST, pose_of_lane
+                )
                 next_pose += 1
                 s += 1
                 continue
@@ -775,28 +917,9 @@ def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, 
             if s < last:
                 for r in range(M_SIZE):
                     M[r * LANES + s] = M[r * LANES + last]
-                for a in range(5):
-                    X[a * LANES + s] = X[a * LANES + last]
-                    XT[a * LANES + s] = XT[a * LANES + last]
-                    G[a, s] = G[a, last]
-                    D[a, s] = D[a, last]
-                    GP_OLD[a, s] = GP_OLD[a, last]
-                    LO[a, s] = LO[a, last]
-                    HI[a, s] = HI[a, last]
-                for r in range(20):
-                    J[r, s] = J[r, last]
-                for j in range(4):
-                    B2[j, s] = B2[j, last]
-                F[s] = F[last]
-                GP_SQ[s] = GP_SQ[last]
-                T[s] = T[last]
-                SLOPE[s] = SLOPE[last]
-                PHASE[s] = PHASE[last]
-                IT[s] = IT[last]
-                NBT[s] = NBT[last]
-                POSE[s] = POSE[last]
-                STEEP[s] = STEEP[last]
-                DONE[s] = DONE[last]
+                for r in range(S_SIZE):
+                    ST[r * LANES + s] = ST[r * LANES + last]
+                pose_of_lane[s] = pose_of_lane[last]
 
 
 class PoseOptimizer:
@@ -880,11 +1003,8 @@ class PoseOptimizer:
         lanes_joints = np.zeros((5, LANES))
         lanes_joints[:, 0] = joints
         scratch = np.empty((R_SIZE, LANES))
-        derivatives = np.empty((O_SIZE, LANES))
-        evaluate_lanes(
-            self._p, self._c, lanes_model.ravel(), lanes_joints.ravel(), 1, scratch.ravel(), derivatives.ravel()
-        )
-        return float(scratch[R_PHI, 0]), derivatives[O_GRAD : O_GRAD + 5, 0].copy()
+        evaluate_lanes(self._p, self._c, lanes_model.ravel(), lanes_joints.ravel(), 1, scratch.ravel())
+        return float(scratch[R_PHI, 0]), scratch[R_GRAD : R_GRAD + 5, 0].copy()
 
     def index(self, model: np.ndarray, joints: np.ndarray) -> float:
         """Phi at ``joints`` under a :meth:`local_model` (a plain function, for checking the optimizer)."""
