@@ -701,17 +701,105 @@ def _free_set_changed(gp, gp_old):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _direction5(gp, pre, beta, d_old):
-    """-P gp + beta d_old, zero on the joints held at a bound."""
+def _direction5(gp, z, beta, d_old):
+    """-z + beta d_old, zero on the joints held at a bound."""
     g0, g1, g2, g3, g4 = gp
-    p0, p1, p2, p3, p4 = pre
+    z0, z1, z2, z3, z4 = z
     d0, d1, d2, d3, d4 = d_old
     return (
-        _sel(g0 == 0.0, 0.0, -p0 * g0 + beta * d0),
-        _sel(g1 == 0.0, 0.0, -p1 * g1 + beta * d1),
-        _sel(g2 == 0.0, 0.0, -p2 * g2 + beta * d2),
-        _sel(g3 == 0.0, 0.0, -p3 * g3 + beta * d3),
-        _sel(g4 == 0.0, 0.0, -p4 * g4 + beta * d4),
+        _sel(g0 == 0.0, 0.0, -z0 + beta * d0),
+        _sel(g1 == 0.0, 0.0, -z1 + beta * d1),
+        _sel(g2 == 0.0, 0.0, -z2 + beta * d2),
+        _sel(g3 == 0.0, 0.0, -z3 + beta * d3),
+        _sel(g4 == 0.0, 0.0, -z4 + beta * d4),
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _outer5(b, v):
+    """The 15 entries of b v v^T on and below the diagonal: (00, 11, 22, 33, 44, 10, 20, 30, 40,
+    21, 31, 41, 32, 42, 43)."""
+    v0, v1, v2, v3, v4 = v
+    return (
+        b * v0 * v0, b * v1 * v1, b * v2 * v2, b * v3 * v3, b * v4 * v4,
+        b * v1 * v0, b * v2 * v0, b * v3 * v0, b * v4 * v0,
+        b * v2 * v1, b * v3 * v1, b * v4 * v1, b * v3 * v2, b * v4 * v2, b * v4 * v3,
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _gauss_newton_step(jac0, jac1, jac2, jac3, b, kc, gp, fallback):
+    """H^-1 gp over the free joints (those with gp != 0; zero elsewhere), H the Gauss–Newton
+    Hessian ``sum_j Phi''(gamma_j) J_j J_j^T + 2 diag(K)``, by Cholesky written out for 5 x 5.
+    Where H is not positive definite to working precision: ``fallback * gp``."""
+    g0, g1, g2, g3, g4 = gp
+    k0, k1, k2, k3, k4 = kc
+    f0, f1, f2, f3, f4 = fallback
+    m0 = _sel(g0 != 0.0, 1.0, 0.0)
+    m1 = _sel(g1 != 0.0, 1.0, 0.0)
+    m2 = _sel(g2 != 0.0, 1.0, 0.0)
+    m3 = _sel(g3 != 0.0, 1.0, 0.0)
+    m4 = _sel(g4 != 0.0, 1.0, 0.0)
+    b0, b1, b2, b3 = b
+    a = _outer5(b0, jac0)
+    c = _outer5(b1, jac1)
+    e = _outer5(b2, jac2)
+    q = _outer5(b3, jac3)
+    # A held joint's row and column become the identity's, so its component of the step is 0.
+    h00 = m0 * (a[0] + c[0] + e[0] + q[0] + 2.0 * k0) + (1.0 - m0)
+    h11 = m1 * (a[1] + c[1] + e[1] + q[1] + 2.0 * k1) + (1.0 - m1)
+    h22 = m2 * (a[2] + c[2] + e[2] + q[2] + 2.0 * k2) + (1.0 - m2)
+    h33 = m3 * (a[3] + c[3] + e[3] + q[3] + 2.0 * k3) + (1.0 - m3)
+    h44 = m4 * (a[4] + c[4] + e[4] + q[4] + 2.0 * k4) + (1.0 - m4)
+    h10 = m1 * m0 * (a[5] + c[5] + e[5] + q[5])
+    h20 = m2 * m0 * (a[6] + c[6] + e[6] + q[6])
+    h30 = m3 * m0 * (a[7] + c[7] + e[7] + q[7])
+    h40 = m4 * m0 * (a[8] + c[8] + e[8] + q[8])
+    h21 = m2 * m1 * (a[9] + c[9] + e[9] + q[9])
+    h31 = m3 * m1 * (a[10] + c[10] + e[10] + q[10])
+    h41 = m4 * m1 * (a[11] + c[11] + e[11] + q[11])
+    h32 = m3 * m2 * (a[12] + c[12] + e[12] + q[12])
+    h42 = m4 * m2 * (a[13] + c[13] + e[13] + q[13])
+    h43 = m4 * m3 * (a[14] + c[14] + e[14] + q[14])
+    tiny = 1e-12 * (h00 + h11 + h22 + h33 + h44)
+    # Cholesky H = L L^T; each pivot is checked, and replaced by 1 where it fails.
+    p0 = h00
+    i0 = 1.0 / math.sqrt(_sel(p0 > tiny, p0, 1.0))
+    l10 = h10 * i0
+    l20 = h20 * i0
+    l30 = h30 * i0
+    l40 = h40 * i0
+    p1 = h11 - l10 * l10
+    i1 = 1.0 / math.sqrt(_sel(p1 > tiny, p1, 1.0))
+    l21 = (h21 - l20 * l10) * i1
+    l31 = (h31 - l30 * l10) * i1
+    l41 = (h41 - l40 * l10) * i1
+    p2 = h22 - l20 * l20 - l21 * l21
+    i2 = 1.0 / math.sqrt(_sel(p2 > tiny, p2, 1.0))
+    l32 = (h32 - l30 * l20 - l31 * l21) * i2
+    l42 = (h42 - l40 * l20 - l41 * l21) * i2
+    p3 = h33 - l30 * l30 - l31 * l31 - l32 * l32
+    i3 = 1.0 / math.sqrt(_sel(p3 > tiny, p3, 1.0))
+    l43 = (h43 - l40 * l30 - l41 * l31 - l42 * l32) * i3
+    p4 = h44 - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43
+    i4 = 1.0 / math.sqrt(_sel(p4 > tiny, p4, 1.0))
+    positive = (p0 > tiny) & (p1 > tiny) & (p2 > tiny) & (p3 > tiny) & (p4 > tiny)
+    y0 = g0 * i0
+    y1 = (g1 - l10 * y0) * i1
+    y2 = (g2 - l20 * y0 - l21 * y1) * i2
+    y3 = (g3 - l30 * y0 - l31 * y1 - l32 * y2) * i3
+    y4 = (g4 - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3) * i4
+    z4 = y4 * i4
+    z3 = (y3 - l43 * z4) * i3
+    z2 = (y2 - l32 * z3 - l42 * z4) * i2
+    z1 = (y1 - l21 * z2 - l31 * z3 - l41 * z4) * i1
+    z0 = (y0 - l10 * z1 - l20 * z2 - l30 * z3 - l40 * z4) * i0
+    return (
+        _sel(positive, z0 * m0, f0 * g0),
+        _sel(positive, z1 * m1, f1 * g1),
+        _sel(positive, z2 * m2, f2 * g2),
+        _sel(positive, z3 * m3, f3 * g3),
+        _sel(positive, z4 * m4, f4 * g4),
     )
 
 
@@ -727,7 +815,7 @@ def _advance_lanes(c, n, ST):
     E = S_EVALUATED - R_B2  # the evaluator's row r is ST's row E + r
     max_iter = c[C_MAXIT]
     gtol = c[C_GTOL]
-    pre = (c[C_PRE], c[C_PRE + 1], c[C_PRE + 2], c[C_PRE + 3], c[C_PRE + 4])
+    pre_fixed = (c[C_PRE], c[C_PRE + 1], c[C_PRE + 2], c[C_PRE + 3], c[C_PRE + 4])
     k0, k1, k2, k3, k4 = c[C_KCLEAR], c[C_KCLEAR + 1], c[C_KCLEAR + 2], c[C_KCLEAR + 3], c[C_KCLEAR + 4]
     L = LANES
     for s in range(n):
@@ -764,26 +852,28 @@ def _advance_lanes(c, n, ST):
         given_up = exhausted & steep
         restart = start | exhausted
 
-        # The next direction, from the (new) current point.
+        # The next direction, from the (new) current point, preconditioned by the Gauss–Newton
+        # Hessian: z = H^-1 gp, d = -z + beta d_old (Nocedal and Wright, Algorithm 5.3). Its
+        # first direction is a Gauss–Newton step, and the conjugacy carries what the
+        # Gauss–Newton model leaves out of Phi's curvature.
         lo = _get5(ST, S_LO, 1, s)
         hi = _get5(ST, S_HI, 1, s)
         gp = _projected5(x, g, lo, hi)
         gp_old = _get5(ST, S_GP, 1, s)
         g0, g1, g2, g3, g4 = gp
         o0, o1, o2, o3, o4 = gp_old
-        p0, p1, p2, p3, p4 = pre
-        pgp = (p0 * g0, p1 * g1, p2 * g2, p3 * g3, p4 * g4)
-        gp_sq = _dot5(pgp, gp)
-        num = _dot5(pgp, (g0 - o0, g1 - o1, g2 - o2, g3 - o3, g4 - o4))
+        z = _gauss_newton_step(jac0, jac1, jac2, jac3, (b0, b1, b2, b3), (k0, k1, k2, k3, k4), gp, pre_fixed)
+        gp_sq = _dot5(z, gp)
+        num = _dot5(z, (g0 - o0, g1 - o1, g2 - o2, g3 - o3, g4 - o4))
         gp_sq_old = ST[S_GP_SQ * L + s]
         conjugate = (not (restart | _free_set_changed(gp, gp_old))) & (gp_sq_old > 0.0)
         beta = _sel(conjugate, num / _sel(gp_sq_old > 0.0, gp_sq_old, 1.0), 0.0)
         beta = _sel(beta > 0.0, beta, 0.0)  # Polak–Ribière+
         d_old = _get5(ST, S_D, 1, s)
-        d_conj = _direction5(gp, pre, beta, d_old)
+        d_conj = _direction5(gp, z, beta, d_old)
         slope_conj = _dot5(d_conj, gp)
-        d_steep = _direction5(gp, pre, 0.0, d_old)
-        descent = slope_conj < 0.0  # else steepest descent instead
+        d_steep = _direction5(gp, z, 0.0, d_old)
+        descent = slope_conj < 0.0  # else the preconditioned steepest descent instead
         d_new = _sel5(descent, d_conj, d_steep)
         slope = _sel(descent, slope_conj, _dot5(d_steep, gp))
         beta = _sel(descent, beta, 0.0)
@@ -851,8 +941,12 @@ def _start_lane(p, c, s, k, joints, roll, pitch, delta, lam, force, moment, m, w
     local_model(p, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, m, ws)
     for r in range(M_SIZE):
         M[r * LANES + s] = m[r]
-    for r in range(S_SIZE):
+    # Only these rows are read before the start point's evaluation writes them.
+    for r in (S_F, S_GP_SQ, S_T, S_SLOPE, S_STEEP, S_BACKTRACKS, S_ITERATIONS, S_DONE):
         ST[r * LANES + s] = 0.0
+    for a in range(5):
+        ST[(S_D + a) * LANES + s] = 0.0
+        ST[(S_GP + a) * LANES + s] = 0.0
     for a in range(5):
         lo = joints[k, a]
         hi = joints[k, a]
