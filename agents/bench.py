@@ -50,13 +50,28 @@ def measured_poses(count: int, seed: int = 0, difficulty: float = 1.0) -> dict[s
     }
 
 
+def _fastest(run: Any, repeats: int, warmup_s: float = 0.5) -> float:
+    """The fastest of ``repeats`` timed calls of ``run()``, in s, after ``warmup_s`` of untimed
+    calls: these machines are noisy, and the first calls after a compile run slower."""
+    start = time.perf_counter()
+    while time.perf_counter() - start < warmup_s:
+        run()
+    times = []
+    for _repeat in range(repeats):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
 def bench_reconfig(mode: str = "both", poses: int = 1024, env_steps: int = 5000) -> dict[str, Any]:
     """Time one CG optimization, a batched one, and the env.
 
-    :return: ``{"cg_single_us", "cg_batched_us_per_pose", "env_steps_per_s"}`` plus the settings.
+    :return: ``{"cg_single_us", "cg_batched_us_per_pose", "env_steps_per_s"}`` plus the settings
+        and the mean CG iterations a pose took (``cg_iterations_mean``).
     """
     from envs.srr.rover import RoverParams
-    from planners.reconfig import PoseOptimizer
+    from planners.reconfig import LANES, PoseOptimizer
 
     params = RoverParams.from_yaml()
     env = gym.make("SRRReconfig-v0", reconfigure=mode)
@@ -65,29 +80,24 @@ def bench_reconfig(mode: str = "both", poses: int = 1024, env_steps: int = 5000)
     env.close()
     data = measured_poses(poses)
     args = [data[k] for k in ("joints", "roll", "pitch", "delta", "contact_angles")]
-    optimizer.optimize_batch(*(a[:2] for a in args), force)  # compile outside the timing
+    _joints, _phi, iterations = optimizer.optimize_batch(*args, force, return_iterations=True)
+    rows = [[a[k] for a in args] for k in range(min(poses, 256))]
 
-    single = []
-    for _repeat in range(3):
-        start = time.perf_counter()
-        for k in range(poses):
-            optimizer.optimize(
-                data["joints"][k], data["roll"][k], data["pitch"][k], data["delta"][k], data["contact_angles"][k], force
-            )
-        single.append((time.perf_counter() - start) / poses)
-    batched = []
-    for _repeat in range(3):
-        start = time.perf_counter()
-        optimizer.optimize_batch(*args, force)
-        batched.append((time.perf_counter() - start) / poses)
+    def singles() -> None:
+        for row in rows:
+            optimizer.optimize(*row, force)
 
+    single = _fastest(singles, 3) / len(rows)
+    batched = _fastest(lambda: optimizer.optimize_batch(*args, force), 5) / poses
     steps_per_s = env_steps_per_second("SRRReconfig-v0", env_steps, reconfigure=mode)
     return {
-        "cg_single_us": round(min(single) * 1e6, 2),
-        "cg_batched_us_per_pose": round(min(batched) * 1e6, 2),
+        "cg_single_us": round(single * 1e6, 2),
+        "cg_batched_us_per_pose": round(batched * 1e6, 2),
         "env_steps_per_s": round(steps_per_s, 1),
+        "cg_iterations_mean": round(float(np.mean(iterations)), 2),
         "mode": mode,
         "poses": poses,
+        "lanes": LANES,
         "env_steps": env_steps,
     }
 

@@ -69,9 +69,13 @@ _SINGULAR = 1e-12  # relative pivot below which the contact constraints do not f
 
 LANES = 128
 """Poses optimized side by side. Each round evaluates them all in one vectorized loop; 128
-keeps the round's working set (about 1 kB a pose) in the L2 cache. The lane arrays are flat,
-row r of lane s at ``r * LANES + s``: with a row stride known when compiling, LLVM sees that
-rows never overlap, where a run-time stride would have it check every pair of rows."""
+keeps the round's working set (about 1 kB a pose) in the L2 cache."""
+ROW = LANES + 4
+"""Row stride of the flat lane arrays: row r of lane s is at ``r * ROW + s``. A stride known
+when compiling lets LLVM see that rows never overlap, where a run-time stride would have it
+check every pair of rows at run time. The 4 extra lanes (32 B) keep any two of 128 rows
+from sitting a multiple of 4 kB apart, where loads and stores alias in the L1 cache (with
+128, every fourth row did, and a batch took up to 50 % longer, by where the arrays fell)."""
 
 PRECONDITIONER = np.array([1.0, 1.0, 8.0, 8.0, 8.0])
 """Diagonal of the CG preconditioner: the arm joints' clearance weight is a tenth of the
@@ -100,7 +104,7 @@ C_MAXIT = 43  # CG iteration cap
 C_GTOL = 44  # projected-gradient tolerance
 C_SIZE = 45
 
-# Layout of the evaluator's scratch, R_SIZE rows of LANES: what the primal pass leaves for
+# Layout of the evaluator's scratch, R_SIZE rows of ROW: what the primal pass leaves for
 # the tangent passes.
 R_TRIG = 0  # (4,) cos roll, sin roll, cos pitch, sin pitch
 R_WHEEL = 4  # (4, W_SIZE) per wheel, the ``W_*`` fields below
@@ -251,9 +255,9 @@ def _place_wheel(M, SC, s, i, rot, leg, y, r_wheel, z):
     normalized (e_y the body's y axis, in which the rim is a disk). Keeps what the tangent
     passes need in the scratch and returns the contact (3-tuple, world orientation, m)."""
     x, zb, _kx, _kz, dx_psi, dz_psi, dx_del, dz_del = leg
-    nx = M[(M_N + 3 * i) * LANES + s]
-    ny = M[(M_N + 3 * i + 1) * LANES + s]
-    nz = M[(M_N + 3 * i + 2) * LANES + s]
+    nx = M[(M_N + 3 * i) * ROW + s]
+    ny = M[(M_N + 3 * i + 1) * ROW + s]
+    nz = M[(M_N + 3 * i + 2) * ROW + s]
     _r00, ex, _r02, _r10, ey, _r12, _r20, ez, _r22 = rot
     e_n = nx * ex + ny * ey + nz * ez
     # |v| >= 1e-6, written as a select: numba's max() here keeps LLVM from vectorizing the loop.
@@ -263,17 +267,17 @@ def _place_wheel(M, SC, s, i, rot, leg, y, r_wheel, z):
     r_w = r_wheel * inv_v
     contact = (rx - r_w * (nx - e_n * ex), ry - r_w * (ny - e_n * ey), rz - r_w * (nz - e_n * ez) + z)
     b = R_WHEEL + W_SIZE * i
-    SC[(b + W_X) * LANES + s] = x
-    SC[(b + W_Z) * LANES + s] = zb
-    SC[(b + W_DPSI) * LANES + s] = dx_psi
-    SC[(b + W_DPSI + 1) * LANES + s] = dz_psi
-    SC[(b + W_DDELTA) * LANES + s] = dx_del
-    SC[(b + W_DDELTA + 1) * LANES + s] = dz_del
-    SC[(b + W_NY) * LANES + s] = e_n
-    SC[(b + W_INV_VLEN) * LANES + s] = inv_v
-    SC[(b + W_CONTACT) * LANES + s] = contact[0]
-    SC[(b + W_CONTACT + 1) * LANES + s] = contact[1]
-    SC[(b + W_CONTACT + 2) * LANES + s] = contact[2]
+    SC[(b + W_X) * ROW + s] = x
+    SC[(b + W_Z) * ROW + s] = zb
+    SC[(b + W_DPSI) * ROW + s] = dx_psi
+    SC[(b + W_DPSI + 1) * ROW + s] = dz_psi
+    SC[(b + W_DDELTA) * ROW + s] = dx_del
+    SC[(b + W_DDELTA + 1) * ROW + s] = dz_del
+    SC[(b + W_NY) * ROW + s] = e_n
+    SC[(b + W_INV_VLEN) * ROW + s] = inv_v
+    SC[(b + W_CONTACT) * ROW + s] = contact[0]
+    SC[(b + W_CONTACT + 1) * ROW + s] = contact[1]
+    SC[(b + W_CONTACT + 2) * ROW + s] = contact[2]
     return contact
 
 
@@ -298,8 +302,8 @@ def _angle_parts(c0, c1, c2, c3, com, force, moment):
 @njit(cache=True, inline="always", error_model="numpy")
 def _force_moment(M, s):
     return (
-        (M[M_FORCE * LANES + s], M[(M_FORCE + 1) * LANES + s], M[(M_FORCE + 2) * LANES + s]),
-        (M[M_MOMENT * LANES + s], M[(M_MOMENT + 1) * LANES + s], M[(M_MOMENT + 2) * LANES + s]),
+        (M[M_FORCE * ROW + s], M[(M_FORCE + 1) * ROW + s], M[(M_FORCE + 2) * ROW + s]),
+        (M[M_MOMENT * ROW + s], M[(M_MOMENT + 1) * ROW + s], M[(M_MOMENT + 2) * ROW + s]),
     )
 
 
@@ -310,18 +314,18 @@ def _stability_term(SC, s, j, sin_part, cos_part, g_nom, k_j):
     dgamma = (cos d(sin) - sin d(cos)) / (sin^2 + cos^2)."""
     value, slope, curvature = barrier_derivatives(atan2(sin_part, cos_part) / g_nom)
     norm = 1.0 / (sin_part * sin_part + cos_part * cos_part)
-    SC[(R_ATAN_COS + j) * LANES + s] = cos_part * norm
-    SC[(R_ATAN_SIN + j) * LANES + s] = sin_part * norm
-    SC[(R_DPHI + j) * LANES + s] = k_j * slope / g_nom
-    SC[(R_B2 + j) * LANES + s] = k_j * curvature / (g_nom * g_nom)
+    SC[(R_ATAN_COS + j) * ROW + s] = cos_part * norm
+    SC[(R_ATAN_SIN + j) * ROW + s] = sin_part * norm
+    SC[(R_DPHI + j) * ROW + s] = k_j * slope / g_nom
+    SC[(R_B2 + j) * ROW + s] = k_j * curvature / (g_nom * g_nom)
     return k_j * value
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _put3(SC, row, s, v):
-    SC[row * LANES + s] = v[0]
-    SC[(row + 1) * LANES + s] = v[1]
-    SC[(row + 2) * LANES + s] = v[2]
+    SC[row * ROW + s] = v[0]
+    SC[(row + 1) * ROW + s] = v[1]
+    SC[(row + 2) * ROW + s] = v[2]
 
 
 @njit(cache=True, error_model="numpy")
@@ -350,25 +354,25 @@ def _primal_pass(p, c, M, X, n, SC):
     n0, n1, n2, n3, n4 = c[C_TNOM], c[C_TNOM + 1], c[C_TNOM + 2], c[C_TNOM + 3], c[C_TNOM + 4]
     for s in range(n):
         # The pose follows the joints to first order: u = u0 + S (theta - theta0).
-        z = M[M_U0 * LANES + s]
-        roll = M[(M_U0 + 1) * LANES + s]
-        pitch = M[(M_U0 + 2) * LANES + s]
-        delta = M[(M_U0 + 3) * LANES + s]
+        z = M[M_U0 * ROW + s]
+        roll = M[(M_U0 + 1) * ROW + s]
+        pitch = M[(M_U0 + 2) * ROW + s]
+        delta = M[(M_U0 + 3) * ROW + s]
         for k in range(5):
-            dk = X[k * LANES + s] - M[(M_THETA0 + k) * LANES + s]
-            z += M[(M_S + k) * LANES + s] * dk
-            roll += M[(M_S + 5 + k) * LANES + s] * dk
-            pitch += M[(M_S + 10 + k) * LANES + s] * dk
-            delta += M[(M_S + 15 + k) * LANES + s] * dk
-        s_left, c_left = sincos(X[0 * LANES + s])
-        s_right, c_right = sincos(X[1 * LANES + s])
+            dk = X[k * ROW + s] - M[(M_THETA0 + k) * ROW + s]
+            z += M[(M_S + k) * ROW + s] * dk
+            roll += M[(M_S + 5 + k) * ROW + s] * dk
+            pitch += M[(M_S + 10 + k) * ROW + s] * dk
+            delta += M[(M_S + 15 + k) * ROW + s] * dk
+        s_left, c_left = sincos(X[0 * ROW + s])
+        s_right, c_right = sincos(X[1 * ROW + s])
         s_del, c_del = sincos(delta)
         s_roll, c_roll = sincos(roll)
         s_pitch, c_pitch = sincos(pitch)
-        SC[R_TRIG * LANES + s] = c_roll
-        SC[(R_TRIG + 1) * LANES + s] = s_roll
-        SC[(R_TRIG + 2) * LANES + s] = c_pitch
-        SC[(R_TRIG + 3) * LANES + s] = s_pitch
+        SC[R_TRIG * ROW + s] = c_roll
+        SC[(R_TRIG + 1) * ROW + s] = s_roll
+        SC[(R_TRIG + 2) * ROW + s] = c_pitch
+        SC[(R_TRIG + 3) * ROW + s] = s_pitch
         rot = tilt_partials(c_roll, s_roll, c_pitch, s_pitch)[0:9]
         leg0 = leg_partials(link, 1.0, 1.0, c_left, s_left, c_del, s_del)
         leg1 = leg_partials(link, -1.0, 1.0, c_right, s_right, c_del, s_del)
@@ -386,9 +390,9 @@ def _primal_pass(p, c, M, X, n, SC):
         x3, z3, kx3, kz3, dxp3, dzp3, dxd3, dzd3 = leg3
         mx = body_x + 0.5 * m_up * (kx0 + kx1 + kx2 + kx3) + m_wh * (x0 + x1 + x2 + x3)
         mz = body_z + 0.5 * m_up * (kz0 + kz1 + kz2 + kz3) + m_wh * (z0 + z1 + z2 + z3)
-        s_yaw, c_yaw = sincos(X[2 * LANES + s])
-        s_up, c_up = sincos(X[3 * LANES + s])
-        s_fore, c_fore = sincos(X[3 * LANES + s] - X[4 * LANES + s])
+        s_yaw, c_yaw = sincos(X[2 * ROW + s])
+        s_up, c_up = sincos(X[3 * ROW + s])
+        s_fore, c_fore = sincos(X[3 * ROW + s] - X[4 * ROW + s])
         horiz, vert, dh_eu, dh_el, dv_eu, dv_el = arm_moment_partials(arm, c_up, s_up, c_fore, s_fore)
         bcom = ((mx + c_yaw * horiz) / mtot, s_yaw * horiz / mtot, (mz + vert) / mtot)
         w = (0.5 * m_up + m_wh) / mtot
@@ -407,13 +411,13 @@ def _primal_pass(p, c, M, X, n, SC):
         force, moment = _force_moment(M, s)
         s0, k0_, s1, k1_, s2, k2_, s3, k3_ = _angle_parts(c0, c1, c2, c3, com, force, moment)
         e0, e1, e2, e3, e4 = (
-            X[0 * LANES + s] - n0,
-            X[1 * LANES + s] - n1,
-            X[2 * LANES + s] - n2,
-            X[3 * LANES + s] - n3,
-            X[4 * LANES + s] - n4,
+            X[0 * ROW + s] - n0,
+            X[1 * ROW + s] - n1,
+            X[2 * ROW + s] - n2,
+            X[3 * ROW + s] - n3,
+            X[4 * ROW + s] - n4,
         )
-        SC[R_PHI * LANES + s] = (
+        SC[R_PHI * ROW + s] = (
             _stability_term(SC, s, 0, s0, k0_, g_nom[0], k_stab[0])
             + _stability_term(SC, s, 1, s1, k1_, g_nom[1], k_stab[1])
             + _stability_term(SC, s, 2, s2, k2_, g_nom[2], k_stab[2])
@@ -432,15 +436,15 @@ def _moved_contact(M, SC, s, i, y, r_wheel, own, rot, drr, drp, dz, dr, dp, dd, 
     (``own`` = 1 when the joint is this leg's shoulder) and the pose's (dz, droll, dpitch,
     ddelta) through the model's S."""
     b = R_WHEEL + W_SIZE * i
-    x = SC[(b + W_X) * LANES + s]
-    zb = SC[(b + W_Z) * LANES + s]
-    nx = M[(M_N + 3 * i) * LANES + s]
-    ny = M[(M_N + 3 * i + 1) * LANES + s]
-    nz = M[(M_N + 3 * i + 2) * LANES + s]
-    e_n = SC[(b + W_NY) * LANES + s]
-    inv_v = SC[(b + W_INV_VLEN) * LANES + s]
-    tx = SC[(b + W_DDELTA) * LANES + s] * dd + own * SC[(b + W_DPSI) * LANES + s]
-    tz = SC[(b + W_DDELTA + 1) * LANES + s] * dd + own * SC[(b + W_DPSI + 1) * LANES + s]
+    x = SC[(b + W_X) * ROW + s]
+    zb = SC[(b + W_Z) * ROW + s]
+    nx = M[(M_N + 3 * i) * ROW + s]
+    ny = M[(M_N + 3 * i + 1) * ROW + s]
+    nz = M[(M_N + 3 * i + 2) * ROW + s]
+    e_n = SC[(b + W_NY) * ROW + s]
+    inv_v = SC[(b + W_INV_VLEN) * ROW + s]
+    tx = SC[(b + W_DDELTA) * ROW + s] * dd + own * SC[(b + W_DPSI) * ROW + s]
+    tz = SC[(b + W_DDELTA + 1) * ROW + s] * dd + own * SC[(b + W_DPSI + 1) * ROW + s]
     # The rim direction w = v/|v| turns with the body's y axis: dw = (dv - w (w.dv)) / |v|.
     _r00, ex, _r02, _r10, ey, _r12, _r20, ez, _r22 = rot
     _a00, drx, _a02, _a10, dry, _a12, _a20, drz, _a22 = drr
@@ -462,18 +466,24 @@ def _moved_contact(M, SC, s, i, y, r_wheel, own, rot, drr, drp, dz, dr, dp, dd, 
     r_w = r_wheel * inv_v
     q = b + W_CONTACT
     return (
-        SC[q * LANES + s] + h * (ax + dr * rx + dp * px - r_w * (dvx - wx * w_dv)),
-        SC[(q + 1) * LANES + s] + h * (ay + dr * ry + dp * py - r_w * (dvy - wy * w_dv)),
-        SC[(q + 2) * LANES + s] + h * (az + dr * rz + dp * pz - r_w * (dvz - wz * w_dv) + dz),
+        SC[q * ROW + s] + h * (ax + dr * rx + dp * px - r_w * (dvx - wx * w_dv)),
+        SC[(q + 1) * ROW + s] + h * (ay + dr * ry + dp * py - r_w * (dvy - wy * w_dv)),
+        SC[(q + 2) * ROW + s] + h * (az + dr * rz + dp * pz - r_w * (dvz - wz * w_dv) + dz),
     )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _contact(SC, s, i):
+    q = R_WHEEL + W_SIZE * i + W_CONTACT
+    return SC[q * ROW + s], SC[(q + 1) * ROW + s], SC[(q + 2) * ROW + s]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _angle_derivative(SC, s, k, j, sin_part, cos_part, h):
     # (cos sin' - sin cos') / (sin^2 + cos^2) = sin(gamma' - gamma) |v'| / |v| = dgamma + O(h^2)
-    d_gamma = (SC[(R_ATAN_COS + j) * LANES + s] * sin_part - SC[(R_ATAN_SIN + j) * LANES + s] * cos_part) / h
-    SC[(R_JAC + 4 * k + j) * LANES + s] = d_gamma
-    return SC[(R_DPHI + j) * LANES + s] * d_gamma
+    d_gamma = (SC[(R_ATAN_COS + j) * ROW + s] * sin_part - SC[(R_ATAN_SIN + j) * ROW + s] * cos_part) / h
+    SC[(R_JAC + 4 * k + j) * ROW + s] = d_gamma
+    return SC[(R_DPHI + j) * ROW + s] * d_gamma
 
 
 @njit(cache=True, error_model="numpy")
@@ -491,43 +501,49 @@ def _tangent_pass(p, c, M, X, n, k, SC):
     own_right = 1.0 if k == 1 else 0.0
     col = R_DCOM + 3 * (k if k < 2 else k + 1)  # dcom's columns skip delta's
     for s in range(n):
-        dz = M[(M_S + k) * LANES + s]
-        dr = M[(M_S + 5 + k) * LANES + s]
-        dp = M[(M_S + 10 + k) * LANES + s]
-        dd = M[(M_S + 15 + k) * LANES + s]
+        dz = M[(M_S + k) * ROW + s]
+        dr = M[(M_S + 5 + k) * ROW + s]
+        dp = M[(M_S + 10 + k) * ROW + s]
+        dd = M[(M_S + 15 + k) * ROW + s]
         t = tilt_partials(
-            SC[R_TRIG * LANES + s],
-            SC[(R_TRIG + 1) * LANES + s],
-            SC[(R_TRIG + 2) * LANES + s],
-            SC[(R_TRIG + 3) * LANES + s],
+            SC[R_TRIG * ROW + s],
+            SC[(R_TRIG + 1) * ROW + s],
+            SC[(R_TRIG + 2) * ROW + s],
+            SC[(R_TRIG + 3) * ROW + s],
         )
         rot = t[0:9]
         drr = t[9:18]
         drp = t[18:27]
-        c0 = _moved_contact(M, SC, s, 0, d2, r_wheel, own_left, rot, drr, drp, dz, dr, dp, dd, h)
-        c1 = _moved_contact(M, SC, s, 1, -d2, r_wheel, own_right, rot, drr, drp, dz, dr, dp, dd, h)
-        c2 = _moved_contact(M, SC, s, 2, -d2, r_wheel, own_right, rot, drr, drp, dz, dr, dp, dd, h)
-        c3 = _moved_contact(M, SC, s, 3, d2, r_wheel, own_left, rot, drr, drp, dz, dr, dp, dd, h)
-        bx = SC[R_BCOM * LANES + s]
-        by = SC[(R_BCOM + 1) * LANES + s]
-        bz = SC[(R_BCOM + 2) * LANES + s]
+        if k >= 2:  # the arm moves no wheel (its columns of S are zero): only the CoM moves
+            c0 = _contact(SC, s, 0)
+            c1 = _contact(SC, s, 1)
+            c2 = _contact(SC, s, 2)
+            c3 = _contact(SC, s, 3)
+        else:
+            c0 = _moved_contact(M, SC, s, 0, d2, r_wheel, own_left, rot, drr, drp, dz, dr, dp, dd, h)
+            c1 = _moved_contact(M, SC, s, 1, -d2, r_wheel, own_right, rot, drr, drp, dz, dr, dp, dd, h)
+            c2 = _moved_contact(M, SC, s, 2, -d2, r_wheel, own_right, rot, drr, drp, dz, dr, dp, dd, h)
+            c3 = _moved_contact(M, SC, s, 3, d2, r_wheel, own_left, rot, drr, drp, dz, dr, dp, dd, h)
+        bx = SC[R_BCOM * ROW + s]
+        by = SC[(R_BCOM + 1) * ROW + s]
+        bz = SC[(R_BCOM + 2) * ROW + s]
         ax, ay, az = _rotate(
             rot,
-            SC[col * LANES + s] + SC[(R_DCOM + 6) * LANES + s] * dd,
-            SC[(col + 1) * LANES + s] + SC[(R_DCOM + 7) * LANES + s] * dd,
-            SC[(col + 2) * LANES + s] + SC[(R_DCOM + 8) * LANES + s] * dd,
+            SC[col * ROW + s] + SC[(R_DCOM + 6) * ROW + s] * dd,
+            SC[(col + 1) * ROW + s] + SC[(R_DCOM + 7) * ROW + s] * dd,
+            SC[(col + 2) * ROW + s] + SC[(R_DCOM + 8) * ROW + s] * dd,
         )
         rx, ry, rz = _rotate(drr, bx, by, bz)
         px, py, pz = _rotate(drp, bx, by, bz)
         com = (
-            SC[R_COM * LANES + s] + h * (ax + dr * rx + dp * px),
-            SC[(R_COM + 1) * LANES + s] + h * (ay + dr * ry + dp * py),
-            SC[(R_COM + 2) * LANES + s] + h * (az + dr * rz + dp * pz + dz),
+            SC[R_COM * ROW + s] + h * (ax + dr * rx + dp * px),
+            SC[(R_COM + 1) * ROW + s] + h * (ay + dr * ry + dp * py),
+            SC[(R_COM + 2) * ROW + s] + h * (az + dr * rz + dp * pz + dz),
         )
         force, moment = _force_moment(M, s)
         s0, k0, s1, k1, s2, k2, s3, k3 = _angle_parts(c0, c1, c2, c3, com, force, moment)
-        SC[(R_GRAD + k) * LANES + s] = (
-            2.0 * k_clear * (X[k * LANES + s] - t_nom)
+        SC[(R_GRAD + k) * ROW + s] = (
+            2.0 * k_clear * (X[k * ROW + s] - t_nom)
             + _angle_derivative(SC, s, k, 0, s0, k0, h)
             + _angle_derivative(SC, s, k, 1, s1, k1, h)
             + _angle_derivative(SC, s, k, 2, s2, k2, h)
@@ -537,7 +553,7 @@ def _tangent_pass(p, c, M, X, n, k, SC):
 
 @njit(cache=True, error_model="numpy")
 def evaluate_lanes(p, c, M, X, n, SC):
-    """At the joints ``X`` (5 rows of ``LANES``) under the models ``M``, for lanes s < n: Phi
+    """At the joints ``X`` (5 rows of ``ROW``) under the models ``M``, for lanes s < n: Phi
     and the curvature weights, its gradient (zero off the active joints) and the stability
     angles' Jacobian into ``SC`` (rows ``R_PHI``, ``R_B2``, ``R_GRAD``, ``R_JAC``)."""
     _primal_pass(p, c, M, X, n, SC)
@@ -556,8 +572,9 @@ def evaluate_lanes(p, c, M, X, n, SC):
     for k in range(5):
         if not c[C_ACTIVE + k] > 0.0:
             for r in range(R_GRAD + k, R_GRAD + k + 1):
-                SC[r * LANES : r * LANES + n] = 0.0
-            SC[(R_JAC + 4 * k) * LANES : (R_JAC + 4 * k + 4) * LANES] = 0.0
+                SC[r * ROW : r * ROW + n] = 0.0
+            for r in range(R_JAC + 4 * k, R_JAC + 4 * k + 4):
+                SC[r * ROW : r * ROW + n] = 0.0
 
 
 # The batch driver: projected Polak–Ribière CG, one pose a lane. A round evaluates every lane's
@@ -566,7 +583,7 @@ def evaluate_lanes(p, c, M, X, n, SC):
 # evaluator. A lane whose pose has converged takes the next pose of the batch, so the lanes
 # stay full however many iterations each pose needs.
 
-# Layout of the lanes' CG state, S_SIZE rows of LANES (flags as 0.0 / 1.0).
+# Layout of the lanes' CG state, S_SIZE rows of ROW (flags as 0.0 / 1.0).
 S_TRIAL = 0  # (5,) the joints to evaluate next, rad: the evaluator's X
 S_X = 5  # (5,) current joints, rad
 S_G = 10  # (5,) gradient there
@@ -599,7 +616,7 @@ def _sel(flag, a, b):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _get5(A, row, stride, s):
-    L = LANES
+    L = ROW
     return (
         A[row * L + s],
         A[(row + stride) * L + s],
@@ -611,7 +628,7 @@ def _get5(A, row, stride, s):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _put5(A, row, stride, s, v):
-    L = LANES
+    L = ROW
     v0, v1, v2, v3, v4 = v
     A[row * L + s] = v0
     A[(row + stride) * L + s] = v1
@@ -817,7 +834,7 @@ def _advance_lanes(c, n, ST):
     gtol = c[C_GTOL]
     pre_fixed = (c[C_PRE], c[C_PRE + 1], c[C_PRE + 2], c[C_PRE + 3], c[C_PRE + 4])
     k0, k1, k2, k3, k4 = c[C_KCLEAR], c[C_KCLEAR + 1], c[C_KCLEAR + 2], c[C_KCLEAR + 3], c[C_KCLEAR + 4]
-    L = LANES
+    L = ROW
     for s in range(n):
         start = ST[S_START * L + s] > 0.0
         f_old = ST[S_F * L + s]
@@ -940,40 +957,51 @@ def _start_lane(p, c, s, k, joints, roll, pitch, delta, lam, force, moment, m, w
     """Give lane s pose k: its local model, its box, and its start as the first trial."""
     local_model(p, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, m, ws)
     for r in range(M_SIZE):
-        M[r * LANES + s] = m[r]
+        M[r * ROW + s] = m[r]
     # Only these rows are read before the start point's evaluation writes them.
     for r in (S_F, S_GP_SQ, S_T, S_SLOPE, S_STEEP, S_BACKTRACKS, S_ITERATIONS, S_DONE):
-        ST[r * LANES + s] = 0.0
+        ST[r * ROW + s] = 0.0
     for a in range(5):
-        ST[(S_D + a) * LANES + s] = 0.0
-        ST[(S_GP + a) * LANES + s] = 0.0
+        ST[(S_D + a) * ROW + s] = 0.0
+        ST[(S_GP + a) * ROW + s] = 0.0
     for a in range(5):
         lo = joints[k, a]
         hi = joints[k, a]
         if c[C_ACTIVE + a] > 0.0:
             lo = max(c[C_JLO + a], joints[k, a] - c[C_STEP + a])
             hi = min(c[C_JHI + a], joints[k, a] + c[C_STEP + a])
-        ST[(S_LO + a) * LANES + s] = lo
-        ST[(S_HI + a) * LANES + s] = hi
-        ST[(S_TRIAL + a) * LANES + s] = min(max(joints[k, a], lo), hi)
-    ST[S_START * LANES + s] = 1.0
+        ST[(S_LO + a) * ROW + s] = lo
+        ST[(S_HI + a) * ROW + s] = hi
+        ST[(S_TRIAL + a) * ROW + s] = min(max(joints[k, a], lo), hi)
+    ST[S_START * ROW + s] = 1.0
     pose_of_lane[s] = k
 
 
+@njit(cache=True)
+def lane_workspace():
+    """The arrays of :func:`optimize_batch_kernel`: the lanes' models, the evaluator's scratch,
+    the CG state (each lane's rows are zeroed when it takes a pose), the pose in each lane,
+    and the local model's scratch."""
+    return (
+        np.empty(M_SIZE * ROW),
+        np.empty(R_SIZE * ROW),
+        np.empty(S_SIZE * ROW),
+        np.zeros(LANES, dtype=np.int64),
+        np.empty(M_SIZE),
+        model_workspace(),
+    )
+
+
 @njit(cache=True, error_model="numpy")
-def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, out, phis, iterations):
+def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, out, phis, iterations, lanes):
     """Optimize N measured poses: ``joints`` (N, 5), ``roll``/``pitch``/``delta`` (N,), ``lam`` (N, 4).
 
     Writes the optimal joints into ``out`` (N, 5), Phi into ``phis`` (N,) and each pose's CG
-    iterations into ``iterations`` (N,; ``C_MAXIT`` where the cap stopped it).
+    iterations into ``iterations`` (N,; ``C_MAXIT`` where the cap stopped it). ``lanes`` is
+    :func:`lane_workspace`, reused from call to call.
     """
     n = joints.shape[0]
-    M = np.empty(M_SIZE * LANES)
-    SC = np.empty(R_SIZE * LANES)
-    ST = np.empty(S_SIZE * LANES)  # each lane's rows are zeroed when it takes a pose
-    pose_of_lane = np.zeros(LANES, dtype=np.int64)
-    m = np.empty(M_SIZE)
-    ws = model_workspace()
+    M, SC, ST, pose_of_lane, m, ws = lanes
     active = 0
     next_pose = 0
     while active < LANES and next_pose < n:
@@ -983,22 +1011,22 @@ def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, 
     while active > 0:
         evaluate_lanes(p, c, M, ST, active, SC)  # the trial joints are ST's first rows
         for r in range(R_SIZE - R_B2):
-            ST[(S_EVALUATED + r) * LANES : (S_EVALUATED + r) * LANES + active] = SC[
-                (R_B2 + r) * LANES : (R_B2 + r) * LANES + active
+            ST[(S_EVALUATED + r) * ROW : (S_EVALUATED + r) * ROW + active] = SC[
+                (R_B2 + r) * ROW : (R_B2 + r) * ROW + active
             ]
         _advance_lanes(c, active, ST)
         # Retire the converged lanes: the next pose takes the lane, or, once none waits, the
         # last busy lane moves into it.
         s = 0
         while s < active:
-            if ST[S_DONE * LANES + s] == 0.0:
+            if ST[S_DONE * ROW + s] == 0.0:
                 s += 1
                 continue
             k = pose_of_lane[s]
             for a in range(5):
-                out[k, a] = ST[(S_X + a) * LANES + s]
-            phis[k] = ST[S_F * LANES + s]
-            iterations[k] = int(ST[S_ITERATIONS * LANES + s])
+                out[k, a] = ST[(S_X + a) * ROW + s]
+            phis[k] = ST[S_F * ROW + s]
+            iterations[k] = int(ST[S_ITERATIONS * ROW + s])
             if next_pose < n:
                 _start_lane(
                     p, c, s, next_pose, joints, roll, pitch, delta, lam, force, moment, m, ws, M, ST, pose_of_lane
@@ -1010,9 +1038,9 @@ def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, 
             last = active
             if s < last:
                 for r in range(M_SIZE):
-                    M[r * LANES + s] = M[r * LANES + last]
+                    M[r * ROW + s] = M[r * ROW + last]
                 for r in range(S_SIZE):
-                    ST[r * LANES + s] = ST[r * LANES + last]
+                    ST[r * ROW + s] = ST[r * ROW + last]
                 pose_of_lane[s] = pose_of_lane[last]
 
 
@@ -1059,6 +1087,7 @@ class PoseOptimizer:
         c[C_MAXIT] = self.max_iter
         c[C_GTOL] = self.gtol
         self._c = c  # the settings above, fixed at construction
+        self._lanes = lane_workspace()  # reused by every call: one optimizer, one caller at a time
         self._no_moment = np.zeros(3)
 
     def local_model(
@@ -1091,12 +1120,12 @@ class PoseOptimizer:
         return self._no_moment if moment is None else np.asarray(moment, dtype=np.float64)
 
     def _evaluate(self, model: np.ndarray, joints: np.ndarray) -> tuple[float, np.ndarray]:
-        # Lane 0 of the flat lane arrays (see ``LANES``).
-        lanes_model = np.zeros((M_SIZE, LANES))
+        # Lane 0 of the flat lane arrays (see ``ROW``).
+        lanes_model = np.zeros((M_SIZE, ROW))
         lanes_model[:, 0] = model
-        lanes_joints = np.zeros((5, LANES))
+        lanes_joints = np.zeros((5, ROW))
         lanes_joints[:, 0] = joints
-        scratch = np.empty((R_SIZE, LANES))
+        scratch = np.empty((R_SIZE, ROW))
         evaluate_lanes(self._p, self._c, lanes_model.ravel(), lanes_joints.ravel(), 1, scratch.ravel())
         return float(scratch[R_PHI, 0]), scratch[R_GRAD : R_GRAD + 5, 0].copy()
 
@@ -1184,6 +1213,7 @@ class PoseOptimizer:
             out,
             phis,
             iterations,
+            self._lanes,
         )
         return out, phis, iterations
 
