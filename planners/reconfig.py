@@ -22,9 +22,19 @@ candidate joints are boxed to small changes from the current ones as well as to 
 limits.
 
 The box-constrained minimum is found by a projected Polak–Ribière conjugate-gradient method,
-compiled with numba. Appendix B's ``dfunc`` differentiates by finite differences of the whole
-model; here the geometry's derivatives are analytic and only the stability angles are
-differenced, along the geometry's tangents, which is what makes a call take microseconds.
+preconditioned by the Gauss–Newton Hessian of Phi, ``sum_j Phi''(gamma_j) J_j J_j^T + 2 diag(K)``
+with J the stability angles' Jacobian (Nocedal and Wright, Algorithm 5.3, with the
+preconditioner refreshed at each point): its first step is a Gauss–Newton step, and the
+conjugacy makes up for the curvature the Gauss–Newton model leaves out. Each trial step starts
+at the minimum of that model along the search direction, with Armijo backtracking behind it.
+Appendix B's ``dfunc`` differentiates by finite differences of the whole model; here the
+geometry's derivatives are analytic and only the stability angles are differenced, along the
+geometry's tangents.
+
+Poses are optimized side by side, one to each of ``LANES`` lanes, and every loop over the
+lanes is straight-line code that LLVM compiles to vector instructions: four poses an
+instruction on AVX2. A pose that converges hands its lane to the next. A single call is a
+batch of one, so both go through the same code.
 """
 
 from __future__ import annotations

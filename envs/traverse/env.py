@@ -115,7 +115,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | ``vehicle`` | dict or None | None | overrides of single vehicle values |
     | ``task`` | str | ``"max_velocity"`` | or ``"min_velocity"`` |
     | ``control_hz`` | float | 20.0 | control rate |
-    | ``dt`` | float | 0.002 | physics step, s |
+    | ``dt`` | float | 0.002 | physics step, s, in [1e-5, 0.01] |
     | ``per_wheel_torque`` | bool | False | one torque per wheel |
     | ``difficulty`` | float | 0.5 | of ``"rough"`` terrains |
     | ``terrain_split`` | str | ``"train"`` | seed range of ``"rough"`` terrains (``"test"`` held out) |
@@ -176,8 +176,10 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             raise ValueError(f"terrain_split must be 'train' or 'test', got {terrain_split!r}")
         if not (isinstance(control_hz, (int, float)) and 1.0 <= control_hz <= 1000.0):
             raise ValueError(f"control_hz must lie in [1, 1000], got {control_hz!r}")
-        if not (isinstance(dt, (int, float)) and 0 < dt <= 0.01):
-            raise ValueError(f"dt must lie in (0, 0.01] s, got {dt!r}")
+        # Below 1e-5 s a control step would take over 10^5 physics steps (and 1/dt overflows
+        # for subnormal dt): refused rather than left to hang.
+        if not (isinstance(dt, (int, float)) and 1e-5 <= dt <= 0.01):
+            raise ValueError(f"dt must lie in [1e-5, 0.01] s, got {dt!r}")
         substeps = round(1.0 / (control_hz * dt))
         if substeps < 1 or abs(substeps * dt * control_hz - 1.0) > 1e-6:
             raise ValueError(

@@ -95,3 +95,28 @@ def test_bad_mode_and_step_raise():
         PoseOptimizer(params, "legs")
     with pytest.raises(ValueError, match="max_step"):
         PoseOptimizer(params, "both", max_step=np.ones(3))
+
+
+@pytest.mark.parametrize("mode", ["both", "shoulders", "arm"])
+def test_batch_agrees_with_one_pose_at_a_time(setup, mode):
+    """More poses than lanes, so lanes are refilled as poses converge and emptied at the end."""
+    from planners.reconfig import LANES
+
+    params, step, _data, force = setup
+    data = measured_poses(LANES + 77, seed=5)
+    opt = PoseOptimizer(params, mode, max_step=step)
+    args = [data[n] for n in ("joints", "roll", "pitch", "delta", "contact_angles")]
+    joints, phis, iterations = opt.optimize_batch(*args, force, return_iterations=True)
+    assert joints.shape == (LANES + 77, 5) and phis.shape == (LANES + 77,)
+    for k in range(0, LANES + 77, 7):
+        x, phi = opt.optimize(*[a[k] for a in args], force)
+        np.testing.assert_allclose(joints[k], x, rtol=0, atol=1e-12)
+        assert phis[k] == pytest.approx(phi, rel=1e-12)
+    assert np.all(iterations >= 1) and np.median(iterations) < 20
+
+
+def test_empty_batch(setup):
+    params, step, _data, force = setup
+    opt = PoseOptimizer(params, "both", max_step=step)
+    joints, phis = opt.optimize_batch(np.empty((0, 5)), np.empty(0), np.empty(0), np.empty(0), np.empty((0, 4)), force)
+    assert joints.shape == (0, 5) and phis.shape == (0,)
