@@ -968,10 +968,14 @@ def _start_lane(p, c, s, k, joints, roll, pitch, delta, lam, force, moment, m, w
     local_model(p, joints[k], roll[k], pitch[k], delta[k], lam[k], force, moment, m, ws)
     for r in range(M_SIZE):
         M[r * ROW + s] = m[r]
-    # Only these rows are read before the start point's evaluation writes them.
+    # The rows that the first round computes with before it writes them. Zeros, not whatever
+    # the memory held: arithmetic on a stale bit pattern that reads as a subnormal number takes
+    # the CPU's slow path, and made whole batches 40 % slower.
     for r in (S_F, S_GP_SQ, S_T, S_SLOPE, S_STEEP, S_BACKTRACKS, S_ITERATIONS, S_DONE):
         ST[r * ROW + s] = 0.0
     for a in range(5):
+        ST[(S_X + a) * ROW + s] = 0.0
+        ST[(S_G + a) * ROW + s] = 0.0
         ST[(S_D + a) * ROW + s] = 0.0
         ST[(S_GP + a) * ROW + s] = 0.0
     for a in range(5):
