@@ -1173,11 +1173,11 @@ class PoseOptimizer:
     ) -> tuple[np.ndarray, float]:
         """Optimal joints (5,) and their Phi for one measured pose (angles in rad, force in N)."""
         out, phis, _iterations = self._run(
-            np.asarray(joints, dtype=np.float64).reshape(1, 5),
+            np.asarray(joints, dtype=np.float64)[None],
             np.array([roll], dtype=np.float64),
             np.array([pitch], dtype=np.float64),
             np.array([delta], dtype=np.float64),
-            np.asarray(contact_angles, dtype=np.float64).reshape(1, 4),
+            np.asarray(contact_angles, dtype=np.float64)[None],
             force,
             moment,
         )
@@ -1210,7 +1210,25 @@ class PoseOptimizer:
         return (out, phis, iterations) if return_iterations else (out, phis)
 
     def _run(self, joints, roll, pitch, delta, contact_angles, force, moment):
-        n = joints.shape[0]
+        # The compiled kernel indexes without bounds checks: shapes are checked here, once.
+        n = joints.shape[0] if joints.ndim == 2 else -1
+        shapes = {
+            "joints": (joints, (n, 5)),
+            "roll": (roll, (n,)),
+            "pitch": (pitch, (n,)),
+            "delta": (delta, (n,)),
+            "contact_angles": (contact_angles, (n, 4)),
+        }
+        for name, (value, shape) in shapes.items():
+            if value.shape != shape or n < 0:
+                raise ValueError(f"{name} must have shape {shape if n >= 0 else '(N, 5)'}, got {value.shape}")
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"{name} must be finite, got {value[~np.isfinite(value)][:3]}")
+        force = np.asarray(force, dtype=np.float64)
+        moment = self._moment(moment)
+        for name, value in (("force", force), ("moment", moment)):
+            if value.shape != (3,) or not np.all(np.isfinite(value)):
+                raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
         out = np.empty((n, 5))
         phis = np.empty(n)
         iterations = np.empty(n, dtype=np.int64)
@@ -1222,8 +1240,8 @@ class PoseOptimizer:
             pitch,
             delta,
             contact_angles,
-            np.asarray(force, dtype=np.float64),
-            self._moment(moment),
+            force,
+            moment,
             out,
             phis,
             iterations,

@@ -120,3 +120,21 @@ def test_empty_batch(setup):
     opt = PoseOptimizer(params, "both", max_step=step)
     joints, phis = opt.optimize_batch(np.empty((0, 5)), np.empty(0), np.empty(0), np.empty(0), np.empty((0, 4)), force)
     assert joints.shape == (0, 5) and phis.shape == (0,)
+
+
+def test_bad_batch_input_raises(setup):
+    params, step, data, force = setup
+    opt = PoseOptimizer(params, "both", max_step=step)
+    args = [data[n][:4] for n in ("joints", "roll", "pitch", "delta", "contact_angles")]
+    with pytest.raises(ValueError, match="roll must have shape"):
+        opt.optimize_batch(args[0], args[1][:3], *args[2:], force)
+    with pytest.raises(ValueError, match="contact_angles must have shape"):
+        opt.optimize_batch(*args[:4], args[4][:, :3], force)
+    bad = args[0].copy()
+    bad[1, 2] = np.nan
+    with pytest.raises(ValueError, match="joints must be finite"):
+        opt.optimize_batch(bad, *args[1:], force)
+    with pytest.raises(ValueError, match="force"):
+        opt.optimize_batch(*args, np.array([0.0, np.inf, -1.0]))
+    with pytest.raises(ValueError, match="joints must have shape"):
+        opt.optimize(np.zeros(4), 0.0, 0.0, 0.0, np.zeros(4), force)
