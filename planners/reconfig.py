@@ -1058,6 +1058,16 @@ def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, 
                 pose_of_lane[s] = pose_of_lane[last]
 
 
+@njit(cache=True)
+def _all_finite(joints, roll, pitch, delta, lam, force, moment):
+    """Whether every input of a batch is finite (one compiled pass; a single call's budget is µs)."""
+    for values in (joints.ravel(), roll, pitch, delta, lam.ravel(), force, moment):
+        for v in values:
+            if not np.isfinite(v):
+                return False
+    return True
+
+
 class PoseOptimizer:
     """The constrained optimizer of §2.5 for one rover, built once and called per pose.
 
@@ -1173,11 +1183,11 @@ class PoseOptimizer:
     ) -> tuple[np.ndarray, float]:
         """Optimal joints (5,) and their Phi for one measured pose (angles in rad, force in N)."""
         out, phis, _iterations = self._run(
-            np.asarray(joints, dtype=np.float64)[None],
+            np.ascontiguousarray(joints, dtype=np.float64)[None],
             np.array([roll], dtype=np.float64),
             np.array([pitch], dtype=np.float64),
             np.array([delta], dtype=np.float64),
-            np.asarray(contact_angles, dtype=np.float64)[None],
+            np.ascontiguousarray(contact_angles, dtype=np.float64)[None],
             force,
             moment,
         )
@@ -1211,24 +1221,18 @@ class PoseOptimizer:
 
     def _run(self, joints, roll, pitch, delta, contact_angles, force, moment):
         # The compiled kernel indexes without bounds checks: shapes are checked here, once.
+        force = np.ascontiguousarray(force, dtype=np.float64)
+        moment = np.ascontiguousarray(self._moment(moment))
         n = joints.shape[0] if joints.ndim == 2 else -1
-        shapes = {
-            "joints": (joints, (n, 5)),
-            "roll": (roll, (n,)),
-            "pitch": (pitch, (n,)),
-            "delta": (delta, (n,)),
-            "contact_angles": (contact_angles, (n, 4)),
-        }
-        for name, (value, shape) in shapes.items():
-            if value.shape != shape or n < 0:
-                raise ValueError(f"{name} must have shape {shape if n >= 0 else '(N, 5)'}, got {value.shape}")
-            if not np.all(np.isfinite(value)):
-                raise ValueError(f"{name} must be finite, got {value[~np.isfinite(value)][:3]}")
-        force = np.asarray(force, dtype=np.float64)
-        moment = self._moment(moment)
-        for name, value in (("force", force), ("moment", moment)):
-            if value.shape != (3,) or not np.all(np.isfinite(value)):
-                raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
+        arrays = (joints, roll, pitch, delta, contact_angles, force, moment)
+        shapes = ((n, 5), (n,), (n,), (n,), (n, 4), (3,), (3,))
+        if n < 0 or any(a.shape != shape for a, shape in zip(arrays, shapes)) or not _all_finite(*arrays):
+            names = ("joints", "roll", "pitch", "delta", "contact_angles", "force", "moment")
+            for name, value, shape in zip(names, arrays, shapes):
+                if n < 0 or value.shape != shape:
+                    raise ValueError(f"{name} must have shape {shape if n >= 0 else '(N, 5)'}, got {value.shape}")
+                if not np.all(np.isfinite(value)):
+                    raise ValueError(f"{name} must be finite, got {value[~np.isfinite(value)][:3]}")
         out = np.empty((n, 5))
         phis = np.empty(n)
         iterations = np.empty(n, dtype=np.int64)
