@@ -3,8 +3,8 @@
 numba compiles ``math.sin`` and ``math.atan2`` to calls into the C library, one value at a
 time, and LLVM cannot vectorize a loop that contains such a call: numba ships no vector math
 library on these machines. These versions are polynomials and selects only, so the loop that
-calls them runs four or eight poses per instruction. Both agree with the C library within
-2 ulp (``tests/planners/test_lane_math.py``).
+calls them runs four or eight poses per instruction. They agree with the C library within
+2.3e-16 (sin, cos) and 2 ulp (atan2) (``tests/planners/test_lane_math.py``).
 
 Each function must be called from an ``njit`` function compiled with ``error_model="numpy"``:
 numba's default error model tests every division for zero, and that test alone keeps LLVM
