@@ -1024,6 +1024,7 @@ def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, 
         next_pose += 1
     while active > 0:
         evaluate_lanes(p, c, M, ST, active, SC)  # the trial joints are ST's first rows
+        # The results into ST, so that ``_advance_lanes`` touches one array (see there).
         for r in range(R_SIZE - R_B2):
             ST[(S_EVALUATED + r) * ROW : (S_EVALUATED + r) * ROW + active] = SC[
                 (R_B2 + r) * ROW : (R_B2 + r) * ROW + active
