@@ -581,10 +581,10 @@ def evaluate_lanes(p, c, M, X, n, SC):
         _tangent_pass(p, c, M, X, n, 4, SC)
     for k in range(5):
         if not c[C_ACTIVE + k] > 0.0:
-            for r in range(R_GRAD + k, R_GRAD + k + 1):
-                SC[r * ROW : r * ROW + n] = 0.0
-            for r in range(R_JAC + 4 * k, R_JAC + 4 * k + 4):
-                SC[r * ROW : r * ROW + n] = 0.0
+            for s in range(n):  # loops, not slices: a slice costs more than a short loop
+                SC[(R_GRAD + k) * ROW + s] = 0.0
+                for j in range(4):
+                    SC[(R_JAC + 4 * k + j) * ROW + s] = 0.0
 
 
 # The batch driver: projected Polak–Ribière CG, one pose a lane. A round evaluates every lane's
@@ -1026,9 +1026,8 @@ def optimize_batch_kernel(p, c, joints, roll, pitch, delta, lam, force, moment, 
         evaluate_lanes(p, c, M, ST, active, SC)  # the trial joints are ST's first rows
         # The results into ST, so that ``_advance_lanes`` touches one array (see there).
         for r in range(R_SIZE - R_B2):
-            ST[(S_EVALUATED + r) * ROW : (S_EVALUATED + r) * ROW + active] = SC[
-                (R_B2 + r) * ROW : (R_B2 + r) * ROW + active
-            ]
+            for s in range(active):
+                ST[(S_EVALUATED + r) * ROW + s] = SC[(R_B2 + r) * ROW + s]
         _advance_lanes(c, active, ST)
         # Retire the converged lanes: the next pose takes the lane, or, once none waits, the
         # last busy lane moves into it.
