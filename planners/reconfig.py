@@ -84,8 +84,8 @@ ROW = LANES + 4
 """Row stride of the flat lane arrays: row r of lane s is at ``r * ROW + s``. A stride known
 when compiling lets LLVM see that rows never overlap, where a run-time stride would have it
 check every pair of rows at run time. The 4 extra lanes (32 B) keep any two of 128 rows
-from sitting a multiple of 4 kB apart, where loads and stores alias in the L1 cache (with
-128, every fourth row did, and a batch took up to 50 % longer, by where the arrays fell)."""
+from sitting a multiple of 4 kB apart: with a 1 kB stride every fourth row would fall in the
+same L1 sets, and the loops read and write dozens of rows at once."""
 
 PRECONDITIONER = np.array([1.0, 1.0, 8.0, 8.0, 8.0])
 """Diagonal of the CG preconditioner: the arm joints' clearance weight is a tenth of the
