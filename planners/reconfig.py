@@ -88,8 +88,9 @@ from sitting a multiple of 4 kB apart: with a 1 kB stride every fourth row would
 same L1 sets, and the loops read and write dozens of rows at once."""
 
 PRECONDITIONER = np.array([1.0, 1.0, 8.0, 8.0, 8.0])
-"""Diagonal of the CG preconditioner: the arm joints' clearance weight is a tenth of the
-shoulders' and their curvature correspondingly smaller, so their steps are scaled up."""
+"""Diagonal preconditioner for a point where the Gauss–Newton Hessian is not positive definite
+to working precision: the arm joints' clearance weight is a tenth of the shoulders' and their
+curvature correspondingly smaller, so their steps are scaled up."""
 
 # Layout of the per-pose local model (one float64 vector, built by ``local_model``).
 M_THETA0 = 0  # (5,) joints at the measured pose
@@ -962,6 +963,15 @@ def _advance_lanes(c, n, ST):
         ST[S_DONE * L + s] = _sel(done, 1.0, 0.0)
 
 
+@njit(cache=True)
+def joint_box(c, a, joint):
+    """``(lo, hi)`` of joint a in one call, rad: its limits intersected with its largest step
+    from ``joint``; a joint the optimizer does not move is held where it is."""
+    if c[C_ACTIVE + a] > 0.0:
+        return max(c[C_JLO + a], joint - c[C_STEP + a]), min(c[C_JHI + a], joint + c[C_STEP + a])
+    return joint, joint
+
+
 @njit(cache=True, error_model="numpy")
 def _start_lane(p, c, s, k, joints, roll, pitch, delta, lam, force, moment, m, ws, M, ST, pose_of_lane):
     """Give lane s pose k: its local model, its box, and its start as the first trial."""
@@ -970,7 +980,7 @@ def _start_lane(p, c, s, k, joints, roll, pitch, delta, lam, force, moment, m, w
         M[r * ROW + s] = m[r]
     # The rows that the first round computes with before it writes them. Zeros, not whatever
     # the memory held: arithmetic on a stale bit pattern that reads as a subnormal number takes
-    # the CPU's slow path, and made whole batches 40 % slower.
+    # the CPU's slow path: a batch after single calls ran about 20 % slower.
     for r in (S_F, S_GP_SQ, S_T, S_SLOPE, S_STEEP, S_BACKTRACKS, S_ITERATIONS, S_DONE):
         ST[r * ROW + s] = 0.0
     for a in range(5):
@@ -979,11 +989,7 @@ def _start_lane(p, c, s, k, joints, roll, pitch, delta, lam, force, moment, m, w
         ST[(S_D + a) * ROW + s] = 0.0
         ST[(S_GP + a) * ROW + s] = 0.0
     for a in range(5):
-        lo = joints[k, a]
-        hi = joints[k, a]
-        if c[C_ACTIVE + a] > 0.0:
-            lo = max(c[C_JLO + a], joints[k, a] - c[C_STEP + a])
-            hi = min(c[C_JHI + a], joints[k, a] + c[C_STEP + a])
+        lo, hi = joint_box(c, a, joints[k, a])
         ST[(S_LO + a) * ROW + s] = lo
         ST[(S_HI + a) * ROW + s] = hi
         ST[(S_TRIAL + a) * ROW + s] = min(max(joints[k, a], lo), hi)
@@ -1163,13 +1169,8 @@ class PoseOptimizer:
 
     def bounds(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The box of one call: joint limits intersected with ``max_step`` of the current joints."""
-        joints = np.asarray(joints, dtype=np.float64)
-        lo = joints.copy()
-        hi = joints.copy()
-        a = self.active
-        lo[a] = np.maximum(self.params.joint_lower[a], joints[a] - self.max_step[a])
-        hi[a] = np.minimum(self.params.joint_upper[a], joints[a] + self.max_step[a])
-        return lo, hi
+        box = [joint_box(self._c, a, float(joint)) for a, joint in enumerate(joints)]
+        return np.array([lo for lo, _hi in box]), np.array([hi for _lo, hi in box])
 
     def optimize(
         self,

@@ -28,16 +28,6 @@ def nominal_stability_angles(params: RoverParams) -> np.ndarray:
     return force_angle_stability(geo.contacts, geo.com, np.array([0.0, 0.0, -params.weight]))
 
 
-@njit(cache=True)
-def barrier(g):
-    """1/g above ``BARRIER_EPS``; its quadratic Taylor continuation below."""
-    if g >= BARRIER_EPS:
-        return 1.0 / g
-    e = BARRIER_EPS
-    d = g - e
-    return 1.0 / e - d / (e * e) + d * d / (e * e * e)
-
-
 @njit(cache=True, inline="always", error_model="numpy")
 def barrier_derivatives(g):
     """``(barrier(g), barrier'(g), barrier''(g))``, branch-free so that loops over poses vectorize."""
@@ -48,6 +38,12 @@ def barrier_derivatives(g):
     slope = -inv * inv if g >= e else -1.0 / (e * e) + 2.0 * d / (e * e * e)
     curvature = 2.0 * inv * inv * inv
     return value, slope, curvature
+
+
+@njit(cache=True)
+def barrier(g):
+    """1/g above ``BARRIER_EPS``; its quadratic Taylor continuation below."""
+    return barrier_derivatives(g)[0]
 
 
 @njit(cache=True)

@@ -28,36 +28,31 @@ def traverse():
     return gym.make("HighSpeedTraverse-v0")
 
 
+def _step_through(env, seed, actions):
+    """Step ``env`` through ``actions``: a non-finite one is refused by name, and every
+    observation and reward that comes back is finite."""
+    env.reset(seed=seed)
+    for a in actions:
+        if not np.all(np.isfinite(a)):
+            with pytest.raises(ValueError, match="finite"):
+                env.step(a.astype(np.float32))
+            continue
+        obs, reward, terminated, truncated, _info = env.step(a.astype(np.float32))
+        assert np.all(np.isfinite(obs)) and math.isfinite(reward)
+        if terminated or truncated:
+            env.reset()
+
+
 @FUZZ
 @given(seed=st.integers(0, 2**31 - 1), actions=st.lists(st.lists(actions32, min_size=5, max_size=5), max_size=12))
 def test_srr_actions(srr, seed, actions):
-    obs, _ = srr.reset(seed=seed)
-    for raw in actions:
-        a = np.array(raw, dtype=np.float64)
-        if not np.all(np.isfinite(a)):
-            with pytest.raises(ValueError, match="finite"):
-                srr.step(a.astype(np.float32))
-            continue
-        obs, reward, terminated, truncated, _info = srr.step(a.astype(np.float32))
-        assert np.all(np.isfinite(obs)) and math.isfinite(reward)
-        if terminated or truncated:
-            obs, _ = srr.reset()
+    _step_through(srr, seed, [np.array(raw, dtype=np.float64) for raw in actions])
 
 
 @FUZZ
 @given(seed=st.integers(0, 2**31 - 1), actions=st.lists(actions32, max_size=30))
 def test_traverse_actions(traverse, seed, actions):
-    obs, _ = traverse.reset(seed=seed)
-    for raw in actions:
-        a = np.array([raw], dtype=np.float64)
-        if not np.isfinite(raw):
-            with pytest.raises(ValueError, match="finite"):
-                traverse.step(a.astype(np.float32))
-            continue
-        obs, reward, terminated, truncated, _info = traverse.step(a.astype(np.float32))
-        assert np.all(np.isfinite(obs)) and math.isfinite(reward)
-        if terminated or truncated:
-            obs, _ = traverse.reset()
+    _step_through(traverse, seed, [np.array([raw], dtype=np.float64) for raw in actions])
 
 
 @FUZZ
