@@ -42,3 +42,9 @@ class OwnsRenderer:
         state = self.__dict__.copy()
         state["_renderer"] = None  # a window does not pickle; a copy opens its own
         return state
+
+
+def ended_episode_error(how: str) -> RuntimeError:
+    """The error for ``step()`` after an episode ended: stepping on would pay a success again or
+    carry a tipped rover on as if nothing happened."""
+    return RuntimeError(f"the episode has ended ({how}); call reset() before step()")

@@ -10,7 +10,8 @@ import numpy as np
 from gymnasium import spaces
 from numba import njit
 
-from envs.common import OwnsRenderer, checked_action
+from envs.common import OwnsRenderer, checked_action, ended_episode_error
+from envs.params import real_setting
 from envs.srr.index import nominal_stability_angles, stability_terms
 from envs.srr.rover import JOINT_NAMES, MODES, RoverParams
 from envs.srr.settle import (
@@ -67,6 +68,11 @@ def _lookahead(heights, x0, y0, inv_res, px, py, heading, half_width, ref, out):
             h = terrain_height(heights, x0, y0, inv_res, px + d * ch - lat * sh, py + d * sh + lat * ch) - ref
             out[k] = min(max(h, -HEIGHT_OBS_LIMIT), HEIGHT_OBS_LIMIT)
             k += 1
+
+
+def _is_random(spec: Any) -> bool:
+    """Whether a terrain spec asks for a random field at each reset."""
+    return isinstance(spec, str) and spec == "random"
 
 
 class SRRReconfigEnv(OwnsRenderer, gym.Env):
@@ -204,19 +210,23 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
             raise ValueError(f"reconfigure must be one of {sorted(MODES)}, got {reconfigure!r}")
         if terrain_split not in ("train", "test"):
             raise ValueError(f"terrain_split must be 'train' or 'test', got {terrain_split!r}")
-        if not (isinstance(difficulty, (int, float)) and 0.0 <= difficulty <= 1.0):
-            raise ValueError(f"difficulty must lie in [0, 1], got {difficulty!r}")
+        difficulty = real_setting("difficulty", difficulty, 0.0, 1.0)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        for name, rate in (("shoulder_rate_deg_s", shoulder_rate_deg_s), ("arm_rate_deg_s", arm_rate_deg_s)):
-            if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
-                raise ValueError(f"{name} must be a positive number, got {rate!r}")
+        # A joint may sweep its whole range in one step at most (360 deg in 1.67 s): faster
+        # is no rate limit, and 1e300 deg/s would overflow the effort term.
+        shoulder_rate_deg_s = real_setting(
+            "shoulder_rate_deg_s", shoulder_rate_deg_s, 0.0, 216.0, "deg/s", above_low=True
+        )
+        arm_rate_deg_s = real_setting("arm_rate_deg_s", arm_rate_deg_s, 0.0, 216.0, "deg/s", above_low=True)
+        if rover is not None and not isinstance(rover, dict):
+            raise ValueError(f"rover must be a dict of parameter overrides or None, got {rover!r}")
         self.params = RoverParams.from_yaml() if not rover else RoverParams.from_yaml().replace(**rover)
         self.reconfigure = reconfigure
         self.terrain_spec = terrain
         self.difficulty = float(difficulty)
         self.terrain_split = terrain_split
-        if terrain != "random":
+        if not _is_random(terrain):
             make_terrain(terrain, self.difficulty)  # fail now, not at the first reset
         self.force = np.array([0.0, 0.0, -self.params.weight]) + self._vector("manipulation_force", manipulation_force)
         self.moment = self._vector("manipulation_moment", manipulation_moment)
@@ -273,7 +283,7 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; SRRReconfig takes 'terrain'")
         spec = options.get("terrain", self.terrain_spec)
-        if spec == "random":
+        if _is_random(spec):
             seeds = TRAIN_SEEDS if self.terrain_split == "train" else TEST_SEEDS
             spec = {"seed": int(self.np_random.integers(seeds.start, seeds.stop)), "difficulty": self.difficulty}
         self.terrain = make_terrain(spec, self.difficulty)
@@ -287,6 +297,9 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         self._u = np.array([z0, 0.0, 0.0, 0.0])
         self.steps = 0
         failure = self._settle()
+        # A failing start is reported by the first step, not refused: a vector env's autoreset
+        # would otherwise have no way forward.
+        self._ended = None
         obs = self._observation()
         info = self._info(failure, dict.fromkeys(("alive", "stability", "clearance", "effort", "failure"), 0.0))
         if self.render_mode == "human":
@@ -296,6 +309,8 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     def step(self, action):
         if self.terrain is None:
             raise RuntimeError("call reset() before step()")
+        if self._ended is not None:
+            raise ended_episode_error(self._ended)
         a = checked_action(action, self.action_space)
         idx = self.active
         target = self._centre[idx] + a * self._half[idx]
@@ -305,6 +320,8 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         self.y += self.STEP_LENGTH * math.sin(self.heading)
         self.steps += 1
         failure = self._settle()
+        if failure is not None:
+            self._ended = f"failure {failure!r}"
         terms = self._reward_terms(move / self.max_step[idx], failure)
         reward = float(sum(terms.values()))
         obs = self._observation()

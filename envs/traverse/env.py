@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs.common import OwnsRenderer, checked_action
+from envs.common import OwnsRenderer, checked_action, ended_episode_error
+from envs.params import flag_setting, real_setting
 from envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, make_profile
 from envs.traverse.vehicle import (
     D_CONTACT,
@@ -19,8 +19,10 @@ from envs.traverse.vehicle import (
     D_RATE_X,
     D_RATE_Y,
     D_SLIP,
+    SPEED_LIMIT,
     VehicleParams,
     VehicleSim,
+    check_time_step,
 )
 
 LOOKAHEAD = tuple(float(d) for d in range(1, 11))
@@ -41,9 +43,9 @@ OBS_LIMITS = np.array(
 FAILURES = ("pitch", "rearward", "stall", "body_contact", "numerical")
 
 
-def _is_real(value: Any) -> bool:
-    """A real number (numpy's too), finite, and not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)
+def _is_random(spec: Any) -> bool:
+    """Whether a terrain spec asks for a random profile at each reset."""
+    return isinstance(spec, str) and spec == "rough"
 
 
 class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
@@ -166,30 +168,30 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     ) -> None:
         if time_weight is None:
             time_weight = self.TIME_WEIGHT
-        if not (_is_real(time_weight) and 0.0 <= time_weight <= 1000.0):
-            raise ValueError(f"time_weight must lie in [0, 1000] per s, got {time_weight!r}")
-        if not (_is_real(start_suspension_noise) and 0.0 <= start_suspension_noise <= 0.1):
-            raise ValueError(f"start_suspension_noise must lie in [0, 0.1] m, got {start_suspension_noise!r}")
+        time_weight = real_setting("time_weight", time_weight, 0.0, 1000.0, "per s")
+        start_suspension_noise = real_setting("start_suspension_noise", start_suspension_noise, 0.0, 0.1, "m")
         if task not in ("max_velocity", "min_velocity"):
             raise ValueError(f"task must be 'max_velocity' or 'min_velocity', got {task!r}")
         if terrain_split not in ("train", "test"):
             raise ValueError(f"terrain_split must be 'train' or 'test', got {terrain_split!r}")
-        if not (isinstance(control_hz, (int, float)) and 1.0 <= control_hz <= 1000.0):
-            raise ValueError(f"control_hz must lie in [1, 1000], got {control_hz!r}")
+        control_hz = real_setting("control_hz", control_hz, 1.0, 1000.0, "Hz")
+        per_wheel_torque = flag_setting("per_wheel_torque", per_wheel_torque)
+        difficulty = real_setting("difficulty", difficulty, 0.0, 1.0)
+        if vehicle is not None and not isinstance(vehicle, dict):
+            raise ValueError(f"vehicle must be a dict of parameter overrides or None, got {vehicle!r}")
+        self.params = VehicleParams.load(vehicle_set, **(vehicle or {}))
         # Below 1e-5 s a control step would take over 10^5 physics steps (and 1/dt overflows
-        # for subnormal dt): refused rather than left to hang.
-        if not (isinstance(dt, (int, float)) and 1e-5 <= dt <= 0.01):
-            raise ValueError(f"dt must lie in [1e-5, 0.01] s, got {dt!r}")
+        # for subnormal dt): refused rather than left to hang. Above, the car's own stiffest
+        # mode sets the limit: past it the integrator blows up.
+        dt = real_setting("dt", dt, 1e-5, 0.01, "s")
+        check_time_step(self.params, dt)
         substeps = round(1.0 / (control_hz * dt))
         if substeps < 1 or abs(substeps * dt * control_hz - 1.0) > 1e-6:
             raise ValueError(
                 f"1/control_hz must be a whole number of physics steps dt, got {control_hz!r} Hz, dt={dt!r}"
             )
-        if not (isinstance(difficulty, (int, float)) and 0.0 <= difficulty <= 1.0):
-            raise ValueError(f"difficulty must lie in [0, 1], got {difficulty!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        self.params = VehicleParams.load(vehicle_set, **(vehicle or {}))
         self.task = task
         self.dt = float(dt)
         self.substeps = int(substeps)
@@ -200,7 +202,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.start_suspension_noise = float(start_suspension_noise)
         self.time_weight = float(time_weight)
         self.terrain_spec = terrain
-        if terrain != "rough":
+        if not _is_random(terrain):
             self._fixed_profile = make_profile(terrain)
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2 if per_wheel_torque else 1,), dtype=np.float32)
@@ -217,10 +219,10 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; HighSpeedTraverse takes 'terrain'")
         spec = options.get("terrain", self.terrain_spec)
-        if spec == "rough":
+        if _is_random(spec):
             seeds = TRAIN_SEEDS if self.terrain_split == "train" else TEST_SEEDS
             spec = f"rough:{int(self.np_random.integers(seeds.start, seeds.stop))}:{self.difficulty:g}"
-        profile = self._fixed_profile if (spec is self.terrain_spec and spec != "rough") else make_profile(spec)
+        profile = self._fixed_profile if spec is self.terrain_spec else make_profile(spec)
         if self.sim is None or self.sim.terrain is not profile:
             self.sim = VehicleSim(self.params, profile, self.dt)
         self.profile = profile
@@ -231,9 +233,11 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             state[o : o + 2] += self.np_random.uniform(-1.0, 1.0, size=2) * noise
         self.sim.set_state(state)
         self.sim.step(np.zeros(2))  # one step so that every diagnostic belongs to this state
+        self._last_physical = self.sim.get_state()
         self._history: list[float] = [float(self.sim.get_state()[0])]
         self.steps = 0
         self._failure = None
+        self._ended = None
         obs = self._observation()
         info = self._info(None, dict.fromkeys(("progress", "time", "speed", "effort", "failure", "success"), 0.0))
         if self.render_mode == "human":
@@ -243,21 +247,37 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     def step(self, action):
         if self.sim is None:
             raise RuntimeError("call reset() before step()")
+        if self._ended is not None:
+            raise ended_episode_error(self._ended)
         a = checked_action(action, self.action_space)
         torque = (a if self.per_wheel_torque else np.repeat(a, 2)) * self.params.max_torque
-        x_before = float(self.sim.get_state()[0])
-        mean_slip = self.sim.advance(torque, self.substeps)
+        before = self.sim.get_state()
         self.steps += 1
+        if np.all(np.isfinite(before)):
+            energy_before = self.sim.energy_parts()
+            mean_slip = self.sim.advance(torque, self.substeps)
+            blow_up = self.sim.blow_up(before, energy_before, torque)
+        else:  # set from outside (the state is public): nothing to integrate from
+            blow_up, mean_slip = "a non-finite state before the step", 0.0
+        progress = float(self.sim.get_state()[0]) - float(before[0])
+        if not blow_up and abs(progress) > SPEED_LIMIT * self.control_dt:
+            blow_up = f"{progress:.4g} m in one step, faster than {SPEED_LIMIT:g} m/s"
+        if blow_up:
+            # Not motion: it pays no progress, and what the agent sees and renders is the last
+            # physical state, not numbers that mean nothing.
+            self.sim.set_state(self._last_physical)
+            self.sim.refresh_diagnostics()
+            progress = 0.0
+            failure = "numerical"
+        else:
+            failure = self._check_failure(self.sim.get_state(), mean_slip)
         state = self.sim.get_state()
-        failure = self._check_failure(state, mean_slip)
-        if failure == "numerical":
-            state = np.nan_to_num(state, nan=0.0, posinf=0.0, neginf=0.0)
-        x_after = float(state[0]) if failure != "numerical" else x_before
-        success = failure is None and x_after >= self.profile.goal_x
+        self._last_physical = state
+        success = failure is None and float(state[0]) >= self.profile.goal_x
         terms = {
-            "progress": x_after - x_before,
+            "progress": progress,
             "time": -self.time_weight * self.control_dt if self.task == "max_velocity" else 0.0,
-            "speed": -self.SPEED_WEIGHT * float(state[3]) ** 2 * self.control_dt
+            "speed": -self.SPEED_WEIGHT * min(float(state[3]) ** 2, SPEED_LIMIT**2) * self.control_dt
             if self.task == "min_velocity"
             else 0.0,
             "effort": -self.EFFORT_WEIGHT * float(a @ a) * self.control_dt,
@@ -266,18 +286,21 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         }
         reward = float(sum(terms.values()))
         self._failure = failure
+        terminated = failure is not None or success
+        if terminated:
+            self._ended = f"failure {failure!r}" if failure else "success"
         obs = self._observation()
         info = self._info(failure, terms)
         info["success"] = success
+        if blow_up:
+            info["numerical"] = blow_up
         if self.render_mode == "human":
             self.render()
         # The time limit is the registry's TimeLimit wrapper's to report: never truncate here.
-        return obs, reward, bool(failure is not None or success), False, info
+        return obs, reward, terminated, False, info
 
     # ------------------------------------------------------------------ model
     def _check_failure(self, state: np.ndarray, mean_slip: float) -> str | None:
-        if not np.all(np.isfinite(state)):
-            return "numerical"
         self._history.append(float(state[0]))
         window = int(round(self.STALL_WINDOW_S / self.control_dt))
         if self.sim.contact_data["body_contact"]:
@@ -294,8 +317,6 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
 
     def _observation(self) -> np.ndarray:
         s = self.sim.get_state()
-        if not np.all(np.isfinite(s)):
-            s = np.nan_to_num(s, nan=0.0, posinf=0.0, neginf=0.0)
         d = self.sim.diag
         c, sn = math.cos(s[2]), math.sin(s[2])
         obs = np.empty(OBS_SIZE)

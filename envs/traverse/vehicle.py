@@ -37,8 +37,34 @@ from numba import njit
 # every read; the per-step Python work is what limits the env's speed.
 from pymunk._chipmunk import lib as _lib
 
-from envs.params import strict_fields
+from envs.params import is_real, real_setting, shown, strict_fields
 from envs.traverse.terrain import TerrainProfile
+
+PARAMETER_RANGES: dict[str, tuple[float, float, str]] = {
+    "gravity": (0.0, 100.0, "m/s²"),
+    "body_mass": (0.0, 1e5, "kg"),
+    "body_length": (0.0, 100.0, "m"),
+    "body_height": (0.0, 100.0, "m"),
+    "wheel_mass": (0.0, 1e4, "kg"),
+    "wheel_radius": (0.0, 10.0, "m"),
+    "wheelbase": (0.0, 100.0, "m"),
+    "mount_height": (-10.0, 10.0, "m"),
+    "suspension_length": (0.0, 10.0, "m"),
+    "suspension_k_x": (0.0, 1e9, "N/m"),
+    "suspension_k_y": (0.0, 1e9, "N/m"),
+    "suspension_c": (0.0, 1e7, "N s/m"),
+    "tire_k": (0.0, 1e9, "N/m"),
+    "tire_c": (0.0, 1e7, "N s/m"),
+    "mu": (0.0, 10.0, ""),
+    "bearing_damping": (0.0, 1e5, "N m s/rad"),
+    "max_torque": (0.0, 1e6, "N m"),
+    "max_pitch_deg": (0.0, 179.0, "deg"),
+}
+"""Allowed range and unit of every vehicle parameter. A range that starts at 0 excludes it,
+except for ``NON_NEGATIVE`` ones, where 0 is a real car (no damping, ice). The upper ends
+keep every force of the model far from float overflow (a 1e300 kg body made one step a jump of
+10^300 m); masses small against the springs are bounded by :func:`max_stable_dt` instead."""
+NON_NEGATIVE = ("suspension_c", "tire_c", "mu", "bearing_damping")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,32 +110,38 @@ class VehicleParams:
     """Pitch beyond which the vehicle has failed (§3.3.1's phi_max), deg."""
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)):
-                raise ValueError(f"vehicle parameter {f.name!r} must be a finite number, got {value!r}")
-        positive = (
-            "gravity",
-            "body_mass",
-            "body_length",
-            "body_height",
-            "wheel_mass",
-            "wheel_radius",
-            "wheelbase",
-            "suspension_length",
-            "suspension_k_x",
-            "suspension_k_y",
-            "tire_k",
-            "max_torque",
+        for name, (low, high, unit) in PARAMETER_RANGES.items():
+            positive = low == 0.0 and name not in NON_NEGATIVE
+            real_setting(f"vehicle parameter {name!r}", getattr(self, name), low, high, unit, above_low=positive)
+        # A parameter set must describe a car that can stand on flat ground: otherwise its first
+        # step is a launch from far inside the ground (tire_k = 1 N/m put the car 2,977 m under).
+        weight = self.total_mass * self.gravity
+        masses = "'body_mass', 'wheel_mass', 'gravity'"
+        tire_sag = 0.5 * weight / self.tire_k
+        rim_gap = (1.0 - RIM_FRACTION) * self.wheel_radius
+        if tire_sag >= rim_gap:
+            raise ValueError(
+                f"vehicle parameters 'tire_k' ({self.tire_k:g} N/m), 'wheel_radius' and {masses} disagree: at "
+                f"rest each tire would compress {tire_sag:.4g} m, past its rim at {rim_gap:.4g} m"
+            )
+        suspension_sag = 0.5 * self.body_mass * self.gravity / self.suspension_k_y
+        if suspension_sag >= self.suspension_length:
+            raise ValueError(
+                f"vehicle parameters 'suspension_k_y' ({self.suspension_k_y:g} N/m), 'suspension_length' and "
+                f"{masses} disagree: at rest the suspension would sag {suspension_sag:.4g} m, past its length "
+                f"{self.suspension_length:g} m"
+            )
+        clearance = (
+            -self.mount_height
+            + (self.suspension_length - suspension_sag)
+            + (self.wheel_radius - tire_sag)
+            - 0.5 * self.body_height
         )
-        for name in positive:
-            if getattr(self, name) <= 0:
-                raise ValueError(f"vehicle parameter {name!r} must be positive, got {getattr(self, name)!r}")
-        for name in ("suspension_c", "tire_c", "mu", "bearing_damping"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"vehicle parameter {name!r} must be non-negative, got {getattr(self, name)!r}")
-        if not 0 < self.max_pitch_deg < 180:
-            raise ValueError(f"vehicle parameter 'max_pitch_deg' must lie in (0, 180), got {self.max_pitch_deg!r}")
+        if clearance <= 0.0:
+            raise ValueError(
+                f"vehicle parameters 'mount_height', 'suspension_length', 'wheel_radius', 'body_height' and the "
+                f"sag ({masses}, 'suspension_k_y', 'tire_k') put the body {-clearance:.4g} m into flat ground at rest"
+            )
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> VehicleParams:
@@ -325,6 +357,70 @@ def vehicle_forces(v, s, torque, xs0, dx, ys, dt, out, diag):
     return worst_slip
 
 
+DT_SAFETY = 1.5
+"""The physics step must stay this factor inside the stiffest mode's stability limit."""
+
+
+def _mode_limit(stiffness_per_mass: float, damping_per_mass: float) -> float:
+    """Largest step h at which symplectic Euler keeps ``x'' = -w2 x - c x'`` bounded.
+
+    Its update matrix has characteristic polynomial z² - (2 - c h - w2 h²) z + (1 - c h); the
+    roots stay inside the unit circle while w2 h² + 2 c h < 4 (Jury's test), which for c = 0 is
+    the familiar w h < 2.
+    """
+    if stiffness_per_mass == 0.0:
+        return 2.0 / damping_per_mass if damping_per_mass > 0 else math.inf
+    c = damping_per_mass
+    return (-c + math.sqrt(c * c + 4.0 * stiffness_per_mass)) / stiffness_per_mass
+
+
+def max_stable_dt(params: VehicleParams) -> float:
+    """The longest physics step, s, at which every linear mode of the car is stable.
+
+    The modes: each wheel against the body along the body's x (suspension x, on the reduced
+    mass), each wheel vertically between the suspension and the tire, the body pitching on both
+    suspensions, and a wheel's spin against its bearing damping. 7.8 ms for the Table 1 car.
+    """
+    p = params
+    reduced = p.wheel_mass * p.body_mass / (p.wheel_mass + p.body_mass)
+    lever_x, lever_y = 0.5 * p.wheelbase, p.mount_height
+    modes = (
+        (p.suspension_k_x / reduced, p.suspension_c / reduced),
+        (p.suspension_k_y / reduced + p.tire_k / p.wheel_mass, p.suspension_c / reduced + p.tire_c / p.wheel_mass),
+        (
+            2.0 * (p.suspension_k_x * lever_y**2 + p.suspension_k_y * lever_x**2) / p.body_inertia,
+            2.0 * p.suspension_c * (lever_x**2 + lever_y**2) / p.body_inertia,
+        ),
+        (0.0, p.bearing_damping / p.wheel_inertia),
+    )
+    return min(_mode_limit(w2, c) for w2, c in modes)
+
+
+def check_time_step(params: VehicleParams, dt: Any, name: str = "dt") -> float:
+    """``dt`` as a float if it is a positive step within the car's stable range (with
+    ``DT_SAFETY``) and at most 10 ms; else ValueError naming the limit."""
+    limit = min(max_stable_dt(params) / DT_SAFETY, 0.01)
+    if not (is_real(dt) and 0.0 < dt <= limit):
+        raise ValueError(
+            f"{name} must be a physics step in (0, {limit:.4g}] s for this vehicle (its stiffest mode is stable "
+            f"up to {max_stable_dt(params):.4g} s, kept a factor {DT_SAFETY:g} inside), got {shown(dt)}"
+        )
+    return float(dt)
+
+
+SPEED_LIMIT = 100.0
+"""m/s: the fastest any part of the car may move. The Table 1 car's top speed on level ground is
+60 m/s (full torque against bearing damping); contact is validated to 90 m/s
+(``tests/envs/traverse/test_tunnelling.py``). Beyond this the state is taken for a blow-up."""
+ENERGY_SLACK_FRACTION = 0.25
+"""Energy a control interval may gain beyond the drive's work, as a fraction of the car's
+kinetic and spring energy at its start (plus ``ENERGY_SLACK_HEIGHT``): the integrator's and the
+contact solver's errors are far below this; a blow-up multiplies the energy many times over."""
+ENERGY_SLACK_HEIGHT = 0.5
+"""m: the slack also allows the whole car's weight raised this far (the contact solver pushing
+a rim out of the ground adds potential energy)."""
+
+
 RIM_FRACTION = 0.6
 """Rim radius as a fraction of the wheel radius: the tire bottoms out at 40 % compression."""
 BODY_CONTACT_TOLERANCE = 0.005
@@ -375,11 +471,9 @@ class VehicleSim:
     """
 
     def __init__(self, params: VehicleParams, terrain: TerrainProfile, dt: float = 0.002) -> None:
-        if not (math.isfinite(dt) and 0 < dt <= 0.01):
-            raise ValueError(f"physics dt must lie in (0, 0.01] s, got {dt!r}")
         self.params = params
         self.terrain = terrain
-        self.dt = float(dt)
+        self.dt = check_time_step(params, dt, "physics dt")
         self._v = params.as_array()
         self._xs0, self._dx, self._ys = terrain.polyline()
         self.space = pymunk.Space()
@@ -412,6 +506,7 @@ class VehicleSim:
         # The ground as convex quads from the surface down to a floor: anything below the surface
         # is inside a solid, so a fast body cannot pass through it between steps.
         floor = float(self._ys.min()) - 5.0
+        self._floor = floor
         xs = self._xs0 + self._dx * np.arange(self._ys.size)
         kept = merged_surface(self._ys, self._dx, BODY_CONTACT_TOLERANCE, BODY_CONTACT_MAX_RUN)
         for i, j in zip(kept[:-1], kept[1:]):
@@ -427,6 +522,7 @@ class VehicleSim:
         self._handles = [b._body for b in (self.body, *self.wheels)]
         self.diag = np.zeros((2, DIAG_SIZE))
         self._state = np.zeros(STATE_SIZE)
+        self._energy: tuple[float, float, float] | None = None
         self.time = 0.0
 
     # ------------------------------------------------------------------ state
@@ -490,8 +586,10 @@ class VehicleSim:
         if state.shape != (STATE_SIZE,) or not np.all(np.isfinite(state)):
             raise ValueError(f"vehicle state must be 18 finite numbers, got shape {state.shape}")
         for k, b in enumerate((self.body, *self.wheels)):
-            b.position = (state[6 * k], state[6 * k + 1])
+            # The angle first: chipmunk sets a position through the body's cached transform,
+            # which a non-finite state left NaN; setting the angle rebuilds its rotation.
             b.angle = state[6 * k + 2]
+            b.position = (state[6 * k], state[6 * k + 1])
             b.velocity = (state[6 * k + 3], state[6 * k + 4])
             b.angular_velocity = state[6 * k + 5]
         # Removing and re-adding the shapes drops chipmunk's cached contacts: a new state must
@@ -501,6 +599,7 @@ class VehicleSim:
         self.space.add(*self._shapes)
         self.contact_data["body_contact"] = False
         self._state[:] = state
+        self._energy = None
 
     # ------------------------------------------------------------------ stepping
     def step(self, torque: np.ndarray) -> None:
@@ -537,10 +636,24 @@ class VehicleSim:
                 _lib.cpBodySetTorque(h, f[3 * k + 2])
             self.space.step(dt)
         self.time += steps * dt
+        self._energy = None
         return slip_total / steps
 
-    def energy(self) -> float:
-        """Kinetic plus gravitational plus spring energy, J (for conservation checks)."""
+    def refresh_diagnostics(self) -> None:
+        """Recompute ``diag`` for the current state (after ``set_state``, it still describes the
+        step before)."""
+        vehicle_forces(
+            self._v, self.get_state(), np.zeros(2), self._xs0, self._dx, self._ys, self.dt, self._forces, self.diag
+        )
+
+    def energy_parts(self) -> tuple[float, float, float]:
+        """``(kinetic, gravitational, spring)`` energy of the current state, J (kept until the
+        state changes: an env step asks for it before and after)."""
+        if self._energy is None:
+            self._energy = self._compute_energy_parts()
+        return self._energy
+
+    def _compute_energy_parts(self) -> tuple[float, float, float]:
         p = self.params
         s = self.get_state()
         kinetic = 0.5 * p.body_mass * (s[3] ** 2 + s[4] ** 2) + 0.5 * p.body_inertia * s[5] ** 2
@@ -556,4 +669,40 @@ class VehicleSim:
         for i in range(2):
             spring += 0.5 * (p.suspension_k_x * diag[i, D_DEF_X] ** 2 + p.suspension_k_y * diag[i, D_DEF_Y] ** 2)
             spring += 0.5 * p.tire_k * diag[i, D_COMPRESSION] ** 2
-        return kinetic + potential + spring
+        return float(kinetic), float(potential), float(spring)
+
+    def energy(self) -> float:
+        """Kinetic plus gravitational plus spring energy, J (for conservation checks)."""
+        return sum(self.energy_parts())
+
+    def blow_up(self, before: np.ndarray, energy_before: tuple[float, float, float], torque: np.ndarray) -> str | None:
+        """Why the motion from state ``before`` (whose ``energy_parts()`` were ``energy_before``),
+        at constant drive ``torque``, to now is not physics, or None.
+
+        Not physics: a non-finite state, a part faster than ``SPEED_LIMIT``, a part off the mapped
+        ground, or more energy gained than the drive put in (plus ``ENERGY_SLACK_*``). Explicit
+        integration past its step limit fails this way with finite numbers, which must not be
+        taken for motion.
+        """
+        after = self.get_state()
+        if not np.all(np.isfinite(after)):
+            return "non-finite state"
+        speeds = np.hypot(after[3::6], after[4::6])
+        if speeds.max() > SPEED_LIMIT:
+            return f"a part moving at {speeds.max():.4g} m/s, over the {SPEED_LIMIT:g} m/s limit"
+        x_end = self._xs0 + self._dx * (self._ys.size - 1)
+        xs, ys = after[0::6], after[1::6]
+        if xs.min() < self._xs0 or xs.max() > x_end or ys.min() < self._floor:
+            return "a part off the mapped ground"
+        # The drive's work: each wheel's torque on the wheel and its reaction on the body.
+        turned = (after[8::6] - before[8::6]) - (after[2] - before[2])
+        work = float(-np.dot(torque, turned))
+        energy_after = self.energy_parts()
+        gained = sum(energy_after) - sum(energy_before)
+        kinetic, _potential, spring = energy_before
+        slack = ENERGY_SLACK_FRACTION * (kinetic + spring) + self.params.total_mass * self.params.gravity * (
+            ENERGY_SLACK_HEIGHT
+        )
+        if gained > max(work, 0.0) + slack:
+            return f"{gained:.4g} J gained against {work:.4g} J of drive work"
+        return None

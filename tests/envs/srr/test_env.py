@@ -187,7 +187,8 @@ def test_a_copy_mid_episode_continues_exactly(how):
     env = make(difficulty=1.0)
     env.reset(seed=2)
     for _ in range(30):
-        env.step(env.action_space.sample())
+        if env.step(env.action_space.sample())[2]:
+            env.reset()
     clone = pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
     rng = np.random.default_rng(0)
     for _ in range(40):
