@@ -39,6 +39,10 @@ OBS_CONTACT_ANGLES = slice(8, 12)
 OBS_STABILITY = slice(12, 16)
 OBS_LOOKAHEAD = slice(16, OBS_SIZE)
 
+MAX_EXTERNAL_LOAD = 1e4
+"""Largest component of ``manipulation_force`` (N) and ``manipulation_moment`` (N m): about a
+hundred times the rover's weight, far past any tipover, and far from float overflow."""
+
 HEIGHT_OBS_LIMIT = 1.0
 """Terrain samples are clipped to +-this, in m, relative to the mean contact height."""
 
@@ -159,10 +163,10 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     | ``difficulty`` | float | 0.7 | difficulty of random terrains, 0 to 1 |
     | ``terrain_split`` | str | ``"train"`` | seed range of random terrains: ``"train"`` or held-out ``"test"`` |
     | ``rover`` | dict or None | None | overrides of ``configs/srr_rover.yml`` values |
-    | ``manipulation_force`` | 3 floats or None | None | external force on the rover, world frame, N (eq 8) |
-    | ``manipulation_moment`` | 3 floats or None | None | external moment about the CoM, world frame, N m (eqs 9–10) |
-    | ``shoulder_rate_deg_s`` | float | 6.0 | shoulder rate limit, deg/s (10 deg per 10 cm step) |
-    | ``arm_rate_deg_s`` | float | 12.0 | manipulator rate limit, deg/s (20 deg per step) |
+    | ``manipulation_force`` | 3 floats or None | None | external force, world frame, N (eq 8), each within +-1e4 |
+    | ``manipulation_moment`` | 3 floats or None | None | moment about the CoM, N m (eqs 9–10), each within +-1e4 |
+    | ``shoulder_rate_deg_s`` | float | 6.0 | shoulder rate limit, deg/s (10 deg per 10 cm step), in (0, 216] |
+    | ``arm_rate_deg_s`` | float | 12.0 | manipulator rate limit, deg/s (20 deg per step), in (0, 216] |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
     ``terrain`` is ``"random"`` (a seeded rough field drawn at each reset), a scenario
@@ -271,8 +275,8 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
             v = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError):
             raise ValueError(f"{name} must be 3 numbers, got {value!r}") from None
-        if v.shape != (3,) or not np.all(np.isfinite(v)):
-            raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
+        if v.shape != (3,) or not np.all(np.isfinite(v)) or np.abs(v).max() > MAX_EXTERNAL_LOAD:
+            raise ValueError(f"{name} must be 3 finite numbers within +-{MAX_EXTERNAL_LOAD:g}, got {value!r}")
         return v
 
     # ------------------------------------------------------------------ gym API

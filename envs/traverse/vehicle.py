@@ -22,6 +22,7 @@ This module never imports gymnasium.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from importlib import resources
@@ -361,39 +362,125 @@ DT_SAFETY = 1.5
 """The physics step must stay this factor inside the stiffest mode's stability limit."""
 
 
-def _mode_limit(stiffness_per_mass: float, damping_per_mass: float) -> float:
-    """Largest step h at which symplectic Euler keeps ``x'' = -w2 x - c x'`` bounded.
-
-    Its update matrix has characteristic polynomial z² - (2 - c h - w2 h²) z + (1 - c h); the
-    roots stay inside the unit circle while w2 h² + 2 c h < 4 (Jury's test), which for c = 0 is
-    the familiar w h < 2.
-    """
-    if stiffness_per_mass == 0.0:
-        return 2.0 / damping_per_mass if damping_per_mass > 0 else math.inf
-    c = damping_per_mass
-    return (-c + math.sqrt(c * c + 4.0 * stiffness_per_mass)) / stiffness_per_mass
-
-
-def max_stable_dt(params: VehicleParams) -> float:
-    """The longest physics step, s, at which every linear mode of the car is stable.
-
-    The modes: each wheel against the body along the body's x (suspension x, on the reduced
-    mass), each wheel vertically between the suspension and the tire, the body pitching on both
-    suspensions, and a wheel's spin against its bearing damping. 7.8 ms for the Table 1 car.
-    """
+def resting_state(params: VehicleParams, terrain: TerrainProfile, x: float, speed: float = 0.0) -> np.ndarray:
+    """The 18-vector of the car standing with its body CoM over ``x`` (pitched with the ground,
+    suspension and tires at their static sag), moving at ``speed`` along the ground."""
     p = params
-    reduced = p.wheel_mass * p.body_mass / (p.wheel_mass + p.body_mass)
-    lever_x, lever_y = 0.5 * p.wheelbase, p.mount_height
-    modes = (
-        (p.suspension_k_x / reduced, p.suspension_c / reduced),
-        (p.suspension_k_y / reduced + p.tire_k / p.wheel_mass, p.suspension_c / reduced + p.tire_c / p.wheel_mass),
-        (
-            2.0 * (p.suspension_k_x * lever_y**2 + p.suspension_k_y * lever_x**2) / p.body_inertia,
-            2.0 * p.suspension_c * (lever_x**2 + lever_y**2) / p.body_inertia,
-        ),
-        (0.0, p.bearing_damping / p.wheel_inertia),
+    slope = math.atan(terrain.slope(x))
+    sag_susp = 0.5 * p.body_mass * p.gravity / p.suspension_k_y
+    sag_tire = 0.5 * p.total_mass * p.gravity / p.tire_k
+    length = p.suspension_length - sag_susp
+    state = np.zeros(STATE_SIZE)
+    c, s = math.cos(slope), math.sin(slope)
+    for i, lx in enumerate((0.5 * p.wheelbase, -0.5 * p.wheelbase)):
+        gx = x + lx * c
+        gy = terrain.height(gx)
+        o = 6 + 6 * i
+        # Wheel centre along the ground's normal, then the mount above it.
+        state[o] = gx - s * (p.wheel_radius - sag_tire)
+        state[o + 1] = gy + c * (p.wheel_radius - sag_tire)
+        state[o + 3] = speed * c
+        state[o + 4] = speed * s
+        state[o + 5] = -speed / p.wheel_radius
+    # Body: pitched with the slope, mounts `length` above the wheel centres.
+    mid_x = 0.5 * (state[6] + state[12])
+    mid_y = 0.5 * (state[7] + state[13])
+    up = length - p.mount_height
+    state[0] = mid_x - s * up
+    state[1] = mid_y + c * up
+    state[2] = slope
+    state[3] = speed * c
+    state[4] = speed * s
+    return state
+
+
+def _step_matrix_radius(
+    params: VehicleParams, ground: tuple[float, float, np.ndarray], rest: np.ndarray, h: float
+) -> float:
+    """Spectral radius of one physics step of length ``h``, linearized about ``rest``.
+
+    Chipmunk moves positions first and then velocities with the forces at the new positions:
+    q' = q + h v, v' = v + h M^-1 F(q + h v, v), so with K = dF/dq and C = dF/dv the step is
+    [[I, h I], [h M^-1 K, I + h M^-1 (h K + C)]]. Traction depends on h itself (it stops the
+    contact slipping over one step), so K and C are taken at this h, by central differences.
+    """
+    v = params.as_array()
+    xs0, dx, ys = ground
+    positions = [k for body in range(3) for k in range(6 * body, 6 * body + 3)]
+    velocities = [k + 3 for k in positions]
+    out, diag = np.zeros(9), np.zeros((2, DIAG_SIZE))
+
+    def forces(state):
+        vehicle_forces(v, state, np.zeros(2), xs0, dx, ys, h, out, diag)
+        return out.copy()
+
+    jac = {}
+    for name, columns in (("K", positions), ("C", velocities)):
+        m = np.empty((9, 9))
+        for j, k in enumerate(columns):
+            eps = 1e-7 * max(1.0, abs(rest[k]))
+            up, down = rest.copy(), rest.copy()
+            up[k] += eps
+            down[k] -= eps
+            m[:, j] = (forces(up) - forces(down)) / (2.0 * eps)
+        jac[name] = m
+    inv_mass = 1.0 / np.array(
+        [params.body_mass, params.body_mass, params.body_inertia]
+        + [params.wheel_mass, params.wheel_mass, params.wheel_inertia] * 2
     )
-    return min(_mode_limit(w2, c) for w2, c in modes)
+    a = np.eye(18)
+    a[:9, 9:] = h * np.eye(9)
+    a[9:, :9] = h * inv_mass[:, None] * jac["K"]
+    a[9:, 9:] += h * inv_mass[:, None] * (h * jac["K"] + jac["C"])
+    return float(np.abs(np.linalg.eigvals(a)).max())
+
+
+@functools.lru_cache(maxsize=64)
+def max_stable_dt(params: VehicleParams) -> float:
+    """The longest physics step, s, at which the car is stable standing, sliding or flying.
+
+    The whole linearized system, not one spring, in each contact regime: tires gripping (their
+    traction holds the contact points), tires sliding (friction at its cap, a constant force)
+    and wheels in the air. The stiffest is the sliding one, where both wheels swing along the
+    body's x against the body on the suspension's 1.87e6 N/m: 7.5 ms for the Table 1 car, 4.7 ms
+    for the Mars rover (gripping: 9.1 and 5.6 ms). Each is found by bisection on the spectral
+    radius of one step (``_step_matrix_radius``).
+    """
+    from envs.traverse.terrain import flat
+
+    profile = flat(2.0 * params.wheelbase + 10.0)
+    ground = profile.polyline()
+    standing = resting_state(params, profile, 0.0)
+    # In the air the suspensions unload: linearized about sagging springs, the preload turning
+    # with the body would read as a (false) unstable mode.
+    flying = standing.copy()
+    for i, lx in enumerate((0.5 * params.wheelbase, -0.5 * params.wheelbase)):
+        flying[6 + 6 * i] = flying[0] + lx
+        flying[7 + 6 * i] = flying[1] + params.mount_height - params.suspension_length
+    flying[1::6] += 2.0 * params.wheel_radius
+    regimes = ((params, standing), (dataclasses.replace(params, mu=0.0), standing), (params, flying))
+    return min(_stable_limit(p, ground, rest) for p, rest in regimes)
+
+
+def _stable_limit(params: VehicleParams, ground: tuple[float, float, np.ndarray], rest: np.ndarray) -> float:
+    low, high = 1e-7, 0.1
+    if _step_matrix_radius(params, ground, rest, high) <= 1.0 + MARGINAL:
+        return high
+    for _ in range(40):  # to a relative 1e-5 of the bracket
+        mid = math.sqrt(low * high)
+        if _step_matrix_radius(params, ground, rest, mid) <= 1.0 + MARGINAL:
+            low = mid
+        else:
+            high = mid
+    return low
+
+
+MARGINAL = 1e-3
+"""How far above 1 the step's spectral radius may lie and still count as stable. The free
+motions (rolling along flat ground, flight) have eigenvalue 1 in Jordan blocks, which the
+finite-difference Jacobian's rounding splits by about the square root of its error; an
+oscillation past its limit leaves the unit circle through -1 steeply, so the limit moves by
+under 1e-6 for this tolerance."""
 
 
 def check_time_step(params: VehicleParams, dt: Any, name: str = "dt") -> float:
@@ -529,33 +616,7 @@ class VehicleSim:
     def place(self, x: float, speed: float = 0.0, settle_time: float = 0.0) -> None:
         """Put the vehicle at rest on the ground with its body CoM over ``x``, moving at ``speed``
         along x, with the static sag of suspension and tires; optionally let it settle."""
-        p = self.params
-        slope = math.atan(self.terrain.slope(x))
-        total_w = p.total_mass * p.gravity
-        sag_susp = 0.5 * p.body_mass * p.gravity / p.suspension_k_y
-        sag_tire = 0.5 * total_w / p.tire_k
-        length = p.suspension_length - sag_susp
-        state = np.zeros(STATE_SIZE)
-        c, s = math.cos(slope), math.sin(slope)
-        for i, lx in enumerate((0.5 * p.wheelbase, -0.5 * p.wheelbase)):
-            gx = x + lx * c
-            gy = self.terrain.height(gx)
-            o = 6 + 6 * i
-            # Wheel centre along the ground's normal, then the mount above it.
-            state[o] = gx - s * (p.wheel_radius - sag_tire)
-            state[o + 1] = gy + c * (p.wheel_radius - sag_tire)
-            state[o + 3] = speed * c
-            state[o + 4] = speed * s
-            state[o + 5] = -speed / p.wheel_radius
-        # Body: pitched with the slope, mounts `length` above the wheel centres.
-        mid_x = 0.5 * (state[6] + state[12])
-        mid_y = 0.5 * (state[7] + state[13])
-        up = length - p.mount_height
-        state[0] = mid_x - s * up
-        state[1] = mid_y + c * up
-        state[2] = slope
-        state[3] = speed * c
-        state[4] = speed * s
+        state = resting_state(self.params, self.terrain, x, speed)
         self.set_state(state)
         self.time = 0.0
         if settle_time > 0:

@@ -177,3 +177,124 @@ def test_a_body_already_touching_is_seen_touching_after_a_jump_back():
         sim.set_state(sunk)
         sim.step(np.zeros(2))
         assert sim.contact_data["body_contact"]
+
+
+# ---------------------------------------------------------------------- the integrator's limits
+def resting_energy_growth(params, dt, seconds=2.0):
+    """Energy gained by the car left standing on flat ground, integrated at ``dt`` (set past the
+    constructor's check, to probe the integrator itself); inf if it blew up."""
+    sim = VehicleSim(params, make_profile("flat"), 0.002)
+    sim.dt = dt
+    sim.place(0.0)
+    state = sim.get_state()
+    state[6] += 0.001  # a millimetre along body x: excites the stiff suspension-x mode
+    sim.set_state(state)
+    e0 = sim.energy()
+    with np.errstate(all="ignore"):
+        for _ in range(int(seconds / dt)):
+            sim.step(np.zeros(2))
+            if not np.all(np.isfinite(sim.get_state())) or abs(sim.energy() - e0) > 1e6:
+                return math.inf
+    return sim.energy() - e0
+
+
+@pytest.mark.parametrize("vehicle_set", ["passenger", "mars_rover"])
+@pytest.mark.parametrize("regime", ["gripping", "sliding"])
+def test_the_linearized_step_limit_is_where_the_running_car_goes_unstable(vehicle_set, regime):
+    """The linear analysis of one step against the simulation itself, in the contact regime it
+    predicts for: 3 % below the computed limit the car rests; 3 % above it, it explodes. On ice
+    (mu = 0) the wheels slide, the regime that bounds the step; mu = 5 keeps them gripping."""
+    import dataclasses
+
+    from envs.traverse.terrain import flat
+    from envs.traverse.vehicle import _stable_limit, resting_state
+
+    params = VehicleParams.load(vehicle_set, mu=0.0 if regime == "sliding" else 5.0)
+    profile = flat(2.0 * params.wheelbase + 10.0)
+    limit = _stable_limit(params, profile.polyline(), resting_state(params, profile, 0.0))
+    assert abs(resting_energy_growth(params, 0.97 * limit)) < 0.01 * params.total_mass * params.gravity
+    assert resting_energy_growth(params, 1.03 * limit) == math.inf
+    # The bound the sims enforce is the tightest regime's.
+    from envs.traverse.vehicle import max_stable_dt
+
+    assert max_stable_dt(dataclasses.replace(params, mu=0.6)) <= limit * (1 + 1e-9)
+
+
+def test_a_physics_step_past_the_stable_limit_is_refused_naming_it(car):
+    from envs.traverse.vehicle import DT_SAFETY, max_stable_dt
+
+    allowed = max_stable_dt(car) / DT_SAFETY
+    assert max_stable_dt(car) == pytest.approx(0.0075, abs=1e-4)
+    VehicleSim(car, make_profile("flat"), allowed)
+    for bad in (1.01 * allowed, 0.01, 0.0, -0.002, float("nan"), True):
+        with pytest.raises(ValueError, match=r"physics dt .*0\.004994"):
+            VehicleSim(car, make_profile("flat"), bad)
+
+
+@pytest.mark.parametrize(
+    "overrides, names",
+    [
+        ({"tire_k": 1.0}, ["tire_k"]),  # 2,977 m under the ground before this check
+        ({"wheel_radius": 0.02}, ["tire_k", "wheel_radius"]),
+        ({"body_mass": 5e4}, ["body_mass", "tire_k"]),
+        ({"suspension_k_y": 100.0}, ["suspension_k_y"]),
+        ({"mount_height": 2.0}, ["mount_height"]),
+        ({"body_height": 3.0}, ["body_height"]),
+        ({"body_mass": 1e300}, ["body_mass"]),
+        ({"gravity": 1e6}, ["gravity"]),
+        ({"max_torque": 1e300}, ["max_torque"]),
+        ({"body_mass": True}, ["body_mass"]),
+        ({"mu": "0.7"}, ["mu"]),
+    ],
+)
+def test_a_car_that_cannot_stand_or_would_overflow_is_refused_naming_the_parameters(overrides, names):
+    with pytest.raises(ValueError) as err:
+        VehicleParams.load("passenger", **overrides)
+    for name in names:
+        assert repr(name) in str(err.value)
+
+
+def test_numpy_numbers_are_parameters_like_any_other():
+    params = VehicleParams.load("passenger", mu=np.float32(0.5), body_mass=np.int64(500))
+    assert params.mu == pytest.approx(0.5) and params.body_mass == 500
+
+
+# ---------------------------------------------------------------------- state and blow-ups
+@pytest.mark.parametrize("body", [0, 1, 2])
+@pytest.mark.parametrize("field", ["position", "angle", "velocity", "angular_velocity"])
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_set_state_restores_a_state_exactly_after_any_non_finite_one(car, body, field, bad):
+    """A NaN angle leaves chipmunk's cached transform NaN, which setting a position reads: the
+    next reset raised "vehicle state must be 18 finite numbers" on a finite state."""
+    sim = VehicleSim(car, make_profile("single_hill"), DT)
+    sim.place(0.0, speed=2.0)
+    good = sim.get_state()
+    target = (sim.body, *sim.wheels)[body]
+    setattr(target, field, (bad, bad) if field in ("position", "velocity") else bad)
+    sim.step(np.zeros(2))  # and let chipmunk integrate with it
+    sim.set_state(good)
+    np.testing.assert_array_equal(sim.get_state(), good)
+    fresh = VehicleSim(car, make_profile("single_hill"), DT)
+    fresh.set_state(good)
+    for s in (sim, fresh):
+        s.advance(np.full(2, 300.0), 50)
+    np.testing.assert_array_equal(sim.get_state(), fresh.get_state())
+
+
+def test_blow_up_tells_physics_from_numbers_that_only_look_finite(car):
+    sim = VehicleSim(car, make_profile("single_hill"), DT)
+    sim.place(0.0, speed=5.0)
+    before, energy = sim.get_state(), sim.energy_parts()
+    torque = np.full(2, car.max_torque)
+    sim.advance(torque, 25)
+    assert sim.blow_up(before, energy, torque) is None  # driving up a hill at full torque
+    moved = sim.get_state()
+    moved[6] += 0.3  # a wheel 30 cm along the stiff suspension-x: 84 kJ from nowhere
+    sim.set_state(moved)
+    assert "J gained" in sim.blow_up(before, energy, torque)
+    moved[3] = 150.0
+    sim.set_state(moved)
+    assert "150 m/s" in sim.blow_up(before, energy, torque)
+    moved[3], moved[0] = 5.0, 1e5
+    sim.set_state(moved)
+    assert "off the mapped ground" in sim.blow_up(before, energy, torque)
