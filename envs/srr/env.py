@@ -139,6 +139,11 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     So ``alive - reward`` is the thesis's index Phi plus effort, and a policy that minimizes
     Phi greedily (the CG reference policy) maximizes the step reward.
 
+    Bounds, per step: ``stability`` in ``[-STABILITY_TERM_CAP * sum_j K_j, 0]``; ``clearance``
+    in ``[-sum_i K_i * d_i^2, 0]``, ``d_i`` the widest deviation from nominal that joint ``i``'s
+    limits allow; ``effort`` in ``[-EFFORT_WEIGHT * n, 0]`` for ``n`` commanded joints; ``alive``
+    0 or ``ALIVE_BONUS``; ``failure`` 0 or ``-FAILURE_PENALTY``.
+
     ## Starting State
 
     The rover stands at the start of the path (x = 0, y = 0, heading 0) with every joint at
@@ -153,6 +158,8 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
       ``"tipover"``, ``"wheel_lifted"``, ``"body_contact"`` or ``"numerical"``.
     * Truncation: the registered time limit, 100 steps (the 10 m path). The env itself never
       truncates.
+    * After termination, ``step()`` raises RuntimeError until ``reset()``: a tipped rover
+      must not carry on.
 
     ## Arguments
 
@@ -175,9 +182,12 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     ``reset(options={"terrain": ...})`` takes the same forms; ``info["terrain"]`` holds the spec
     that replays the current terrain.
 
+    Numbers are Python's or numpy's (not bools).
+
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release. Revised without a new version, since no valid run changes: stepping
+      an ended episode raises, and out-of-range loads and rates are refused.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}

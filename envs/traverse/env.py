@@ -91,7 +91,12 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     ``TIME_WEIGHT``); ``speed`` =
     ``-SPEED_WEIGHT * vx² * dt`` (``min_velocity`` only); ``effort`` =
     ``-EFFORT_WEIGHT * |a|² * dt``; ``failure`` = ``-FAILURE_PENALTY`` on the failing step;
-    ``success`` = ``SUCCESS_BONUS`` on reaching the goal.
+    ``success`` = ``SUCCESS_BONUS`` on reaching the goal. Here ``dt`` is the control interval.
+
+    Bounds, per step: ``|progress| <= SPEED_LIMIT * dt`` (100 m/s); ``time`` in
+    ``[-time_weight * dt, 0]``; ``speed`` in ``[-SPEED_WEIGHT * SPEED_LIMIT² * dt, 0]``;
+    ``effort`` in ``[-EFFORT_WEIGHT * n * dt, 0]`` for ``n`` action entries; ``failure`` 0 or
+    ``-FAILURE_PENALTY``; ``success`` 0 or ``SUCCESS_BONUS``.
 
     ## Starting State
 
@@ -105,8 +110,12 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
       ``info["failure"]``: ``"pitch"`` (|pitch| > ``max_pitch_deg``), ``"rearward"`` (moving
       away from the goal faster than 0.2 m/s), ``"stall"`` (under 0.1 m of progress in 2 s
       while a wheel slips at over 0.5 m/s), ``"body_contact"`` (the body touches the terrain),
-      ``"numerical"`` (a non-finite state: the episode ends, nothing non-finite is returned).
+      ``"numerical"`` (motion that is not physics: a non-finite state, a part faster than
+      ``SPEED_LIMIT``, a part off the mapped ground, or energy gained beyond the drive's work;
+      ``info["numerical"]`` says which). A numerical step pays no progress, and its observation
+      and ``info`` are the last physical state's.
     * Truncation: the registered time limit, 1,200 steps (60 s at 20 Hz); the env never truncates.
+    * After termination, ``step()`` raises RuntimeError until ``reset()``.
 
     ## Arguments
 
@@ -117,7 +126,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | ``vehicle`` | dict or None | None | overrides of single vehicle values |
     | ``task`` | str | ``"max_velocity"`` | or ``"min_velocity"`` |
     | ``control_hz`` | float | 20.0 | control rate |
-    | ``dt`` | float | 0.002 | physics step, s, in [1e-5, 0.01] |
+    | ``dt`` | float | 0.002 | physics step, s, in [1e-5, 0.01] and within the vehicle's stable step (below) |
     | ``per_wheel_torque`` | bool | False | one torque per wheel |
     | ``difficulty`` | float | 0.5 | of ``"rough"`` terrains |
     | ``terrain_split`` | str | ``"train"`` | seed range of ``"rough"`` terrains (``"test"`` held out) |
@@ -130,9 +139,17 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     reset from the ``terrain_split`` seeds, ``{"x": [...], "y": [...]}``, or a CSV path with
     columns x,y. ``reset(options={"terrain": ...})`` takes the same forms.
 
+    Numbers are Python's or numpy's (not bools); flags are bools. ``dt`` must also keep the
+    car's stiffest mode stable with a margin: at most ``max_stable_dt(params) / DT_SAFETY``
+    (``envs.traverse.vehicle``), 5.0 ms for the Table 1 car and 3.1 ms for the Mars rover, and a
+    vehicle set must stand on flat ground (its tires and suspension not bottomed out at rest).
+
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release. Revised without a new version, since every run it changes was broken:
+      a ``dt`` beyond the vehicle's stable step and vehicle sets that cannot stand are refused,
+      blow-ups end as ``"numerical"`` without progress, and stepping an ended episode raises.
+      Episodes at valid settings are unchanged, step for step.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}

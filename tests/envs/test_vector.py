@@ -67,3 +67,58 @@ def test_every_vectorization_matches_single_envs(env_id):
         obs = vec.reset()
         check(obs, lambda a, vec=vec: vec.step(a)[:2], cls.__name__, resets_at_end=True)
         vec.close()
+
+
+def test_numerical_endings_autoreset_cleanly_in_every_vectorization():
+    """A blow-up ends an episode as "numerical"; the autoreset after it must give a clean, finite
+    start in Gymnasium's sync and async vector envs and stable-baselines3's, and stepping goes
+    on. (A NaN transform left in chipmunk once made every reset after it fail.)"""
+
+    def make():
+        import gymnasium as gym
+
+        class BlowsUpEverySeventhStep(gym.Wrapper):
+            def __init__(self, env):
+                super().__init__(env)
+                self.count = 0
+
+            def step(self, action):
+                self.count += 1
+                if self.count % 7 == 0:
+                    self.env.unwrapped.sim.dt = 0.02  # four times the stable step
+                return self.env.step(action)
+
+        return BlowsUpEverySeventhStep(gym.make("envs:HighSpeedTraverse-v0", terrain="rough"))
+
+    space = make().observation_space
+    action = np.ones((2, 1), np.float32)
+
+    def check(obs, failures):
+        assert np.all(np.isfinite(obs)) and all(space.contains(o) for o in obs)
+        return sum(f == "numerical" for f in failures)
+
+    for mode in ("sync", "async"):
+        vec_cls = gym.vector.SyncVectorEnv if mode == "sync" else gym.vector.AsyncVectorEnv
+        vec = vec_cls([make, make])
+        obs, _ = vec.reset(seed=[1, 2])
+        numerical = 0
+        for _ in range(30):
+            obs, rewards, terminated, truncated, info = vec.step(action)
+            assert np.all(np.isfinite(rewards))
+            numerical += check(obs, info.get("failure", [None, None]))
+        vec.close()
+        assert numerical >= 4, mode  # every seventh step of each env, less the autoreset steps
+    for vec_cls in (DummyVecEnv, SubprocVecEnv):
+        vec = vec_cls([make, make])
+        vec.seed(1)
+        vec.reset()
+        numerical = 0
+        for _ in range(30):
+            obs, rewards, dones, infos = vec.step(action)
+            assert np.all(np.isfinite(rewards))
+            numerical += check(obs, [i.get("failure") for i in infos])
+            for i, done in zip(infos, dones):
+                if done:
+                    assert space.contains(i["terminal_observation"])
+        vec.close()
+        assert numerical >= 4, vec_cls.__name__

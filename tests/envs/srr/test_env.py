@@ -233,3 +233,23 @@ def test_render_returns_uint8_frames_and_close_twice_is_fine(mode):
         assert frame is None
     env.close()
     env.close()
+
+
+def test_stepping_after_a_tipover_raises_until_reset():
+    """The fixed pose tips over on the forward descent (Fig 19); a step after that carried on
+    with terminated=False as if nothing had happened."""
+    from envs.srr.env import joints_to_action
+
+    env = make(terrain="forward_descent")
+    env.reset(seed=0)
+    hold = joints_to_action(env.unwrapped.params, "both", env.unwrapped.params.joint_nominal)
+    for _ in range(100):
+        _, reward, terminated, _, info = env.step(hold)
+        if terminated:
+            break
+    assert terminated and info["failure"] == "tipover"
+    with pytest.raises(RuntimeError, match="tipover.*call reset"):
+        env.step(hold)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert env.step(hold)[4]["failure"] is None

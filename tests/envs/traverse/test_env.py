@@ -116,6 +116,57 @@ def test_a_non_finite_state_is_caught_and_never_returned():
     assert np.all(np.isfinite(obs)) and np.isfinite(reward)
 
 
+def sabotage(env, how):
+    """Make the next step a blow-up, as past versions let ``dt`` do, or corrupt the state."""
+    sim = env.unwrapped.sim
+    if how == "unstable_dt":
+        sim.dt = 0.02  # four times the Table 1 car's stable step: it explodes within one step
+    elif how == "nan_angle":
+        sim.body.angle = float("nan")  # chipmunk's cached transform goes NaN too
+    elif how == "huge_velocity":
+        sim.wheels[0].velocity = (1e30, 0.0)  # finite, and meaningless
+
+
+@pytest.mark.parametrize("how", ["unstable_dt", "nan_angle", "huge_velocity"])
+def test_a_blow_up_ends_as_numerical_pays_no_progress_and_the_next_reset_is_clean(how):
+    env = gym.make(ENV_ID, terrain="rough")
+    env.reset(seed=3)
+    for _ in range(10):
+        env.step(np.ones(1, np.float32))
+    x = env.unwrapped.sim.get_state()[0]
+    sabotage(env, how)
+    obs, reward, terminated, truncated, info = env.step(np.ones(1, np.float32))
+    assert terminated and info["failure"] == "numerical" and info["numerical"]
+    assert info["reward_progress"] == 0.0 and info["x"] == x  # the last physical state
+    assert reward == pytest.approx(info["reward_time"] + info["reward_effort"] - env.unwrapped.FAILURE_PENALTY)
+    assert env.observation_space.contains(obs)
+    env.unwrapped.sim.dt = env.unwrapped.dt
+    # The next start is the start a fresh env makes, bit for bit, and it runs.
+    obs, _ = env.reset(seed=4)
+    fresh, _ = gym.make(ENV_ID, terrain="rough").reset(seed=4)
+    np.testing.assert_array_equal(obs, fresh)
+    for _ in range(5):
+        assert env.step(np.ones(1, np.float32))[4]["failure"] is None
+
+
+@pytest.mark.parametrize("how", ["failure", "success"])
+def test_stepping_an_ended_episode_raises_until_reset(how):
+    terrain = "flat" if how == "success" else "single_hill"
+    env = gym.make(ENV_ID, terrain=terrain, control_hz=2)
+    env.reset(seed=0)
+    action = np.full(1, 1.0 if how == "success" else -1.0, np.float32)  # reverse: "rearward"
+    for _ in range(500):
+        _, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    assert terminated and (info["success"] if how == "success" else info["failure"] == "rearward")
+    for _ in range(2):  # the success bonus was paid again on every step after it
+        with pytest.raises(RuntimeError, match="ended .* call reset"):
+            env.step(action)
+    env.reset(seed=1)
+    env.step(action)
+
+
 @pytest.mark.parametrize("bad", [np.array([np.nan]), np.array([np.inf]), np.zeros(2), np.zeros((1, 1))])
 def test_bad_actions_raise_value_error(bad):
     env = gym.make(ENV_ID)
