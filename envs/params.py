@@ -1,4 +1,5 @@
-"""Loading parameter dataclasses strictly: a typo must raise, never fall back to a default.
+"""Loading parameter dataclasses strictly, and the one rule for numeric and boolean settings:
+a typo must raise, never fall back to a default, and ``True`` is not a number.
 
 No gymnasium here: the physics modules use it.
 """
@@ -36,17 +37,37 @@ def shown(value: Any) -> str:
     return repr(value.item() if isinstance(value, np.generic) else value)
 
 
-def real_setting(name: str, value: Any, low: float, high: float, unit: str = "", *, above_low: bool = False) -> float:
-    """``value`` as a float, if it is a finite number in ``[low, high]`` (``(low, high]`` with
-    ``above_low``); else ValueError naming the setting, its range and the value.
+def checked_number(
+    name: str,
+    value: Any,
+    lo: float,
+    hi: float,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    integer: bool = False,
+    unit: str = "",
+) -> Any:
+    """``value`` as a plain ``float`` (``int`` if ``integer``) in ``[lo, hi]``, either end open on request.
 
-    The one rule for every numeric setting: numpy scalars count as numbers, bools and strings do not.
+    Any real number is taken, numpy scalars included, but not a bool: ``True`` is a typo for a
+    number, not the number 1. NaN fails every bound, so it is refused with the rest.
+
+    :raises ValueError: naming ``name`` and the bad value.
     """
-    ok = is_real(value) and (low < value if above_low else low <= value) and value <= high
-    if not ok:
-        bounds = f"({low:g}, {high:g}]" if above_low else f"[{low:g}, {high:g}]"
-        raise ValueError(f"{name} must be a number in {bounds}{' ' + unit if unit else ''}, got {shown(value)}")
-    return float(value)
+    kind = numbers.Integral if integer else numbers.Real
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, kind):
+        shown = value.item() if isinstance(value, np.generic) else value  # True, not np.True_
+        raise ValueError(f"{name} must be {'an int' if integer else 'a number'}, got {shown!r}")
+    try:
+        plain = int(value) if integer else float(value)
+    except OverflowError:  # a Fraction or Decimal beyond float's range
+        plain = math.inf if value > 0 else -math.inf
+    if not ((lo < plain if lo_open else lo <= plain) and (plain < hi if hi_open else plain <= hi)):
+        ends = f"{lo}, {hi}" if integer else f"{lo:g}, {hi:g}"
+        interval = f"{'(' if lo_open else '['}{ends}{')' if hi_open else ']'}"
+        raise ValueError(f"{name} must lie in {interval}{' ' + unit if unit else ''}, got {plain!r}")
+    return plain
 
 
 def flag_setting(name: str, value: Any) -> bool:

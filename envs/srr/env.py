@@ -11,7 +11,7 @@ from gymnasium import spaces
 from numba import njit
 
 from envs.common import OwnsRenderer, checked_action, ended_episode_error
-from envs.params import real_setting
+from envs.params import checked_number
 from envs.srr.index import nominal_stability_angles, stability_terms
 from envs.srr.rover import JOINT_NAMES, MODES, RoverParams
 from envs.srr.settle import (
@@ -224,15 +224,14 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
             raise ValueError(f"reconfigure must be one of {sorted(MODES)}, got {reconfigure!r}")
         if terrain_split not in ("train", "test"):
             raise ValueError(f"terrain_split must be 'train' or 'test', got {terrain_split!r}")
-        difficulty = real_setting("difficulty", difficulty, 0.0, 1.0)
+        difficulty = checked_number("difficulty", difficulty, 0.0, 1.0)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         # A joint may sweep its whole range in one step at most (360 deg in 1.67 s): faster
         # is no rate limit, and 1e300 deg/s would overflow the effort term.
-        shoulder_rate_deg_s = real_setting(
-            "shoulder_rate_deg_s", shoulder_rate_deg_s, 0.0, 216.0, "deg/s", above_low=True
-        )
-        arm_rate_deg_s = real_setting("arm_rate_deg_s", arm_rate_deg_s, 0.0, 216.0, "deg/s", above_low=True)
+        rate = {"lo_open": True, "unit": "deg/s"}
+        shoulder_rate_deg_s = checked_number("shoulder_rate_deg_s", shoulder_rate_deg_s, 0.0, 216.0, **rate)
+        arm_rate_deg_s = checked_number("arm_rate_deg_s", arm_rate_deg_s, 0.0, 216.0, **rate)
         if rover is not None and not isinstance(rover, dict):
             raise ValueError(f"rover must be a dict of parameter overrides or None, got {rover!r}")
         self.params = RoverParams.from_yaml() if not rover else RoverParams.from_yaml().replace(**rover)

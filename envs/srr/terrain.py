@@ -20,6 +20,8 @@ import numpy as np
 import yaml
 from numba import njit
 
+from envs.params import checked_number
+
 MARGIN = 1.0
 """Terrain beyond the path's ends, in m, so that every wheel stays on the map."""
 RESOLUTION = 0.02
@@ -31,6 +33,27 @@ TRAIN_SEEDS = range(0, 1_000_000)
 """Terrain seeds that training draws from."""
 TEST_SEEDS = range(1_000_000, 2_000_000)
 """Held-out terrain seeds for evaluation; disjoint from ``TRAIN_SEEDS``."""
+MAX_SEED = 2**63 - 1
+"""Largest seed: an int64, as numpy's integer seeds are; the RNG's set-up time grows with a seed's digits."""
+MIN_LENGTH, MAX_LENGTH = 3.0, 200.0
+"""Shortest and longest path of a random terrain, m: its ditch lies at least 1.5 m from either end."""
+MAX_CELLS = 4_000_000
+"""Most cells of a heightmap (32 MB): the longest random terrain has 1.5 million, and the cap
+refuses a mistaken map before it is copied."""
+MAX_HEIGHT = 1000.0
+"""Largest |height| of a heightmap, m: far past any ground the rover can cross, so that a map
+beyond it is a mistake (wrong units, a corrupt file), refused before it reaches the physics."""
+MAX_COORDINATE = 1e6
+"""Largest |x0| and |y0| of a heightmap, m: the rover drives from the origin."""
+MIN_RESOLUTION, MAX_RESOLUTION = 1e-4, 10.0
+"""Heightmap cell sizes allowed, m: the lookup divides by the cell size, so a subnormal one would
+overflow it, and a 10 m cell is already as long as the default path."""
+
+
+def _label(value: float) -> str:
+    """``value`` as short as it reads back exactly, so that a terrain's name replays it."""
+    short = f"{value:g}"
+    return short if float(short) == value else repr(float(value))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,13 +74,29 @@ class Heightmap:
     name: str = "custom"
 
     def __post_init__(self) -> None:
-        h = np.ascontiguousarray(self.heights, dtype=np.float64)
+        # The shape first: a broadcast view costs nothing until the copy below makes it real.
+        try:
+            h = self.heights if isinstance(self.heights, np.ndarray) else np.asarray(self.heights)
+        except (TypeError, ValueError):  # ragged rows
+            raise ValueError("terrain heights must be a 2D grid of numbers") from None
         if h.ndim != 2 or min(h.shape) < 2:
             raise ValueError(f"terrain heights must be a 2D grid of at least 2x2, got shape {h.shape}")
+        if h.size > MAX_CELLS:
+            raise ValueError(
+                f"terrain heights have {h.size} cells (shape {h.shape}); at most {MAX_CELLS} are supported"
+            )
+        if h.dtype.kind not in "iuf":
+            raise ValueError(f"terrain heights must be numbers, got {h.dtype.name} values")
+        h = np.ascontiguousarray(h, dtype=np.float64)
         if not np.all(np.isfinite(h)):
             raise ValueError("terrain heights contain NaN or infinite values")
-        if not (math.isfinite(self.resolution) and self.resolution > 0):
-            raise ValueError(f"terrain resolution must be positive, got {self.resolution!r}")
+        if np.abs(h).max() > MAX_HEIGHT:
+            raise ValueError(f"terrain height {float(np.abs(h).max()):.4g} m is out of range (|h| <= {MAX_HEIGHT:g} m)")
+        for field in ("x0", "y0"):
+            value = checked_number(f"terrain {field}", getattr(self, field), -MAX_COORDINATE, MAX_COORDINATE, unit="m")
+            object.__setattr__(self, field, value)
+        res = checked_number("terrain resolution", self.resolution, MIN_RESOLUTION, MAX_RESOLUTION, unit="m")
+        object.__setattr__(self, "resolution", res)
         object.__setattr__(self, "heights", h)
 
     @property
@@ -133,21 +172,17 @@ def _add_bumps(
 def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> Heightmap:
     """A random rough field: slopes, bumps, rocks and ditches, all scaled by ``difficulty``.
 
-    :param seed: any non-negative int; the same seed and difficulty give the same map.
+    :param seed: an int in ``[0, MAX_SEED]``; the same seed and difficulty give the same map.
     :param difficulty: 0 (gentle rolling ground) to 1 (steep cross-slopes, big rocks, ditches).
-    :param length: path length, in m.
+    :param length: path length, in m, in ``[MIN_LENGTH, MAX_LENGTH]``.
     """
-    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
-        raise ValueError(f"terrain seed must be a non-negative int, got {seed!r}")
-    if not (isinstance(difficulty, (int, float)) and 0.0 <= difficulty <= 1.0):
-        raise ValueError(f"terrain difficulty must lie in [0, 1], got {difficulty!r}")
-    if not (isinstance(length, (int, float)) and 1.0 <= length <= 200.0):
-        raise ValueError(f"terrain length must lie in [1, 200] m, got {length!r}")
+    seed = checked_number("terrain seed", seed, 0, MAX_SEED, integer=True)
+    d = checked_number("terrain difficulty", difficulty, 0.0, 1.0)
+    length = checked_number("terrain length", length, MIN_LENGTH, MAX_LENGTH, unit="m")
     rng = np.random.default_rng(seed)
     X, Y = _grid(length)
     xs = X[0]
     ys = Y[:, 0]
-    d = float(difficulty)
     # Cross-slope (hillside) and along-path slope, varying smoothly along the path.
     # Slopes keep one sign for a stretch and then may turn: hillsides, not noise.
     knots = np.linspace(-MARGIN, length + MARGIN, 6)
@@ -164,16 +199,58 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
         depth = rng.uniform(0.05, 0.05 + 0.15 * d)
         width = rng.uniform(0.3, 0.6)
         h -= depth * np.exp(-((xs - cx) ** 2) / (2.0 * (width / 2.0) ** 2))[None, :]
-    return Heightmap(h, float(xs[0]), float(Y[0, 0]), RESOLUTION, name=f"random:{int(seed)}:{d:g}")
-
-
-def _scenario_specs() -> dict[str, dict[str, Any]]:
-    text = resources.files("configs").joinpath("srr_terrain.yml").read_text()
-    return yaml.safe_load(text)
+    return Heightmap(h, float(xs[0]), float(Y[0, 0]), RESOLUTION, name=f"random:{seed}:{_label(d)}")
 
 
 SCENARIOS = ("flat", "hillside", "ditch_hill", "forward_descent")
 """The named scenarios: flat ground and the thesis's Figs 9, 11 and 19."""
+_SCENARIO_KEYS = {
+    "flat": {"length"},
+    "hillside": {
+        "length",
+        "ramp_start",
+        "peak_start",
+        "peak_end",
+        "ramp_end",
+        "max_cross_slope_deg",
+        "bump_height",
+        "bump_wavelength",
+    },
+    "ditch_hill": {
+        "length",
+        "ditch_x",
+        "ditch_depth",
+        "ditch_sigma",
+        "hill_x",
+        "hill_height",
+        "hill_sigma",
+        "cross_slope_deg",
+    },
+    "forward_descent": {"length", "start", "full", "max_slope_deg"},
+}
+"""The parameters each scenario's generator reads from the YAML."""
+
+
+def _scenario_specs() -> dict[str, dict[str, Any]]:
+    text = resources.files("configs").joinpath("srr_terrain.yml").read_text()
+    return _checked_scenarios(yaml.safe_load(text), "configs/srr_terrain.yml")
+
+
+def _checked_scenarios(specs: Any, where: str) -> dict[str, dict[str, Any]]:
+    """The YAML's scenarios, checked lightly: the file is ours, but a typo in it must fail by
+    name, not as a KeyError or a NaN map at some later reset."""
+    if not isinstance(specs, dict):
+        raise ValueError(f"{where} must map scenario names to parameters, got {type(specs).__name__}")
+    for name, spec in specs.items():
+        if not isinstance(spec, dict):
+            raise ValueError(f"{where}: scenario {name!r} must map parameters to numbers, got {spec!r}")
+        expected = _SCENARIO_KEYS.get(name)
+        if expected is not None and set(spec) != expected:
+            raise ValueError(f"{where}: scenario {name!r} takes {sorted(expected)}, got {sorted(map(str, spec))}")
+        for key, value in spec.items():
+            low, high = (MIN_LENGTH, MAX_LENGTH) if key == "length" else (-MAX_HEIGHT, MAX_HEIGHT)
+            checked_number(f"{where}: {name}.{key}", value, low, high)
+    return specs
 
 
 def scenario(name: str) -> Heightmap:
@@ -189,8 +266,8 @@ def scenario(name: str) -> Heightmap:
     specs = _scenario_specs()
     if name not in specs:
         raise ValueError(f"unknown SRR terrain scenario {name!r}; known: {sorted(specs)}")
-    spec = dict(specs[name])
-    length = float(spec.pop("length", 10.0))
+    spec = {key: float(value) for key, value in specs[name].items()}
+    length = spec.pop("length", 10.0)
     X, Y = _grid(length)
     xs = X[0]
     if name == "flat":
@@ -226,9 +303,11 @@ def make_terrain(
         if spec.startswith("random:"):
             parts = spec.split(":")
             try:
+                if len(parts) > 3:
+                    raise ValueError
                 seed = int(parts[1])
                 difficulty = float(parts[2]) if len(parts) > 2 else default_difficulty
-            except (IndexError, ValueError):
+            except ValueError:
                 raise ValueError(f"malformed random terrain spec {spec!r}; use 'random:SEED[:DIFFICULTY]'") from None
             return rough_terrain(seed, difficulty, length)
         return scenario(spec)
@@ -246,6 +325,8 @@ def terrain_height_gradient(heights, x0, y0, inv_res, x, y):
     ny, nx = heights.shape
     u = (x - x0) * inv_res
     v = (y - y0) * inv_res
+    if u != u or v != v:  # NaN: the clamps below would pass it, and int(NaN) indexes anywhere
+        return math.nan, math.nan, math.nan
     gx_on = 1.0
     gy_on = 1.0
     if u < 0.0:

@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from envs.common import OwnsRenderer, checked_action, ended_episode_error
-from envs.params import flag_setting, real_setting
+from envs.params import checked_number, flag_setting
 from envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, make_profile
 from envs.traverse.vehicle import (
     D_CONTACT,
@@ -46,6 +46,16 @@ FAILURES = ("pitch", "rearward", "stall", "body_contact", "numerical")
 def _is_random(spec: Any) -> bool:
     """Whether a terrain spec asks for a random profile at each reset."""
     return isinstance(spec, str) and spec == "rough"
+
+
+def _startable(profile: TerrainProfile) -> TerrainProfile:
+    """``profile``, if the car can start on it: every episode starts with the body over x = 0."""
+    if not (profile.x[0] <= 0.0 < profile.goal_x):
+        raise ValueError(
+            f"terrain {profile.name!r} must contain the start x = 0 and put its goal past it: it spans x in "
+            f"[{float(profile.x[0]):g}, {float(profile.x[-1]):g}] m with goal_x = {profile.goal_x:g} m"
+        )
+    return profile
 
 
 class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
@@ -137,7 +147,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     ``terrain`` is a library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``,
     ``hill_ditch``, ``rough[:seed[:difficulty]]``), ``"rough"`` for a random profile drawn at each
     reset from the ``terrain_split`` seeds, ``{"x": [...], "y": [...]}``, or a CSV path with
-    columns x,y. ``reset(options={"terrain": ...})`` takes the same forms.
+    columns x,y; it must contain the start, x = 0, and put its goal past it.
+    ``reset(options={"terrain": ...})`` takes the same forms.
 
     Numbers are Python's or numpy's (not bools); flags are bools. ``dt`` must also keep the
     car's stiffest mode stable with a margin: at most ``max_stable_dt(params) / DT_SAFETY``
@@ -185,22 +196,22 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     ) -> None:
         if time_weight is None:
             time_weight = self.TIME_WEIGHT
-        time_weight = real_setting("time_weight", time_weight, 0.0, 1000.0, "per s")
-        start_suspension_noise = real_setting("start_suspension_noise", start_suspension_noise, 0.0, 0.1, "m")
+        time_weight = checked_number("time_weight", time_weight, 0.0, 1000.0, unit="per s")
+        start_suspension_noise = checked_number("start_suspension_noise", start_suspension_noise, 0.0, 0.1, unit="m")
         if task not in ("max_velocity", "min_velocity"):
             raise ValueError(f"task must be 'max_velocity' or 'min_velocity', got {task!r}")
         if terrain_split not in ("train", "test"):
             raise ValueError(f"terrain_split must be 'train' or 'test', got {terrain_split!r}")
-        control_hz = real_setting("control_hz", control_hz, 1.0, 1000.0, "Hz")
+        control_hz = checked_number("control_hz", control_hz, 1.0, 1000.0, unit="Hz")
         per_wheel_torque = flag_setting("per_wheel_torque", per_wheel_torque)
-        difficulty = real_setting("difficulty", difficulty, 0.0, 1.0)
+        difficulty = checked_number("difficulty", difficulty, 0.0, 1.0)
         if vehicle is not None and not isinstance(vehicle, dict):
             raise ValueError(f"vehicle must be a dict of parameter overrides or None, got {vehicle!r}")
         self.params = VehicleParams.load(vehicle_set, **(vehicle or {}))
         # Below 1e-5 s a control step would take over 10^5 physics steps (and 1/dt overflows
         # for subnormal dt): refused rather than left to hang. Above, the car's own stiffest
         # mode sets the limit: past it the integrator blows up.
-        dt = real_setting("dt", dt, 1e-5, 0.01, "s")
+        dt = checked_number("dt", dt, 1e-5, 0.01, unit="s")
         check_time_step(self.params, dt)
         substeps = round(1.0 / (control_hz * dt))
         if substeps < 1 or abs(substeps * dt * control_hz - 1.0) > 1e-6:
@@ -220,7 +231,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.time_weight = float(time_weight)
         self.terrain_spec = terrain
         if not _is_random(terrain):
-            self._fixed_profile = make_profile(terrain)
+            self._fixed_profile = _startable(make_profile(terrain))
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2 if per_wheel_torque else 1,), dtype=np.float32)
         self.observation_space = spaces.Box(-OBS_LIMITS, OBS_LIMITS, dtype=np.float32)
@@ -239,7 +250,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         if _is_random(spec):
             seeds = TRAIN_SEEDS if self.terrain_split == "train" else TEST_SEEDS
             spec = f"rough:{int(self.np_random.integers(seeds.start, seeds.stop))}:{self.difficulty:g}"
-        profile = self._fixed_profile if spec is self.terrain_spec else make_profile(spec)
+        profile = self._fixed_profile if spec is self.terrain_spec else _startable(make_profile(spec))
         if self.sim is None or self.sim.terrain is not profile:
             self.sim = VehicleSim(self.params, profile, self.dt)
         self.profile = profile

@@ -7,13 +7,18 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import inspect
 import math
-from collections.abc import Mapping
+import os
+import stat
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+
+from envs.params import checked_number
 
 SEGMENT_LENGTH = 0.05
 """Spacing of the polyline the physics reads the spline through, m: 1/10 of the car's wheel radius."""
@@ -22,17 +27,95 @@ LEAD_IN = 10.0
 MAX_LENGTH = 5000.0
 """Longest profile, m (100,000 polyline points)."""
 MAX_HEIGHT = 1000.0
-"""Largest |height|, m."""
+"""Largest |height|, m, of the points and of the spline through them."""
 RUN_OUT = 20.0
 """Flat ground past the profile's last point, m: the vehicle can cross the goal and stop."""
+MAX_POINTS = 100_000
+"""Most points of a profile: a polyline point every ``SEGMENT_LENGTH`` over ``MAX_LENGTH``.
+
+Points any denser than the polyline add nothing the physics can see, and the cap keeps a
+mistaken input (a 10-million-row file) from costing seconds and gigabytes before its refusal.
+"""
+MIN_SPACING = 1e-6
+"""Smallest x step between points, m. The spline's equations divide by the steps: closer points
+make them near-singular (a subnormal step overflows them), and 1 µm is far below any ground detail."""
+MAX_SEED = 2**63 - 1
+"""Largest seed: an int64, as numpy's integer seeds are; the RNG's set-up time grows with a seed's digits."""
+MAX_CSV_LINE = 1000
+"""Longest line of a CSV profile, characters: an x,y row is a few dozen, and the cap bounds a
+read to ``MAX_POINTS`` such lines, even for a file with no line breaks."""
+
+
+def _label(value: float) -> str:
+    """``value`` as short as it reads back exactly, so that a profile's name replays it."""
+    short = f"{value:g}"
+    return short if float(short) == value else repr(float(value))
+
+
+def _points(key: str, value: Any) -> np.ndarray:
+    """``value`` as a 1D float array, its size checked before any conversion."""
+    if isinstance(value, np.ndarray):
+        if value.ndim != 1:
+            raise ValueError(f"terrain {key!r} must be a flat list of numbers, got an array of shape {value.shape}")
+        size = value.size
+    elif isinstance(value, (str, bytes, Mapping)):
+        raise ValueError(f"terrain {key!r} must be a list of numbers, got {type(value).__name__} {value!r:.40}")
+    else:
+        try:
+            size = len(value)
+        except TypeError:
+            raise ValueError(f"terrain {key!r} must be a list of numbers, got {type(value).__name__}") from None
+    if size > MAX_POINTS:
+        raise ValueError(f"terrain {key!r} has {size} points; at most {MAX_POINTS} are supported")
+    if not isinstance(value, np.ndarray) and any(isinstance(v, (bool, np.bool_)) for v in value):
+        raise ValueError(f"terrain {key!r} must be a list of numbers, not of bools")
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nesting
+        raise ValueError(f"terrain {key!r} must be a flat list of numbers") from None
+    if array.dtype.kind not in "iuf":
+        raise ValueError(f"terrain {key!r} must be a list of numbers, got {array.dtype.name} values")
+    if array.ndim != 1:
+        raise ValueError(f"terrain {key!r} must be a flat list of numbers, got shape {array.shape}")
+    return array.astype(np.float64)
+
+
+def _peak(spline: CubicSpline) -> tuple[float, float]:
+    """Largest |height| the spline reaches, and its x: at a knot or where its slope is zero.
+
+    Each piece is ``c0 t³ + c1 t² + c2 t + c3`` for ``t`` in ``[0, h]``; the roots of its
+    derivative come from the quadratic formula in its cancellation-free form.
+    """
+    c0, c1, c2, c3 = spline.c
+    h = np.diff(spline.x)
+    a, b, c = 3.0 * c0, 2.0 * c1, c2
+    disc = b * b - 4.0 * a * c
+    q = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        roots = [q / a, c / q]
+    best, where = -1.0, math.nan
+    for t in [np.zeros_like(h), h, *roots]:
+        # A root off the piece (or none, or one of a degenerate quadratic) falls back to an end.
+        t = np.where(np.isfinite(t) & (disc >= 0.0), np.clip(t, 0.0, h), 0.0)
+        values = np.abs(((c0 * t + c1) * t + c2) * t + c3)
+        if not np.all(np.isfinite(values)):
+            return math.inf, float(spline.x[0])
+        k = int(np.argmax(values))
+        if values[k] > best:
+            best, where = float(values[k]), float(spline.x[k] + t[k])
+    return best, where
 
 
 @dataclasses.dataclass(frozen=True)
 class TerrainProfile:
     """A ground height y(x) through the given points, interpolated by a cubic spline.
 
-    :ivar x: shape (n,), strictly increasing, m. :ivar y: shape (n,), m.
-    :ivar goal_x: where the traverse ends, m (default the last point).
+    :ivar x: shape (n,), strictly increasing by at least ``MIN_SPACING``, m; 2 to ``MAX_POINTS``
+        points spanning at most ``MAX_LENGTH``.
+    :ivar y: shape (n,), m; the spline through them (not only the points) stays within ``MAX_HEIGHT``.
+    :ivar goal_x: where the traverse ends, m: finite, past the first point and at most the last
+        (default the last point), so that the vehicle reaches it on the mapped ground, with the
+        run-out still ahead of it to stop on.
     :ivar name: a label that replays this profile.
     """
 
@@ -42,10 +125,10 @@ class TerrainProfile:
     name: str = "custom"
 
     def __post_init__(self) -> None:
-        x = np.asarray(self.x, dtype=np.float64)
-        y = np.asarray(self.y, dtype=np.float64)
-        if x.ndim != 1 or y.shape != x.shape:
-            raise ValueError(f"terrain x and y must be 1D and of equal length, got shapes {x.shape} and {y.shape}")
+        x = _points("x", self.x)
+        y = _points("y", self.y)
+        if y.shape != x.shape:
+            raise ValueError(f"terrain x and y must be of equal length, got {x.size} and {y.size} points")
         if x.size < 2:
             raise ValueError(f"a terrain profile needs at least 2 points, got {x.size}")
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
@@ -60,15 +143,39 @@ class TerrainProfile:
             bad = int(np.flatnonzero(steps <= 0)[0])
             before, after = float(x[bad]), float(x[bad + 1])
             raise ValueError(f"terrain x must increase strictly: x[{bad}]={before!r} then x[{bad + 1}]={after!r}")
+        if np.any(steps < MIN_SPACING):
+            bad = int(np.flatnonzero(steps < MIN_SPACING)[0])
+            raise ValueError(
+                f"terrain x[{bad}]={float(x[bad])!r} and x[{bad + 1}]={float(x[bad + 1])!r} are closer than "
+                f"the {MIN_SPACING:g} m that the spline needs"
+            )
+        if self.goal_x is None:
+            goal = float(x[-1])
+        else:
+            lo, hi = float(x[0]), float(x[-1])
+            goal = checked_number("terrain goal_x", self.goal_x, lo, hi, lo_open=True, unit="m (the profile's x)")
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "y", y)
-        goal = float(x[-1]) if self.goal_x is None else float(self.goal_x)
         object.__setattr__(self, "goal_x", goal)
         # Flat lead-in and run-out, joined with zero slope so the spline stays calm at the ends.
         xs = np.concatenate([[x[0] - LEAD_IN, x[0] - 0.5 * LEAD_IN], x, [x[-1] + 0.5 * RUN_OUT, x[-1] + RUN_OUT]])
         ys = np.concatenate([[y[0], y[0]], y, [y[-1], y[-1]]])
-        object.__setattr__(self, "_spline", CubicSpline(xs, ys, bc_type="clamped") if x.size > 2 else None)
+        spline = CubicSpline(xs, ys, bc_type="clamped") if x.size > 2 else None
+        object.__setattr__(self, "_spline", spline)
         object.__setattr__(self, "_ext", (xs, ys))
+        if spline is not None:
+            # Points within the limit can still swing the spline far past it between them: bound
+            # what the physics reads (the polyline) and what height() returns anywhere (the
+            # renderer, the look-ahead), the spline's extrema.
+            peak, where = _peak(spline)
+            _x0, _dx, line = self.polyline()
+            line_peak = float(np.abs(line).max()) if np.all(np.isfinite(line)) else math.inf
+            if not max(peak, line_peak) <= MAX_HEIGHT:
+                raise ValueError(
+                    f"the terrain spline through these points reaches height {max(peak, line_peak):.4g} m "
+                    f"(near x = {where:.6g} m), beyond the limit |y| <= {MAX_HEIGHT:g} m: "
+                    "add points or spread them more evenly"
+                )
 
     def height(self, x: float | np.ndarray) -> np.ndarray | float:
         xs, ys = self._ext
@@ -95,21 +202,34 @@ def _hill(x: np.ndarray, centre: float, height: float, width: float) -> np.ndarr
     return height * np.exp(-0.5 * ((x - centre) / width) ** 2)
 
 
+def _length(name: str, length: Any, shortest: float) -> float:
+    return checked_number(f"{name} length", length, shortest, MAX_LENGTH, unit="m")
+
+
 def flat(length: float = 100.0) -> TerrainProfile:
-    return TerrainProfile(np.array([0.0, length]), np.array([0.0, 0.0]), name="flat")
+    """Level ground ``length`` m long."""
+    length = _length("flat", length, MIN_SPACING)
+    return TerrainProfile(np.array([0.0, length]), np.array([0.0, 0.0]), name=_name("flat", length=length))
 
 
 def incline(angle_deg: float = 20.0, length: float = 60.0) -> TerrainProfile:
     """Flat for 10 m, then a straight incline: with a spline, a 3 m rounded transition."""
-    if not -60.0 < angle_deg < 60.0:
-        raise ValueError(f"incline angle_deg must lie in (-60, 60), got {angle_deg!r}")
-    xs = np.linspace(0.0, length, int(length / 0.5) + 1)
+    angle_deg = checked_number("incline angle_deg", angle_deg, -60.0, 60.0, lo_open=True, hi_open=True, unit="deg")
+    length = _length("incline", length, 0.5)  # 2 points of the 0.5 m grid below
     t = math.tan(math.radians(angle_deg))
+    # The ramp-in integrates to half its 3 m of full grade: past 13 m the rise is t * (length - 11.5).
+    rise = abs(t) * max(length - 11.5, 0.0)
+    if rise > MAX_HEIGHT:
+        raise ValueError(
+            f"incline angle_deg={angle_deg!r} over length={length!r} m rises {rise:.4g} m, "
+            f"beyond the limit |y| <= {MAX_HEIGHT:g} m"
+        )
+    xs = np.linspace(0.0, length, int(length / 0.5) + 1)
     # A smooth ramp-in of the slope over 3 m keeps the spline from overshooting at the corner.
     blend = np.clip((xs - 10.0) / 3.0, 0.0, 1.0)
     grade = t * blend * blend * (3.0 - 2.0 * blend)
     ys = np.concatenate([[0.0], np.cumsum(0.5 * (grade[1:] + grade[:-1]) * np.diff(xs))])
-    return TerrainProfile(xs, ys, name=f"incline:{angle_deg:g}")
+    return TerrainProfile(xs, ys, name=_name("incline", angle_deg, length=length))
 
 
 def single_hill() -> TerrainProfile:
@@ -150,26 +270,31 @@ def hill_ditch() -> TerrainProfile:
     return TerrainProfile(xs, ys, name="hill_ditch")
 
 
+ROUGH_START = 15.0
+"""Where ``rough``'s hills may begin, m; they end 5 m before its end, so it is at least 20 m long."""
+
+
 def rough(seed: int, difficulty: float = 0.5, length: float = 100.0) -> TerrainProfile:
     """Random rolling hills and bumps: amplitude and density scale with ``difficulty`` in [0, 1]."""
-    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
-        raise ValueError(f"terrain seed must be a non-negative int, got {seed!r}")
-    if not (isinstance(difficulty, (int, float)) and 0.0 <= difficulty <= 1.0):
-        raise ValueError(f"terrain difficulty must lie in [0, 1], got {difficulty!r}")
+    seed = checked_number("terrain seed", seed, 0, MAX_SEED, integer=True)
+    difficulty = checked_number("terrain difficulty", difficulty, 0.0, 1.0)
+    length = _length("rough", length, ROUGH_START + 5.0)
     rng = np.random.default_rng(seed)
     xs = np.linspace(0.0, length, int(length / 0.25) + 1)
     ys = np.zeros_like(xs)
     for _ in range(int(3 + 10 * difficulty)):
         ys += _hill(
             xs,
-            rng.uniform(15, length - 5),
+            rng.uniform(ROUGH_START, length - 5),
             rng.uniform(0.2, 0.5 + 4.5 * difficulty) * rng.choice([-1, 1]),
             rng.uniform(2.0, 8.0),
         )
     for _ in range(int(20 * difficulty)):
-        ys += _hill(xs, rng.uniform(15, length - 5), rng.uniform(0.05, 0.1 + 0.3 * difficulty), rng.uniform(0.3, 1.0))
+        ys += _hill(
+            xs, rng.uniform(ROUGH_START, length - 5), rng.uniform(0.05, 0.1 + 0.3 * difficulty), rng.uniform(0.3, 1.0)
+        )
     ys[xs < 12.0] *= np.clip(xs[xs < 12.0] / 12.0, 0, 1) ** 2  # a calm start
-    return TerrainProfile(xs, ys, name=f"rough:{int(seed)}:{difficulty:g}")
+    return TerrainProfile(xs, ys, name=_name("rough", seed, difficulty, length=length))
 
 
 LIBRARY = {
@@ -185,6 +310,13 @@ TRAIN_SEEDS = range(0, 1_000_000)
 TEST_SEEDS = range(1_000_000, 2_000_000)
 
 
+def _name(generator: str, *args: float, length: float) -> str:
+    """The spec that replays a library profile: the length only where it is not the default."""
+    default = inspect.signature(LIBRARY[generator]).parameters["length"].default
+    values = [*args, length] if length != default else list(args)
+    return ":".join([generator, *(str(v) if isinstance(v, int) else _label(v) for v in values)])
+
+
 def make_profile(spec: str | Mapping[str, Any] | TerrainProfile | Path) -> TerrainProfile:
     """A library name (with ``:``-separated parameters), ``{"x": [...], "y": [...]}``, or a CSV path (columns x,y)."""
     if isinstance(spec, TerrainProfile):
@@ -193,9 +325,7 @@ def make_profile(spec: str | Mapping[str, Any] | TerrainProfile | Path) -> Terra
         unknown = sorted(set(spec) - {"x", "y", "goal_x"})
         if unknown or "x" not in spec or "y" not in spec:
             raise ValueError(f"an explicit profile takes 'x', 'y' and optional 'goal_x', got keys {sorted(spec)}")
-        return TerrainProfile(
-            np.asarray(spec["x"], dtype=float), np.asarray(spec["y"], dtype=float), spec.get("goal_x")
-        )
+        return TerrainProfile(spec["x"], spec["y"], spec.get("goal_x"))
     if isinstance(spec, Path) or (isinstance(spec, str) and spec.lower().endswith(".csv")):
         return _from_csv(Path(spec))
     if isinstance(spec, str):
@@ -209,28 +339,78 @@ def make_profile(spec: str | Mapping[str, Any] | TerrainProfile | Path) -> Terra
             ]
         except ValueError:
             raise ValueError(f"malformed terrain parameters in {spec!r}") from None
+        generator = LIBRARY[name]
         try:
-            profile = LIBRARY[name](*values)
+            inspect.signature(generator).bind(*values)
         except TypeError:
             raise ValueError(f"wrong number of parameters in terrain {spec!r}") from None
-        return profile
+        return generator(*values)
     raise ValueError(f"cannot make a terrain from {spec!r}")
 
 
+def _lines(handle: TextIO, where: str) -> Iterator[str]:
+    """The file's lines, refusing one past ``MAX_CSV_LINE`` before it is read whole."""
+    while line := handle.readline(MAX_CSV_LINE + 1):
+        if len(line) > MAX_CSV_LINE:
+            raise ValueError(f"{where} has a line longer than {MAX_CSV_LINE} characters")
+        yield line
+
+
 def _from_csv(path: Path) -> TerrainProfile:
-    if not path.is_file():
-        raise ValueError(f"terrain file {str(path)!r} does not exist")
-    with path.open(newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    if not rows or not {"x", "y"} <= set(rows[0]):
-        raise ValueError(f"terrain file {str(path)!r} must have a header with columns x,y")
-    for line, row in enumerate(rows, start=2):
-        if None in row:  # csv puts the cells beyond the header's columns under None
-            raise ValueError(f"terrain file {str(path)!r} line {line} has more cells than the header's columns")
+    where = f"terrain file {str(path)!r}"
     try:
-        xs = np.array([float(r["x"]) for r in rows])
-        ys = np.array([float(r["y"]) for r in rows])
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"terrain file {str(path)!r} has a non-numeric value: {err}") from None
-    profile = TerrainProfile(xs, ys)
-    return dataclasses.replace(profile, name=str(path))
+        mode = path.stat().st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        raise ValueError(f"{where} does not exist") from None
+    except OSError as err:
+        raise ValueError(f"{where} cannot be read: {err.strerror}") from None
+    except ValueError:  # a NUL in the path
+        raise ValueError(f"{where} is not a valid path") from None
+    if not stat.S_ISREG(mode):
+        raise ValueError(f"{where} is not a regular file")
+    try:
+        # Non-blocking, so that a FIFO swapped in since the check above cannot hang the open.
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as err:
+        raise ValueError(f"{where} cannot be read: {err.strerror}") from None
+    # utf-8-sig: spreadsheets often start a CSV with a byte-order mark, which would hide the header.
+    with open(fd, encoding="utf-8-sig", newline="") as handle:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise ValueError(f"{where} is not a regular file")
+        reader = csv.reader(_lines(handle, where))
+        try:
+            xs, ys = _read_points(reader, where)
+        except UnicodeDecodeError as err:
+            raise ValueError(f"{where} is not UTF-8 text: byte 0x{err.object[err.start]:02x} is not valid") from None
+        except csv.Error as err:
+            raise ValueError(f"{where} line {reader.line_num}: {err}") from None
+    return TerrainProfile(np.array(xs), np.array(ys), name=str(path))
+
+
+def _read_points(reader: Any, where: str) -> tuple[list[float], list[float]]:
+    """x and y of each row, stopping at the first row past ``MAX_POINTS``."""
+    header = next(reader, None)
+    if header is None or "x" not in header or "y" not in header:
+        raise ValueError(f"{where} must have a header with columns x,y")
+    if header.count("x") > 1 or header.count("y") > 1:
+        raise ValueError(f"{where} has more than one x or y column: {header}")
+    ix, iy = header.index("x"), header.index("y")
+    xs: list[float] = []
+    ys: list[float] = []
+    for row in reader:
+        if not row:  # a blank line: skipped, but a file of nothing else must not be read to its end
+            if reader.line_num > 2 * MAX_POINTS:
+                raise ValueError(f"{where} has more than {2 * MAX_POINTS} lines")
+            continue
+        if len(xs) == MAX_POINTS:
+            raise ValueError(f"{where} has more than {MAX_POINTS} points")
+        if len(row) > len(header):
+            raise ValueError(f"{where} line {reader.line_num} has more cells than the header's columns")
+        if len(row) <= max(ix, iy):
+            raise ValueError(f"{where} line {reader.line_num} has no cell under its x or y column")
+        try:
+            xs.append(float(row[ix]))
+            ys.append(float(row[iy]))
+        except ValueError as err:
+            raise ValueError(f"{where} line {reader.line_num} has a non-numeric value: {err}") from None
+    return xs, ys

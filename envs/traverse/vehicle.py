@@ -38,7 +38,7 @@ from numba import njit
 # every read; the per-step Python work is what limits the env's speed.
 from pymunk._chipmunk import lib as _lib
 
-from envs.params import is_real, real_setting, shown, strict_fields
+from envs.params import checked_number, is_real, shown, strict_fields
 from envs.traverse.terrain import TerrainProfile
 
 PARAMETER_RANGES: dict[str, tuple[float, float, str]] = {
@@ -113,7 +113,7 @@ class VehicleParams:
     def __post_init__(self) -> None:
         for name, (low, high, unit) in PARAMETER_RANGES.items():
             positive = low == 0.0 and name not in NON_NEGATIVE
-            real_setting(f"vehicle parameter {name!r}", getattr(self, name), low, high, unit, above_low=positive)
+            checked_number(f"vehicle parameter {name!r}", getattr(self, name), low, high, unit=unit, lo_open=positive)
         # A parameter set must describe a car that can stand on flat ground: otherwise its first
         # step is a launch from far inside the ground (tire_k = 1 N/m put the car 2,977 m under).
         weight = self.total_mass * self.gravity

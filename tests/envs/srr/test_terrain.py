@@ -1,6 +1,9 @@
 """Heightmaps: seeded replay, splits, scenarios and bad input."""
 
+import copy
 import math
+import re
+import time
 
 import numpy as np
 import pytest
@@ -11,9 +14,12 @@ from envs.srr.terrain import (
     TEST_SEEDS,
     TRAIN_SEEDS,
     Heightmap,
+    _checked_scenarios,
+    _scenario_specs,
     make_terrain,
     rough_terrain,
     scenario,
+    terrain_height_gradient,
 )
 
 
@@ -65,7 +71,7 @@ def test_scenarios_have_the_shapes_the_thesis_describes():
         ("nowhere", "unknown SRR terrain scenario"),
         ("random:x", "malformed"),
         ({"seed": 1, "bumpiness": 2}, "takes 'seed'"),
-        ({"seed": -1}, "non-negative"),
+        ({"seed": -1}, "terrain seed"),
         ({"seed": 1, "difficulty": 2.0}, "difficulty"),
         (3.5, "cannot make a terrain"),
     ],
@@ -82,3 +88,152 @@ def test_heightmap_refuses_nan_and_bad_shapes():
         Heightmap(np.zeros(5), 0.0, 0.0, 0.1)
     with pytest.raises(ValueError, match="resolution"):
         Heightmap(np.zeros((3, 3)), 0.0, 0.0, 0.0)
+
+
+# ---------------------------------------------------------------- hardening
+
+
+QUICK = 0.5
+"""s: a refusal must come before any of the work it refuses."""
+BAD_NUMBERS = [math.nan, math.inf, -math.inf, 1e9, -1e9, True, False, np.bool_(True), "1", None, 1 + 0j]
+VALID = {"seed": 3, "difficulty": 0.5, "length": 10.0}
+
+
+def _refused_quickly(call, name):
+    start = time.perf_counter()
+    with pytest.raises(ValueError) as err:
+        call()
+    assert time.perf_counter() - start < QUICK
+    message = str(err.value)
+    assert name in message and "np." not in message and "\n" not in message, message
+    return message
+
+
+@pytest.mark.parametrize("value", BAD_NUMBERS, ids=repr)
+@pytest.mark.parametrize("param", sorted(VALID))
+def test_every_rough_terrain_parameter_refuses_bad_numbers_by_name_at_once(param, value):
+    _refused_quickly(lambda: rough_terrain(**(VALID | {param: value})), param)
+    if param != "length":  # the mapping spec takes seed and difficulty; length is make_terrain's
+        _refused_quickly(lambda: make_terrain({"seed": 3, "difficulty": 0.5} | {param: value}), param)
+    else:
+        _refused_quickly(lambda: make_terrain({"seed": 3}, length=value), param)
+
+
+@pytest.mark.parametrize("param", sorted(VALID))
+def test_every_rough_terrain_parameter_takes_numpy_scalars(param):
+    plain = rough_terrain(**VALID)
+    value = VALID[param]
+    kinds = (np.int64, np.uint32) if isinstance(value, int) else (np.float32, np.float64)
+    kinds += (np.int64,) if float(value).is_integer() else ()
+    for kind in kinds:
+        terrain = rough_terrain(**(VALID | {param: kind(value)}))
+        np.testing.assert_array_equal(terrain.heights, plain.heights)
+        assert terrain.name == plain.name
+
+
+@pytest.mark.parametrize(
+    "spec, name",
+    [
+        ("random:-1", "seed"),
+        ("random:1:nan", "difficulty"),
+        ("random:1:inf", "difficulty"),
+        ("random:1:2", "difficulty"),
+        ("random:1:-0.1", "difficulty"),
+        ("random:1:0.5:3", "malformed"),
+        ("random:", "malformed"),
+        ("random:1.5", "malformed"),
+        ("random:True", "malformed"),
+        ("random:1:", "malformed"),
+    ],
+)
+def test_bad_random_strings_are_refused_by_name(spec, name):
+    _refused_quickly(lambda: make_terrain(spec), name)
+
+
+def test_every_length_builds_a_terrain_or_is_refused_by_name():
+    """Difficulty 1 always digs the ditch, which needs 1.5 m at either end of the path."""
+    for length in [0.5, 1.0, 2.0, 2.99, 3.0, 4.0, 50.0, 200.0, 200.01, 1e4]:
+        for seed in range(3):
+            try:
+                terrain = rough_terrain(seed, 1.0, length)
+            except ValueError as err:
+                assert "length" in str(err)
+                assert length < 3.0 or length > 200.0
+            else:
+                assert terrain.x_max >= length and np.all(np.isfinite(terrain.heights))
+
+
+@pytest.mark.parametrize("difficulty", [0.123456789, 1 / 3, np.float32(0.3), 0.6, 1])
+def test_a_random_terrains_name_replays_it(difficulty):
+    terrain = rough_terrain(11, difficulty)
+    np.testing.assert_array_equal(make_terrain(terrain.name).heights, terrain.heights)
+    np.testing.assert_array_equal(make_terrain({"seed": 11, "difficulty": difficulty}).heights, terrain.heights)
+
+
+@pytest.mark.parametrize(
+    "heights, x0, y0, resolution, name",
+    [
+        (np.broadcast_to(0.0, (100_000, 100_000)), 0.0, 0.0, 0.1, "cells"),
+        (np.broadcast_to(0.0, (2, 10**9)), 0.0, 0.0, 0.1, "cells"),
+        (np.zeros((3, 3), dtype=bool), 0.0, 0.0, 0.1, "numbers"),
+        (np.array([["a", "b"], ["c", "d"]]), 0.0, 0.0, 0.1, "numbers"),
+        ([[0.0, 1.0], [1.0]], 0.0, 0.0, 0.1, "2D grid"),
+        (np.full((3, 3), 1e300), 0.0, 0.0, 0.1, "height"),
+        (np.zeros((3, 3)), math.nan, 0.0, 0.1, "x0"),
+        (np.zeros((3, 3)), 0.0, math.inf, 0.1, "y0"),
+        (np.zeros((3, 3)), 1e300, 0.0, 0.1, "x0"),
+        (np.zeros((3, 3)), True, 0.0, 0.1, "x0"),
+        (np.zeros((3, 3)), 0.0, "0", 0.1, "y0"),
+        (np.zeros((3, 3)), 0.0, 0.0, 0.0, "resolution"),
+        (np.zeros((3, 3)), 0.0, 0.0, -0.1, "resolution"),
+        (np.zeros((3, 3)), 0.0, 0.0, math.nan, "resolution"),
+        (np.zeros((3, 3)), 0.0, 0.0, 5e-324, "resolution"),
+        (np.zeros((3, 3)), 0.0, 0.0, math.inf, "resolution"),
+        (np.zeros((3, 3)), 0.0, 0.0, True, "resolution"),
+    ],
+)
+def test_a_bad_heightmap_is_refused_by_name_before_it_is_copied(heights, x0, y0, resolution, name):
+    _refused_quickly(lambda: Heightmap(heights, x0, y0, resolution), name)
+
+
+def test_a_heightmap_takes_numpy_scalars_as_plain_floats():
+    terrain = Heightmap(np.zeros((3, 4), dtype=np.int32), np.float32(0.5), np.int64(-1), np.float64(0.25))
+    assert (terrain.x0, terrain.y0, terrain.resolution) == (0.5, -1.0, 0.25)
+    assert all(type(v) is float for v in (terrain.x0, terrain.y0, terrain.resolution))
+    assert terrain.heights.dtype == np.float64 and terrain.x_max == 1.25
+
+
+@pytest.mark.parametrize("x, y", [(math.nan, 0.5), (0.5, math.nan), (math.nan, math.nan)])
+def test_a_nan_position_reads_nan_and_nothing_off_the_map(x, y):
+    heights = np.arange(12.0).reshape(3, 4)
+    assert all(math.isnan(v) for v in terrain_height_gradient(heights, 0.0, 0.0, 1.0, x, y))
+    far = terrain_height_gradient(heights, 0.0, 0.0, 1.0, 1e300, -1e300)  # clamped to a corner
+    assert far == pytest.approx((heights[0, -1], 0.0, 0.0), abs=1e-5)
+
+
+def test_the_shipped_scenario_yaml_passes_its_check():
+    specs = _scenario_specs()
+    assert set(specs) == set(SCENARIOS)
+    for name in SCENARIOS:
+        assert np.all(np.isfinite(scenario(name).heights))
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda s: s["hillside"].pop("ramp_end"), "takes"),
+        (lambda s: s["flat"].update(slope=1.0), "takes"),
+        (lambda s: s["ditch_hill"].update(ditch_x=True), "ditch_hill.ditch_x"),
+        (lambda s: s["ditch_hill"].update(hill_height="0.2"), "ditch_hill.hill_height"),
+        (lambda s: s["forward_descent"].update(max_slope_deg=math.nan), "forward_descent.max_slope_deg"),
+        (lambda s: s["flat"].update(length=0.0), "flat.length"),
+        (lambda s: s.update(flat=[1, 2]), "'flat'"),
+    ],
+)
+def test_a_bad_scenario_yaml_value_is_refused_by_name(change, message):
+    specs = copy.deepcopy(_scenario_specs())
+    change(specs)
+    with pytest.raises(ValueError, match=re.escape(message)):
+        _checked_scenarios(specs, "srr_terrain.yml")
+    with pytest.raises(ValueError, match="must map scenario names"):
+        _checked_scenarios([specs], "srr_terrain.yml")

@@ -273,3 +273,19 @@ def test_the_start_perturbation_scales_with_start_suspension_noise():
     d1, d5 = offsets[1] - offsets[0], offsets[2] - offsets[0]
     np.testing.assert_allclose(d5, 5.0 * d1, rtol=0.05, atol=2e-4)
     assert np.abs(d1).max() > 1e-3
+
+
+@pytest.mark.parametrize(
+    "terrain",
+    [
+        {"x": [100.0, 200.0], "y": [0.0, 0.0]},  # the start is off the map: "numerical" at once
+        {"x": [-50.0, 50.0], "y": [0.0, 0.0], "goal_x": -10.0},  # a success before moving
+        {"x": [-50.0, 50.0], "y": [0.0, 0.0], "goal_x": 0.0},
+    ],
+)
+def test_a_profile_without_the_start_or_with_its_goal_behind_it_is_refused(terrain):
+    with pytest.raises(ValueError, match="must contain the start x = 0"):
+        HighSpeedTraverseEnv(terrain=terrain)
+    env = HighSpeedTraverseEnv()
+    with pytest.raises(ValueError, match="must contain the start x = 0"):
+        env.reset(seed=0, options={"terrain": terrain})

@@ -1,0 +1,40 @@
+"""The one rule for numeric and boolean settings, shared by both envs and their terrains."""
+
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from envs.params import checked_number, flag_setting
+
+
+def test_checked_number_takes_numpy_numbers_and_refuses_bools_nan_and_strings():
+    helper = checked_number
+    assert helper("n", np.float32(0.5), 0, 1) == 0.5 and type(helper("n", np.float32(0.5), 0, 1)) is float
+    assert (
+        helper("n", np.int64(5), 0, 9, integer=True) == 5 and type(helper("n", np.int64(5), 0, 9, integer=True)) is int
+    )
+    assert helper("n", Fraction(1, 2), 0, 1) == 0.5
+    for bad, kwargs in [
+        (True, {}),
+        (np.bool_(False), {}),
+        (math.nan, {}),
+        (Fraction(10**400), {}),
+        (5.0, {"integer": True}),
+        (0.0, {"lo_open": True}),
+        (1.0, {"hi_open": True}),
+        ("0.5", {}),
+    ]:
+        with pytest.raises(ValueError, match="^n must") as err:
+            helper("n", bad, 0, 1, **kwargs)
+        assert "np." not in str(err.value)
+    with pytest.raises(ValueError, match=r"n must lie in \[0, 5000\] m, got 20000000.0$"):
+        helper("n", np.float64(2e7), 0, 5000, unit="m")
+
+
+def test_flag_setting_takes_bools_only():
+    assert flag_setting("f", np.bool_(True)) is True and flag_setting("f", False) is False
+    for bad in ("no", 0, 1, None, np.int64(1)):
+        with pytest.raises(ValueError, match="^f must be True or False"):
+            flag_setting("f", bad)
