@@ -38,14 +38,23 @@ import time
 import numpy as np
 
 from envs.traverse.terrain import TerrainProfile
-from envs.traverse.vehicle import D_CONTACT, VehicleParams, VehicleSim
+from envs.traverse.vehicle import (
+    BODY_PITCH,
+    BODY_PITCH_RATE,
+    BODY_VX,
+    BODY_X,
+    D_CONTACT,
+    REARWARD_SPEED,
+    WHEEL_SPIN,
+    Failure,
+    VehicleParams,
+    VehicleSim,
+)
 
 logger = logging.getLogger(__name__)
 
 CONTROL_STEPS = 10
 """Physics steps per torque decision (20 ms at dt = 2 ms): the replay env runs at 50 Hz."""
-REARWARD_SPEED = 0.2
-"""m/s backward that is a failure, as in the env."""
 MIN_SPEED = 0.05
 """m/s: the 'small delta' of §3.3 below which the vehicle has stopped short of the goal."""
 NO_SLIP_TOLERANCE = 0.05
@@ -158,9 +167,9 @@ class DepthFirstPlanner:
         computed as :class:`~planners.traverse_policies.DFSReplayPolicy` computes it from the
         env's float32 observation, so that a replay is bit-identical."""
         action = flight_action(
-            np.float32(state[11]),
-            np.float32(state[17]),
-            np.float32(state[5]),
+            np.float32(state[WHEEL_SPIN[0]]),
+            np.float32(state[WHEEL_SPIN[1]]),
+            np.float32(state[BODY_PITCH_RATE]),
             self.params.bearing_damping,
             self.params.max_torque,
         )
@@ -181,7 +190,7 @@ class DepthFirstPlanner:
         limit = int(SEGMENT_TIME_LIMIT / (sim.dt * self.control_steps))
         both = np.empty(2)
         current = state
-        previous_speed = state[3]
+        previous_speed = state[BODY_VX]
         for _ in range(limit):
             tq = self.flight_torque(current) if in_flight else torque
             both[0] = both[1] = tq
@@ -196,20 +205,26 @@ class DepthFirstPlanner:
             in_flight = contact[0] == 0.0 and contact[1] == 0.0
             airborne = airborne or contact[0] == 0.0 or contact[1] == 0.0
             if not np.all(np.isfinite(current)):
-                return "numerical", current, airborne, steps, in_flight
+                return Failure.NUMERICAL.value, current, airborne, steps, in_flight
             if sim.contact_data["body_contact"]:
-                return "body_contact", current, airborne, steps, in_flight
-            if abs(current[2]) > self._max_pitch:
-                return "pitch", current, airborne, steps, in_flight
-            if current[3] < -REARWARD_SPEED:
-                return "rearward", current, airborne, steps, in_flight
-            if current[0] >= x_end:
+                return Failure.BODY_CONTACT.value, current, airborne, steps, in_flight
+            if abs(current[BODY_PITCH]) > self._max_pitch:
+                return Failure.PITCH.value, current, airborne, steps, in_flight
+            if current[BODY_VX] < -REARWARD_SPEED:
+                return Failure.REARWARD.value, current, airborne, steps, in_flight
+            if current[BODY_X] >= x_end:
                 return None, current, airborne, steps, in_flight
-            starting = state[3] < MIN_SPEED and steps * sim.dt < START_GRACE  # pulling away from rest
-            if current[3] < MIN_SPEED and current[3] <= previous_speed and not in_flight and not starting:
-                return "stall", current, airborne, steps, in_flight  # stopped, or stopping, short of the goal
-            previous_speed = current[3]
-        return "stall", current, airborne, steps, in_flight
+            starting = state[BODY_VX] < MIN_SPEED and steps * sim.dt < START_GRACE  # pulling away from rest
+            if current[BODY_VX] < MIN_SPEED and current[BODY_VX] <= previous_speed and not in_flight and not starting:
+                return (
+                    Failure.STALL.value,
+                    current,
+                    airborne,
+                    steps,
+                    in_flight,
+                )  # stopped, or stopping, short of the goal
+            previous_speed = current[BODY_VX]
+        return Failure.STALL.value, current, airborne, steps, in_flight
 
     def plan(self, kind: str = "max", progress=None) -> Trajectory:
         """The maximum- (``"max"``) or minimum-velocity (``"min"``) trajectory."""
@@ -218,7 +233,7 @@ class DepthFirstPlanner:
         order = self.levels[::-1] if kind == "max" else self.levels
         n = self.segments
         states: list[np.ndarray | None] = [None] * (n + 1)
-        states[0] = self.initial_state
+        states[BODY_X] = self.initial_state
         flight = np.zeros(n + 1, dtype=bool)  # both wheels off the ground on arrival at each boundary
         flight[0] = self.initially_in_flight
         chosen = np.full(n, -1)
@@ -238,7 +253,7 @@ class DepthFirstPlanner:
         i = 0
         deepest = 0
         while 0 <= i < n:
-            if states[i][0] >= self.boundaries[i + 1]:
+            if states[i][BODY_X] >= self.boundaries[i + 1]:
                 # Crossed within the previous segment's last control interval: the torque acting
                 # here was that segment's, and there is nothing to choose.
                 states[i + 1] = states[i]
@@ -388,7 +403,7 @@ class DepthFirstPlanner:
         sims = 0
         steps = 0
         for seg in range(k, f + 1):
-            if state[0] >= self.boundaries[seg + 1]:
+            if state[BODY_X] >= self.boundaries[seg + 1]:
                 run.append((state, in_flight, False))
                 continue
             failure, state, flew, used, in_flight = self.cross(state, torque, self.boundaries[seg + 1], in_flight)
@@ -443,8 +458,8 @@ class DepthFirstPlanner:
             k += 1
         kept = [states[i] for i in range(k + 1)]
         return Trajectory(
-            x=[float(s[0]) for s in kept],
-            v=[float(s[3]) for s in kept],
+            x=[float(s[BODY_X]) for s in kept],
+            v=[float(s[BODY_VX]) for s in kept],
             torque=[float(order[chosen[i]]) for i in range(k)],
             airborne=[bool(airborne[i]) for i in range(k)],
             states=kept,
@@ -502,21 +517,21 @@ def take_off_outcome(
         tq = (
             planner.flight_torque(state)
             if in_flight
-            else float(np.clip(gain * (speed - state[3]), -1.0, 1.0)) * params.max_torque
+            else float(np.clip(gain * (speed - state[BODY_VX]), -1.0, 1.0)) * params.max_torque
         )
         both[:] = tq
         sim.advance(both, CONTROL_STEPS)
         state = sim.get_state()
         in_flight = sim.diag[0, D_CONTACT] == 0.0 and sim.diag[1, D_CONTACT] == 0.0
         if sim.contact_data["body_contact"]:
-            return "body_contact", float(state[0])
-        if abs(state[2]) > max_pitch:
-            return "pitch", float(state[0])
-        if state[3] < -REARWARD_SPEED:
-            return "rearward", float(state[0])
-        if state[0] >= terrain.goal_x:
-            return None, float(state[0])
-    return "stall", float(state[0])
+            return Failure.BODY_CONTACT.value, float(state[BODY_X])
+        if abs(state[BODY_PITCH]) > max_pitch:
+            return Failure.PITCH.value, float(state[BODY_X])
+        if state[BODY_VX] < -REARWARD_SPEED:
+            return Failure.REARWARD.value, float(state[BODY_X])
+        if state[BODY_X] >= terrain.goal_x:
+            return None, float(state[BODY_X])
+    return Failure.STALL.value, float(state[BODY_X])
 
 
 def island_scan(params: VehicleParams, terrain: TerrainProfile, speeds: np.ndarray) -> dict:

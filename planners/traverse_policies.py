@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-OBS_BODY_VX = 0  # forward speed in the body frame, m/s
+from envs.traverse.env import OBS_BODY_VX, OBS_CONTACT, OBS_GOAL_DISTANCE, OBS_PITCH_RATE, OBS_WHEEL_SPIN
 
 
 class _Constant:
@@ -115,14 +115,14 @@ class DFSReplayPolicy:
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[np.ndarray, None]:
-        from envs.traverse.env import OBS_GOAL_DISTANCE
         from planners.dfs import flight_action
 
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
         action = np.empty((obs.shape[0], 1), dtype=np.float32)
         for r, row in enumerate(obs):
-            if row[16] == 0.0 and row[17] == 0.0:  # both wheels off the ground
-                action[r, 0] = flight_action(row[12], row[13], row[3], self.bearing_damping, self.max_torque)
+            if not row[OBS_CONTACT].any():  # both wheels off the ground
+                front, rear = row[OBS_WHEEL_SPIN]
+                action[r, 0] = flight_action(front, rear, row[OBS_PITCH_RATE], self.bearing_damping, self.max_torque)
             else:
                 x = self.goal_x - float(row[OBS_GOAL_DISTANCE])
                 k = int(np.clip(np.searchsorted(self.boundaries, x, side="right") - 1, 0, self.torques.size - 1))

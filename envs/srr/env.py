@@ -15,7 +15,6 @@ from envs.params import checked_number
 from envs.srr.index import nominal_stability_angles, stability_terms
 from envs.srr.rover import JOINT_NAMES, MODES, RoverParams
 from envs.srr.settle import (
-    STATUS_NAMES,
     STATUS_OK,
     STATUS_WHEEL_LIFTED,
     belly_points,
@@ -363,7 +362,6 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
             self._angles,
         )
         self._lifted = int(lifted)
-        self._status = STATUS_NAMES[int(status)]
         stability_angles_kernel(self._contacts, self._com, self.force, self.moment, self._gamma)
         if not (np.all(np.isfinite(self._u)) and np.all(np.isfinite(self._gamma))):
             self._u[:] = np.nan_to_num(self._u)

@@ -99,10 +99,6 @@ class Heightmap:
         object.__setattr__(self, "resolution", res)
         object.__setattr__(self, "heights", h)
 
-    @property
-    def x_max(self) -> float:
-        return self.x0 + (self.heights.shape[1] - 1) * self.resolution
-
     def height(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
         """Bilinear height at world ``(x, y)``, in m (clamped to the map's edges)."""
         x = np.asarray(x, dtype=np.float64)

@@ -13,13 +13,24 @@ from envs.common import OwnsRenderer, checked_action, ended_episode_error
 from envs.params import checked_number, flag_setting
 from envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, make_profile
 from envs.traverse.vehicle import (
+    BODY_PITCH,
+    BODY_PITCH_RATE,
+    BODY_VX,
+    BODY_VY,
+    BODY_X,
+    BODY_Y,
     D_CONTACT,
     D_DEF_X,
     D_DEF_Y,
     D_RATE_X,
     D_RATE_Y,
     D_SLIP,
+    FRONT_WHEEL,
+    REAR_WHEEL,
+    REARWARD_SPEED,
     SPEED_LIMIT,
+    WHEEL_SPIN,
+    Failure,
     VehicleParams,
     VehicleSim,
     check_time_step,
@@ -28,7 +39,17 @@ from envs.traverse.vehicle import (
 LOOKAHEAD = tuple(float(d) for d in range(1, 11))
 """Distances ahead of the body's CoM of the terrain samples in the observation, m."""
 OBS_SIZE = 19 + len(LOOKAHEAD)
+# Observation layout (see the class docstring).
+OBS_BODY_VELOCITY = slice(0, 2)
+OBS_BODY_VX = 0
+OBS_PITCH, OBS_PITCH_RATE = 2, 3
+OBS_DEFLECTION = slice(4, 8)
+OBS_DEFLECTION_RATE = slice(8, 12)
+OBS_WHEEL_SPIN = slice(12, 14)
+OBS_SLIP = slice(14, 16)
+OBS_CONTACT = slice(16, 18)
 OBS_GOAL_DISTANCE = 18
+OBS_LOOKAHEAD = slice(19, OBS_SIZE)
 OBS_LIMITS = np.array(
     [100.0, 100.0, math.pi, 50.0]  # body velocity (body frame), pitch, pitch rate
     + [2.0] * 4
@@ -40,7 +61,6 @@ OBS_LIMITS = np.array(
     + [50.0] * len(LOOKAHEAD),
     dtype=np.float32,
 )
-FAILURES = ("pitch", "rearward", "stall", "body_contact", "numerical")
 
 
 def _is_random(spec: Any) -> bool:
@@ -173,7 +193,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     """Reward per unit |action|² per second."""
     FAILURE_PENALTY = 100.0
     SUCCESS_BONUS = 50.0
-    REARWARD_SPEED = 0.2
+    REARWARD_SPEED = REARWARD_SPEED
     """m/s backward that counts as moving away from the goal."""
     STALL_WINDOW_S = 2.0
     STALL_PROGRESS = 0.1
@@ -235,7 +255,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2 if per_wheel_torque else 1,), dtype=np.float32)
         self.observation_space = spaces.Box(-OBS_LIMITS, OBS_LIMITS, dtype=np.float32)
-        self.observation_space.low[16:18] = 0.0
+        self.observation_space.low[OBS_CONTACT] = 0.0
         self.sim: VehicleSim | None = None
         self._renderer = None
 
@@ -257,12 +277,12 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.sim.place(0.0, speed=float(self.np_random.uniform(0.0, 0.5)))
         state = self.sim.get_state()
         noise = self.start_suspension_noise
-        for o in (6, 12):  # perturb each wheel, so each suspension, along both axes
+        for o in (FRONT_WHEEL, REAR_WHEEL):  # perturb each wheel, so each suspension, along both axes
             state[o : o + 2] += self.np_random.uniform(-1.0, 1.0, size=2) * noise
         self.sim.set_state(state)
         self.sim.step(np.zeros(2))  # one step so that every diagnostic belongs to this state
         self._last_physical = self.sim.get_state()
-        self._history: list[float] = [float(self.sim.get_state()[0])]
+        self._history: list[float] = [float(self.sim.get_state()[BODY_X])]
         self.steps = 0
         self._failure = None
         self._ended = None
@@ -287,7 +307,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             blow_up = self.sim.blow_up(before, energy_before, torque)
         else:  # set from outside (the state is public): nothing to integrate from
             blow_up, mean_slip = "a non-finite state before the step", 0.0
-        progress = float(self.sim.get_state()[0]) - float(before[0])
+        progress = float(self.sim.get_state()[BODY_X]) - float(before[BODY_X])
         if not blow_up and abs(progress) > SPEED_LIMIT * self.control_dt:
             blow_up = f"{progress:.4g} m in one step, faster than {SPEED_LIMIT:g} m/s"
         if blow_up:
@@ -296,16 +316,16 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             self.sim.set_state(self._last_physical)
             self.sim.refresh_diagnostics()
             progress = 0.0
-            failure = "numerical"
+            failure = Failure.NUMERICAL.value
         else:
             failure = self._check_failure(self.sim.get_state(), mean_slip)
         state = self.sim.get_state()
         self._last_physical = state
-        success = failure is None and float(state[0]) >= self.profile.goal_x
+        success = failure is None and float(state[BODY_X]) >= self.profile.goal_x
         terms = {
             "progress": progress,
             "time": -self.time_weight * self.control_dt if self.task == "max_velocity" else 0.0,
-            "speed": -self.SPEED_WEIGHT * min(float(state[3]) ** 2, SPEED_LIMIT**2) * self.control_dt
+            "speed": -self.SPEED_WEIGHT * min(float(state[BODY_VX]) ** 2, SPEED_LIMIT**2) * self.control_dt
             if self.task == "min_velocity"
             else 0.0,
             "effort": -self.EFFORT_WEIGHT * float(a @ a) * self.control_dt,
@@ -329,47 +349,47 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
 
     # ------------------------------------------------------------------ model
     def _check_failure(self, state: np.ndarray, mean_slip: float) -> str | None:
-        self._history.append(float(state[0]))
+        self._history.append(float(state[BODY_X]))
         window = int(round(self.STALL_WINDOW_S / self.control_dt))
         if self.sim.contact_data["body_contact"]:
-            return "body_contact"
-        if abs(state[2]) > math.radians(self.params.max_pitch_deg):
-            return "pitch"
-        if state[3] < -self.REARWARD_SPEED:
-            return "rearward"
+            return Failure.BODY_CONTACT.value
+        if abs(state[BODY_PITCH]) > math.radians(self.params.max_pitch_deg):
+            return Failure.PITCH.value
+        if state[BODY_VX] < -self.REARWARD_SPEED:
+            return Failure.REARWARD.value
         if len(self._history) > window:
             progress = self._history[-1] - self._history[-1 - window]
             if progress < self.STALL_PROGRESS and mean_slip > self.STALL_SLIP:
-                return "stall"
+                return Failure.STALL.value
         return None
 
     def _observation(self) -> np.ndarray:
         s = self.sim.get_state()
         d = self.sim.diag
-        c, sn = math.cos(s[2]), math.sin(s[2])
+        c, sn = math.cos(s[BODY_PITCH]), math.sin(s[BODY_PITCH])
+        vx, vy = s[BODY_VX], s[BODY_VY]
         obs = np.empty(OBS_SIZE)
-        obs[0] = c * s[3] + sn * s[4]
-        obs[1] = -sn * s[3] + c * s[4]
-        obs[2] = s[2]
-        obs[3] = s[5]
-        obs[4:8] = (d[0, D_DEF_X], d[0, D_DEF_Y], d[1, D_DEF_X], d[1, D_DEF_Y])
-        obs[8:12] = (d[0, D_RATE_X], d[0, D_RATE_Y], d[1, D_RATE_X], d[1, D_RATE_Y])
-        obs[12:14] = (s[11], s[17])
-        obs[14:16] = d[:, D_SLIP]
-        obs[16:18] = d[:, D_CONTACT]
-        obs[OBS_GOAL_DISTANCE] = self.profile.goal_x - s[0]
-        obs[OBS_GOAL_DISTANCE + 1 :] = np.asarray(self.profile.height(s[0] + np.asarray(LOOKAHEAD))) - s[1]
+        obs[OBS_BODY_VELOCITY] = (c * vx + sn * vy, -sn * vx + c * vy)
+        obs[OBS_PITCH] = s[BODY_PITCH]
+        obs[OBS_PITCH_RATE] = s[BODY_PITCH_RATE]
+        obs[OBS_DEFLECTION] = (d[0, D_DEF_X], d[0, D_DEF_Y], d[1, D_DEF_X], d[1, D_DEF_Y])
+        obs[OBS_DEFLECTION_RATE] = (d[0, D_RATE_X], d[0, D_RATE_Y], d[1, D_RATE_X], d[1, D_RATE_Y])
+        obs[OBS_WHEEL_SPIN] = s[list(WHEEL_SPIN)]
+        obs[OBS_SLIP] = d[:, D_SLIP]
+        obs[OBS_CONTACT] = d[:, D_CONTACT]
+        obs[OBS_GOAL_DISTANCE] = self.profile.goal_x - s[BODY_X]
+        obs[OBS_LOOKAHEAD] = np.asarray(self.profile.height(s[BODY_X] + np.asarray(LOOKAHEAD))) - s[BODY_Y]
         obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(obs, self.observation_space.low, self.observation_space.high).astype(np.float32)
 
     def _info(self, failure: str | None, terms: dict[str, float]) -> dict[str, Any]:
         s = np.nan_to_num(self.sim.get_state())
         info = {
-            "x": float(s[0]),
-            "y": float(s[1]),
-            "vx": float(s[3]),
-            "vy": float(s[4]),
-            "pitch": float(s[2]),
+            "x": float(s[BODY_X]),
+            "y": float(s[BODY_Y]),
+            "vx": float(s[BODY_VX]),
+            "vy": float(s[BODY_VY]),
+            "pitch": float(s[BODY_PITCH]),
             "t": self.steps * self.control_dt,
             "airborne": tuple(bool(self.sim.diag[i, D_CONTACT] == 0.0) for i in range(2)),
             "slip": tuple(float(v) for v in np.nan_to_num(self.sim.diag[:, D_SLIP])),

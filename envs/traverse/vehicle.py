@@ -22,6 +22,7 @@ This module never imports gymnasium.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import functools
 import math
 from collections.abc import Mapping
@@ -211,6 +212,28 @@ VEHICLES = {"passenger": "vehicle_passenger.yml", "mars_rover": "vehicle_mars_ro
 
 # State layout: body (x, y, phi, vx, vy, omega), then each wheel (x, y, theta, vx, vy, omega).
 STATE_SIZE = 18
+BODY, FRONT_WHEEL, REAR_WHEEL = 0, 6, 12
+"""Where each part's six entries start in the state."""
+PART_X, PART_Y, PART_ANGLE, PART_VX, PART_VY, PART_SPIN = range(6)
+"""Each part's entries, from its start: position, angle (pitch for the body), velocity, rate."""
+BODY_X, BODY_Y, BODY_PITCH, BODY_VX, BODY_VY, BODY_PITCH_RATE = range(BODY, BODY + 6)
+WHEEL_Y = (FRONT_WHEEL + PART_Y, REAR_WHEEL + PART_Y)
+WHEEL_VY = (FRONT_WHEEL + PART_VY, REAR_WHEEL + PART_VY)
+WHEEL_SPIN = (FRONT_WHEEL + PART_SPIN, REAR_WHEEL + PART_SPIN)
+
+
+class Failure(str, enum.Enum):
+    """Why a traverse fails (§3.3.1), as the env and the planner name it."""
+
+    PITCH = "pitch"
+    REARWARD = "rearward"
+    STALL = "stall"
+    BODY_CONTACT = "body_contact"
+    NUMERICAL = "numerical"
+
+
+REARWARD_SPEED = 0.2
+"""m/s backward along x that is a failure: the vehicle is moving away from the goal."""
 # Diagnostics written by the force kernel, per wheel: normal force, friction force, slip velocity
 # (contact point along the tangent), compression, contact flag, suspension deflection x/y (body
 # frame) and its rates x/y.

@@ -23,6 +23,11 @@ from envs.srr.terrain import (
 )
 
 
+def last_x(terrain):
+    """x of the heightmap's last column, m."""
+    return terrain.x0 + (terrain.heights.shape[1] - 1) * terrain.resolution
+
+
 def test_same_seed_same_terrain_and_different_seeds_differ():
     a, b = rough_terrain(7, 0.6), rough_terrain(7, 0.6)
     np.testing.assert_array_equal(a.heights, b.heights)
@@ -160,7 +165,7 @@ def test_every_length_builds_a_terrain_or_is_refused_by_name():
                 assert "length" in str(err)
                 assert length < 3.0 or length > 200.0
             else:
-                assert terrain.x_max >= length and np.all(np.isfinite(terrain.heights))
+                assert last_x(terrain) >= length and np.all(np.isfinite(terrain.heights))
 
 
 @pytest.mark.parametrize("difficulty", [0.123456789, 1 / 3, np.float32(0.3), 0.6, 1])
@@ -200,7 +205,7 @@ def test_a_heightmap_takes_numpy_scalars_as_plain_floats():
     terrain = Heightmap(np.zeros((3, 4), dtype=np.int32), np.float32(0.5), np.int64(-1), np.float64(0.25))
     assert (terrain.x0, terrain.y0, terrain.resolution) == (0.5, -1.0, 0.25)
     assert all(type(v) is float for v in (terrain.x0, terrain.y0, terrain.resolution))
-    assert terrain.heights.dtype == np.float64 and terrain.x_max == 1.25
+    assert terrain.heights.dtype == np.float64 and last_x(terrain) == 1.25
 
 
 @pytest.mark.parametrize("x, y", [(math.nan, 0.5), (0.5, math.nan), (math.nan, math.nan)])
