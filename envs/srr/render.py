@@ -44,8 +44,10 @@ class SRRRenderer:
         self.params = params
         self.human = human
         self.fps = fps
-        # Only what drawing needs: pygame.init() would also open the sound card.
-        pygame.display.init()
+        # Only what drawing needs: pygame.init() would also open the sound card, and an
+        # off-screen frame needs no display (SDL would complain of XDG_RUNTIME_DIR).
+        if human:
+            pygame.display.init()
         pygame.font.init()
         self.font = pygame.font.Font(None, 22)
         self.surface = pygame.Surface((WIDTH, HEIGHT))

@@ -26,7 +26,8 @@ class TraverseRenderer:
             raise ImportError("rendering needs pygame: pip install 'rough-terrain-gym[render]'") from err
         self._pg = pygame
         self.params = params
-        pygame.display.init()  # not pygame.init(): that would also open the sound card
+        if human:  # an off-screen frame needs no display (SDL would complain of XDG_RUNTIME_DIR)
+            pygame.display.init()  # not pygame.init(): that would also open the sound card
         pygame.font.init()
         self.font = pygame.font.Font(None, 22)
         self.surface = pygame.Surface((WIDTH, HEIGHT))
@@ -63,7 +64,11 @@ class TraverseRenderer:
         hl, hh = 0.5 * p.body_length, 0.5 * p.body_height
         corners = [(cx + c * x - sn * y, cy + sn * x + c * y) for x, y in ((-hl, -hh), (hl, -hh), (hl, hh), (-hl, hh))]
         colour = (200, 40, 40) if failure else (60, 90, 160)
-        pg.draw.polygon(surf, colour, [px(*q) for q in corners])
+        from pygame import gfxdraw
+
+        outline = [px(*q) for q in corners]
+        gfxdraw.filled_polygon(surf, outline, colour)
+        gfxdraw.aapolygon(surf, outline, colour)  # a tilted box's edges, without the jaggies
         r_px = max(int(p.wheel_radius * self.scale), 3)
         for i, lx in enumerate((0.5 * p.wheelbase, -0.5 * p.wheelbase)):
             o = 6 + 6 * i
@@ -76,11 +81,11 @@ class TraverseRenderer:
             in_contact = sim.diag[i, D_CONTACT] > 0
             marker = (wx, wy - p.wheel_radius)
             pg.draw.circle(surf, (0, 170, 0) if in_contact else (220, 120, 0), px(*marker), 6)
-        speed = math.hypot(s[3], s[4])
         tip = (cx + 0.3 * s[3], cy + 0.3 * s[4])
         pg.draw.line(surf, (230, 200, 0), px(cx, cy), px(*tip), 4)
         airborne = [sim.diag[i, D_CONTACT] == 0 for i in range(2)]
-        text = f"x {cx:6.1f} m   v {speed:5.1f} m/s   pitch {math.degrees(s[2]):5.1f} deg"
+        # Signed: a car rolling back reads negative, as its failure ("rearward") says.
+        text = f"x {cx:6.1f} m   vx {s[3]:+5.1f} m/s   pitch {math.degrees(s[2]):+5.1f} deg"
         if all(airborne):
             text += "   IN FLIGHT"
         elif any(airborne):
