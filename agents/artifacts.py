@@ -3,8 +3,8 @@ atomically and read back without unpickling anything.
 
 A bundle with stem ``S`` is three files:
 
-* ``S.zip``: stable-baselines3's own model file. It is only ever read weights-only
-  (``set_parameters``: ``torch.load(weights_only=True)``, the pickled ``data`` entry skipped).
+* ``S.zip``: stable-baselines3's own model file. Only its ``.pth`` members are ever read, each
+  weights-only (``torch.load(weights_only=True)``); the pickled ``data`` entry is skipped.
 * ``S.vecnormalize.npz``: the VecNormalize running statistics as plain arrays, read with
   ``allow_pickle=False`` (VecNormalize's own ``.pkl`` would execute code when loaded).
 * ``S.json``: what the model is (env id and kwargs, hyperparameters, step count) and the
@@ -13,6 +13,12 @@ A bundle with stem ``S`` is three files:
 
 Every file goes to a temporary name first and is renamed into place, so a run killed at any
 moment leaves each file either whole or absent.
+
+A model file may come from anyone, so reading one is bounded before it starts: each file's
+size is capped (:data:`MAX_MODEL_BYTES`, :data:`MAX_NORMALIZATION_BYTES`,
+:data:`MAX_SIDECAR_BYTES`), the sidecar's JSON nesting too, files are hashed in chunks, and
+a zip member's uncompressed size is compared with what its tensors need before it is
+decompressed. Nothing read from a bundle names code to import.
 """
 
 from __future__ import annotations
@@ -20,8 +26,14 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import math
 import os
+import pickle
+import re
+import stat
 import tempfile
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -31,11 +43,44 @@ NORMALIZATION_SUFFIX = ".vecnormalize.npz"
 SIDECAR_SUFFIX = ".json"
 FORMAT_VERSION = 1
 
+MAX_MODEL_BYTES = 256 * 2**20
+"""A model zip larger than this is refused before it is hashed (the shipped ones are 200 kB)."""
+MAX_NORMALIZATION_BYTES = 16 * 2**20
+MAX_SIDECAR_BYTES = 2**20
+MAX_JSON_DEPTH = 32
+"""Deepest bracket nesting accepted in a sidecar (ours nest 3 deep)."""
+HASH_CHUNK_BYTES = 2**20
+
+NORMALIZATION_KEYS = {
+    "obs_mean": "obs",
+    "obs_var": "obs",
+    "obs_count": "scalar",
+    "ret_mean": "scalar",
+    "ret_var": "scalar",
+    "ret_count": "scalar",
+    "clip_obs": "scalar",
+    "clip_reward": "scalar",
+    "epsilon": "scalar",
+    "gamma": "scalar",
+    "norm_obs": "flag",
+    "norm_reward": "flag",
+}
+"""The arrays of a normalization file and their kind: per observation element, a float64
+scalar or a bool."""
+
+
+class ModelFileError(ValueError):
+    """A model bundle that is missing, incomplete, truncated, altered or not one rtg accepts."""
+
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as err:
+        raise _naming(err, path) from err
     umask = os.umask(0)
     os.umask(umask)
     try:
@@ -45,13 +90,129 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            raise _naming(err, path) from err
         raise
 
 
+def _naming(err: OSError, path: Path) -> OSError:
+    """``err`` with ``path`` as its filename: a failed write on an open descriptor (ENOSPC)
+    names no file, and the one-line report should."""
+    if err.filename is not None:
+        return err
+    return OSError(err.errno, err.strerror or str(err), str(path))
+
+
 def sha256_of(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    """The sha256 of a file, read in chunks of :data:`HASH_CHUNK_BYTES`."""
+    return _hash_file(Path(path), None, "file")
+
+
+def _hash_file(path: Path, limit: int | None, what: str) -> str:
+    """Stream-hash ``path``, refusing it if it holds more than ``limit`` bytes: by its size
+    first (a sparse 40 GB file costs nothing to refuse) and again while reading (a file that
+    grows after the check)."""
+    if limit is not None:
+        _check_size(path, limit, what)
+    digest = hashlib.sha256()
+    total = 0
+    with open(path, "rb") as handle:
+        while chunk := handle.read(HASH_CHUNK_BYTES):
+            total += len(chunk)
+            if limit is not None and total > limit:
+                raise _too_large(path, limit, what)
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__
+
+
+def _check_size(path: Path, limit: int, what: str) -> None:
+    info = path.stat()
+    if not stat.S_ISREG(info.st_mode):  # a FIFO or a device would block or never end
+        raise ModelFileError(f"{what} {path} is not a regular file; refusing it")
+    if info.st_size > limit:
+        raise _too_large(path, limit, what)
+
+
+def _too_large(path: Path, limit: int, what: str) -> ModelFileError:
+    return ModelFileError(f"{what} {path} is larger than {limit} bytes, more than any rtg model needs; refusing it")
+
+
+def read_limited(path: Path, limit: int, what: str) -> bytes:
+    """The bytes of ``path``, refused (:class:`ModelFileError`) if there are more than ``limit``."""
+    path = Path(path)
+    _check_size(path, limit, what)
+    with open(path, "rb") as handle:
+        data = handle.read(limit + 1)
+    if len(data) > limit:
+        raise _too_large(path, limit, what)
+    return data
+
+
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.?)*(?:"|\Z)', re.DOTALL)
+"""A JSON string, or an unterminated one running to the end of the text. Every loop step
+consumes input and the match cannot fail once started, so this is linear in the text
+(a pattern that can fail at an unclosed quote rescans the rest from every later quote)."""
+_NOT_BRACKET = re.compile(r"[^\[\]{}]+")
+
+
+def json_nesting_depth(text: str) -> int:
+    """The deepest bracket nesting of ``text`` outside its strings, found without recursion
+    (``json.loads`` recurses once per level), in C-speed passes."""
+    brackets = _NOT_BRACKET.sub("", _JSON_STRING.sub("", text))
+    if not brackets:
+        return 0
+    codes = np.frombuffer(brackets.encode("ascii"), dtype=np.uint8)
+    steps = np.where((codes == ord("[")) | (codes == ord("{")), 1, -1)
+    return int(np.cumsum(steps).max())
+
+
+def _refuse_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def parse_json(data: bytes, path: Path, what: str = "sidecar", max_depth: int = MAX_JSON_DEPTH) -> Any:
+    """Parse bounded JSON bytes: depth checked before parsing, NaN and Infinity refused."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ModelFileError(f"{what} {path} is not UTF-8 text ({err.reason}); refusing it") from None
+    if json_nesting_depth(text) > max_depth:
+        raise ModelFileError(f"{what} {path} nests deeper than {max_depth} levels; refusing it")
+    try:
+        return json.loads(text, parse_constant=_refuse_constant)
+    except (ValueError, RecursionError) as err:  # JSONDecodeError is a ValueError
+        raise ModelFileError(f"{what} {path} is not valid JSON ({str(err).splitlines()[0]}); refusing it") from None
+
+
+def check_plain_json(value: Any, where: str, max_depth: int = MAX_JSON_DEPTH) -> None:
+    """Refuse anything but JSON's own values (str-keyed dicts, lists, str, finite numbers,
+    bools, None), nested at most ``max_depth`` deep. Iterative: no recursion to exhaust."""
+    stack = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        if depth > max_depth:
+            raise ValueError(f"{where} nests deeper than {max_depth} levels")
+        if item is None or isinstance(item, (bool, int, str)):
+            continue
+        if isinstance(item, float):
+            if not math.isfinite(item):
+                raise ValueError(f"{where} holds the non-finite number {item!r}")
+        elif isinstance(item, list):
+            stack.extend((x, depth + 1) for x in item)
+        elif isinstance(item, dict):
+            for key, x in item.items():
+                if not isinstance(key, str):
+                    raise ValueError(f"{where} has the non-string key {key!r}")
+                stack.append((x, depth + 1))
+        else:
+            raise ValueError(f"{where} holds {type(item).__name__} {item!r}, not a plain JSON value")
 
 
 def bundle_paths(stem: Path) -> tuple[Path, Path, Path]:
@@ -128,18 +289,77 @@ def save_bundle(stem: Path, model: Any, meta: dict[str, Any], venv_normalize: An
     return sidecar
 
 
-class ModelFileError(ValueError):
-    """A model bundle that is missing, incomplete, truncated or altered."""
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+def check_sidecar_fields(sidecar: Any, path: Path) -> None:
+    """The sidecar's fields are of the types rtg writes, and its env id is one of this
+    package's: an id is never resolved through an import of a module it names."""
+    import envs
+
+    if not isinstance(sidecar, dict) or sidecar.get("format") != FORMAT_VERSION:
+        raise ModelFileError(f"sidecar {path} is not an rtg model sidecar of format {FORMAT_VERSION}")
+    for key in ("env_id", "env_kwargs", "hyperparams", "rtg", "seed", "total_timesteps", "num_timesteps"):
+        if key not in sidecar:
+            raise ModelFileError(f"sidecar {path} has no {key!r}")
+    env_id = sidecar["env_id"]
+    if not isinstance(env_id, str) or env_id not in envs.ENV_IDS:
+        raise ModelFileError(
+            f"sidecar {path} names the environment {env_id!r}, not one of this package's {list(envs.ENV_IDS)}; "
+            "refusing it"
+        )
+    for key in ("env_kwargs", "hyperparams", "rtg"):
+        if not isinstance(sidecar[key], dict):
+            raise ModelFileError(f"sidecar {path}: {key} must be a mapping, got {sidecar[key]!r:.80}")
+    try:
+        check_plain_json(sidecar["env_kwargs"], f"sidecar {path}: env_kwargs")
+    except ValueError as err:
+        raise ModelFileError(str(err)) from None
+    bounds = {"seed": (0, 2**32 - 1), "num_timesteps": (0, None), "total_timesteps": (1, None)}
+    for key, (low, high) in bounds.items():
+        value = sidecar[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < low or (high is not None and value > high):
+            raise ModelFileError(f"sidecar {path}: {key} must be a whole number >= {low}, got {value!r:.80}")
+    if not isinstance(sidecar.get("model_sha256"), str) or not _SHA256.fullmatch(sidecar["model_sha256"]):
+        raise ModelFileError(f"sidecar {path}: model_sha256 is not a sha256")
+    norm_sha = sidecar.get("normalization_sha256")
+    if norm_sha is not None and (not isinstance(norm_sha, str) or not _SHA256.fullmatch(norm_sha)):
+        raise ModelFileError(f"sidecar {path}: normalization_sha256 is not a sha256")
+    if (sidecar.get("normalization") is None) != (norm_sha is None):
+        raise ModelFileError(f"sidecar {path}: normalization and normalization_sha256 disagree")
+    reward = sidecar.get("eval_mean_reward")
+    if reward is not None and (isinstance(reward, bool) or not isinstance(reward, (int, float))):
+        raise ModelFileError(f"sidecar {path}: eval_mean_reward must be a number, got {reward!r:.80}")
+
+
+def read_sidecar(json_path: Path, expected_sha256: str | None = None) -> dict[str, Any]:
+    """Read and check a sidecar: bounded, checked against ``expected_sha256`` (if given) before
+    anything in it is parsed, its fields checked (:func:`check_sidecar_fields`)."""
+    json_path = Path(json_path)
+    data = read_limited(json_path, MAX_SIDECAR_BYTES, "sidecar")
+    if expected_sha256 is not None:
+        actual = hashlib.sha256(data).hexdigest()
+        if actual != expected_sha256:
+            raise ModelFileError(
+                f"sidecar {json_path} does not match its checksum (sha256 {actual[:12]}..., expected "
+                f"{expected_sha256[:12]}...): it was altered; refusing to load the model"
+            )
+    sidecar = parse_json(data, json_path)
+    check_sidecar_fields(sidecar, json_path)
+    return sidecar
 
 
 def read_bundle(path: Path, expected_sha256: dict[str, str] | None = None) -> tuple[dict[str, Any], Path, Path | None]:
     """Check a bundle and return ``(sidecar, model zip, normalization npz or None)``.
 
     :param path: the model zip, its sidecar, or the stem.
-    :param expected_sha256: ``{"model": ..., "normalization": ...}`` to check against instead of
-        trusting the sidecar's own (shipped models: the checksums listed in the code).
+    :param expected_sha256: ``{"model": ..., "normalization": ..., "sidecar": ...}`` to check
+        against instead of trusting the sidecar's own (shipped models: the checksums listed in
+        the code); ``"sidecar"`` may be left out.
     :raises ModelFileError: naming the file and what is wrong with it.
     """
+    from agents.training import check_sidecar  # the hyperparameter rules live with the config reader
+
     zip_path, npz_path, json_path = bundle_paths(stem_of(Path(path)))
     if not zip_path.is_file():
         raise ModelFileError(f"model file {zip_path} does not exist")
@@ -148,17 +368,12 @@ def read_bundle(path: Path, expected_sha256: dict[str, str] | None = None) -> tu
             f"model file {zip_path} has no sidecar {json_path.name}: it is incomplete (a save that was cut "
             "short) or not written by rtg; refusing to load it"
         )
-    try:
-        sidecar = json.loads(json_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ModelFileError(f"sidecar {json_path} is not valid JSON ({err}); refusing to load the model") from None
-    if not isinstance(sidecar, dict) or sidecar.get("format") != FORMAT_VERSION:
-        raise ModelFileError(f"sidecar {json_path} is not an rtg model sidecar of format {FORMAT_VERSION}")
+    sidecar = read_sidecar(json_path, (expected_sha256 or {}).get("sidecar"))
     expected = expected_sha256 or {
-        "model": sidecar.get("model_sha256"),
+        "model": sidecar["model_sha256"],
         "normalization": sidecar.get("normalization_sha256"),
     }
-    actual = sha256_of(zip_path)
+    actual = _hash_file(zip_path, MAX_MODEL_BYTES, "model file")
     if actual != expected["model"]:
         raise ModelFileError(
             f"model file {zip_path} does not match its checksum (sha256 {actual[:12]}..., expected "
@@ -168,20 +383,97 @@ def read_bundle(path: Path, expected_sha256: dict[str, str] | None = None) -> tu
     if sidecar.get("normalization") is not None or expected.get("normalization") is not None:
         if not npz_path.is_file():
             raise ModelFileError(f"normalization file {npz_path} of model {zip_path} does not exist")
-        actual = sha256_of(npz_path)
+        actual = _hash_file(npz_path, MAX_NORMALIZATION_BYTES, "normalization file")
         if actual != expected.get("normalization"):
             raise ModelFileError(
                 f"normalization file {npz_path} does not match its checksum (sha256 {actual[:12]}...): "
                 "it is truncated or was altered; refusing to load it"
             )
         norm_path = npz_path
+    check_sidecar(sidecar, json_path)
     return sidecar, zip_path, norm_path
 
 
-def load_normalization_arrays(path: Path) -> dict[str, np.ndarray]:
-    """The arrays of a normalization file, read without unpickling."""
-    with np.load(path, allow_pickle=False) as data:
-        return {key: data[key] for key in data.files}
+def load_normalization_arrays(path: Path, obs_shape: tuple[int, ...] | None = None) -> dict[str, np.ndarray]:
+    """The arrays of a normalization file, read without unpickling and checked: exactly the
+    keys rtg writes, float64 statistics of the observation's shape (when ``obs_shape`` is
+    given), finite, variances and counts not negative."""
+    path = Path(path)
+    wanted = {key + ".npy" for key in NORMALIZATION_KEYS}
+    try:
+        with zipfile.ZipFile(path) as archive:
+            infos = {info.filename: info for info in archive.infolist()}
+            if set(infos) != wanted:
+                odd = sorted(set(infos) ^ wanted)[0]
+                raise ModelFileError(f"normalization file {path} is not rtg's: it has or lacks the array {odd!r}")
+            # a compressed member could inflate to far more than the file's size
+            if sum(info.file_size for info in infos.values()) > MAX_NORMALIZATION_BYTES:
+                raise _too_large(path, MAX_NORMALIZATION_BYTES, "normalization file (uncompressed)")
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in NORMALIZATION_KEYS}
+    except ModelFileError:
+        raise
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error, NotImplementedError) as err:
+        raise ModelFileError(f"normalization file {path} could not be read ({str(err).splitlines()[0]})") from None
+    for key, kind in NORMALIZATION_KEYS.items():
+        array = arrays[key]
+        dtype = np.bool_ if kind == "flag" else np.float64
+        if array.dtype != dtype:
+            raise ModelFileError(f"normalization file {path}: {key} is {array.dtype}, not {np.dtype(dtype)}")
+        if kind == "obs":
+            if array.ndim != 1 or (obs_shape is not None and array.shape != tuple(obs_shape)):
+                raise ModelFileError(
+                    f"normalization file {path}: {key} has shape {array.shape}, the observation's is {obs_shape}"
+                )
+        elif array.shape != ():
+            raise ModelFileError(f"normalization file {path}: {key} has shape {array.shape}, not a scalar")
+        if kind != "flag" and not np.all(np.isfinite(array)):
+            raise ModelFileError(f"normalization file {path}: {key} is not finite")
+    for key in ("obs_var", "obs_count", "ret_var", "ret_count", "clip_obs", "clip_reward", "epsilon", "gamma"):
+        if np.any(arrays[key] < 0):
+            raise ModelFileError(f"normalization file {path}: {key} is negative")
+    if arrays["obs_mean"].shape != arrays["obs_var"].shape:
+        raise ModelFileError(f"normalization file {path}: obs_mean and obs_var differ in shape")
+    return arrays
+
+
+def read_torch_member(zip_path: Path, member: str, max_bytes: int) -> Any:
+    """``torch.load(weights_only=True)`` of one ``.pth`` member of a model zip, refused before
+    anything is decompressed if the member, or any record inside it, would take more than
+    ``max_bytes`` (a deflated member of a few MB can hold GBs of zeros)."""
+    import torch
+
+    try:
+        with zipfile.ZipFile(zip_path) as archive:
+            try:
+                info = archive.getinfo(member)
+            except KeyError:
+                raise ModelFileError(f"model file {zip_path} has no {member}; refusing to load it") from None
+            if info.file_size > max_bytes:
+                raise ModelFileError(
+                    f"model file {zip_path}: {member} holds {info.file_size} bytes, more than the {max_bytes} "
+                    "its parameters need; refusing to load it"
+                )
+            raw = archive.read(info)  # stops at info.file_size, and checks the CRC
+        with zipfile.ZipFile(io.BytesIO(raw)) as inner:
+            inflated = sum(record.file_size for record in inner.infolist())
+    except ModelFileError:
+        raise
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error, NotImplementedError) as err:
+        raise ModelFileError(f"model file {zip_path}: {member} could not be read ({_first_line(err)})") from None
+    if inflated > max_bytes:
+        raise ModelFileError(
+            f"model file {zip_path}: {member} unpacks to {inflated} bytes, more than the {max_bytes} its "
+            "parameters need; refusing to load it"
+        )
+    try:
+        return torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:
+        raise ModelFileError(
+            f"model file {zip_path}: {member} holds pickled objects beyond plain tensors; refusing to load it"
+        ) from None
+    except Exception as err:  # torch raises RuntimeError, KeyError, ... for a malformed file
+        raise ModelFileError(f"model file {zip_path}: {member} could not be read ({_first_line(err)})") from None
 
 
 def complete_bundles(folder: Path) -> list[tuple[int, Path]]:
@@ -190,9 +482,11 @@ def complete_bundles(folder: Path) -> list[tuple[int, Path]]:
     found = []
     for json_path in Path(folder).glob("*" + SIDECAR_SUFFIX):
         try:
-            sidecar = json.loads(json_path.read_text())
-            steps = int(sidecar["num_timesteps"])
-        except (ValueError, KeyError, TypeError, UnicodeDecodeError):
+            sidecar = parse_json(read_limited(json_path, MAX_SIDECAR_BYTES, "sidecar"), json_path)
+            steps = sidecar["num_timesteps"]
+        except (OSError, ValueError, KeyError, TypeError):  # ModelFileError is a ValueError
+            continue
+        if isinstance(steps, bool) or not isinstance(steps, int):
             continue
         stem = stem_of(json_path)
         if sidecar.get("format") == FORMAT_VERSION and bundle_paths(stem)[0].is_file():

@@ -70,6 +70,8 @@ def bench_reconfig(mode: str = "both", poses: int = 1024, env_steps: int = 5000)
     :return: ``{"cg_single_us", "cg_batched_us_per_pose", "env_steps_per_s"}`` plus the settings
         and the mean CG iterations a pose took (``cg_iterations_mean``).
     """
+    if poses < 1:
+        raise ValueError(f"poses must be at least 1, got {poses}")
     from envs.srr.rover import RoverParams
     from planners.reconfig import LANES, PoseOptimizer
 

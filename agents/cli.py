@@ -1,14 +1,25 @@
 """``rtg``: the one command line of rough-terrain-gym.
 
 Every subcommand has ``--help``; long work shows a progress bar on stderr; ``--json`` prints
-exactly one JSON object on stdout. Bad input ends with a one-line error and exit status 2.
+exactly one JSON object on stdout. Bad input ends with a one-line error ``rtg: error: ...`` on
+stderr and exit status 2, never a traceback, and every value and output location is checked
+before any work starts: a run does not die at its end because its plot cannot be written.
+
+Output locations: a ``--plot-dir`` that does not exist is created with its parents; one that is
+a file, lies under a file, or cannot be written in is refused. A ``--plot`` file's folder is
+treated the same; the file must be a ``.png``, ``.pdf`` or ``.svg`` name (a name without an
+extension gets ``.png``, as matplotlib does) and the path reported is the one written. Seeds are
+ints in [0, 2**32 - 1].
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -16,6 +27,124 @@ from typing import Any
 
 class CLIError(Exception):
     """A user error: printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's own errors (a missing argument, ``--seed abc``) as one line too, not usage and error."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise CLIError(f"{message} (see {self.prog} --help)")
+
+
+SEED_MAX = 2**32 - 1
+"""The largest seed: Gymnasium's ``reset`` takes any int >= 0, but NumPy's legacy seeding and
+stable-baselines3's ``set_random_seed``, which a training run's seed goes through, stop at
+2**32 - 1; one range for every seed flag."""
+MAX_SEGMENTS = 100_000
+"""``rtg plan --segments`` at most (the default is 600; the planner keeps a state per segment)."""
+MAX_TORQUES = 10_000
+"""``rtg plan --torques`` at most (the default is 80)."""
+MAX_SCAN_SPEEDS = 1000
+"""Take-off speeds of one ``rtg plan --island-scan`` at most (the default scan has 43)."""
+MAX_SUSPENSION_STATES = 100
+"""``rtg plan --suspension-states`` at most: each is a full maximum-trajectory search."""
+MAX_POSES = 100_000
+"""``rtg bench reconfig --poses`` at most (the default is 1024; each pose is an env step)."""
+MAX_TRACE_EPISODES = 50
+"""``rtg evaluate --plot-traces`` at most: one panel an episode, stacked (matplotlib's Agg refuses
+an image over 2**16 pixels a side, which 186 panels of the traverse's traces pass)."""
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__
+
+
+def _check_int(flag: str, value: int, low: int, high: int | None = None) -> None:
+    """Refuse ``value`` outside [low, high]."""
+    if value < low:
+        raise CLIError(f"{flag} must be at least {low}, got {value}")
+    if high is not None and value > high:
+        raise CLIError(f"{flag} must be at most {high}, got {value}")
+
+
+def _check_seed(flag: str, value: int) -> None:
+    """Every seed flag (but ``rtg train``'s): an int in [0, 2**32 - 1]."""
+    if not 0 <= value <= SEED_MAX:
+        raise CLIError(f"{flag} must be an int in [0, 2**32 - 1 = {SEED_MAX}], got {value}")
+
+
+def _check_finite(flag: str, value: float) -> None:
+    if not math.isfinite(value):
+        raise CLIError(f"{flag} must be a finite number, got {value}")
+
+
+def _probe_write(flag: str, folder: Path) -> None:
+    """Create and remove a file in ``folder``: the only test that holds for root too (root ignores
+    permission bits, so ``os.access`` says yes where a read-only mount says no)."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=".rtg-write-test-", dir=folder)
+    except OSError as err:
+        raise CLIError(f"{flag}: cannot write in {folder}: {err.strerror or _first_line(err)}") from None
+    os.close(fd)
+    os.unlink(name)
+
+
+def _output_dir(flag: str, path: str) -> str:
+    """Check, before any work, that the folder ``path`` can be written in: create it (with its
+    parents) if it does not exist; refuse a file, a path under a file, or a folder that cannot be
+    written in. Returns ``path``."""
+    if not path:
+        raise CLIError(f"{flag} must not be empty")
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise CLIError(f"{flag}: {path} is a file, not a directory")
+    for above in folder.parents:  # the nearest existing folder above must be one
+        if above.exists():
+            if not above.is_dir():
+                raise CLIError(f"{flag}: cannot create {path}: {above} is a file, not a directory")
+            break
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CLIError(f"{flag}: cannot create directory {path}: {err.strerror or _first_line(err)}") from None
+    _probe_write(flag, folder)
+    return path
+
+
+def _output_file(flag: str, path: str) -> str:
+    """Check, before any work, that the plot file ``path`` can be written (its folder as
+    :func:`_output_dir`). Returns the path that the plot will be written to: ``path``, or
+    ``path.png`` where ``path`` has no extension."""
+    from agents.plots import PLOT_FORMATS, plot_path
+
+    if not path:
+        raise CLIError(f"{flag} must not be empty")
+    if path.endswith(("/", os.sep)) or Path(path).is_dir():
+        raise CLIError(f"{flag} takes a file name, got the directory {path}; e.g. {flag} {Path(path) / 'plot.png'}")
+    written = plot_path(path)
+    extension = os.path.splitext(written)[1][1:].lower()
+    if extension not in PLOT_FORMATS:
+        kinds = ", ".join(f".{k}" for k in PLOT_FORMATS)
+        raise CLIError(f"{flag}: cannot write a {extension!r} file; give a name ending in {kinds}, got {path}")
+    target = Path(written)
+    if target.is_dir():
+        raise CLIError(f"{flag}: {written} is a directory")
+    _output_dir(flag, str(target.parent))
+    if target.exists():
+        try:  # append mode: opening changes nothing
+            with open(target, "ab"):
+                pass
+        except OSError as err:
+            raise CLIError(f"{flag}: cannot write {written}: {err.strerror or _first_line(err)}") from None
+    return written
+
+
+def _needs_matplotlib(flag: str) -> None:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise CLIError(f"{flag} needs matplotlib: pip install 'rough-terrain-gym[plot]'") from None
 
 
 def _progress(total: int, desc: str, enabled: bool = True):
@@ -86,17 +215,22 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 read_bundle(path / "model.zip" if path.is_dir() else path)
         except ValueError as err:
             raise CLIError(str(err)) from None
-    if args.episodes < 1:
-        raise CLIError(f"--episodes must be at least 1, got {args.episodes}")
+    _check_int("--episodes", args.episodes, 1)
+    _check_seed("--seed", args.seed)
+    _check_int("--plot-traces", args.plot_traces, 0, MAX_TRACE_EPISODES)
     kwargs = _parse_env_kwargs(args.env_kwargs)
+    if args.plot_dir is not None:  # last: it creates the folder
+        _needs_matplotlib("--plot-dir")
+        _output_dir("--plot-dir", args.plot_dir)
+    traces = args.plot_traces if args.plot_dir is not None else 0
     with _progress(args.episodes * len(policies), "episodes", not args.json) as bar:
         try:
             report = evaluate(
-                args.env_id, policies, args.episodes, args.seed, kwargs, progress=bar.update, traces=args.plot_traces
+                args.env_id, policies, args.episodes, args.seed, kwargs, progress=bar.update, traces=traces
             )
         except (TypeError, ValueError) as err:
             raise CLIError(str(err).splitlines()[0]) from None
-    if args.plot_dir:
+    if args.plot_dir is not None:
         from agents.plots import plot_evaluation
 
         report["plots"] = plot_evaluation(report, args.plot_dir)
@@ -114,12 +248,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from agents.training import train
 
     _check_env_id(args.env_id)
-    for flag, value in (("--timesteps", args.timesteps), ("--n-envs", args.n_envs), ("--threads", args.threads)):
-        if value is not None and value < 1:
-            raise CLIError(f"{flag} must be at least 1, got {value}")
-    if args.resume is not None and not __import__("os").path.exists(args.resume):
-        raise CLIError(f"--resume: {args.resume} does not exist")
-    try:
+    try:  # train() checks every argument, file and output folder before it starts work
         result = train(
             args.env_id,
             timesteps=args.timesteps,
@@ -130,11 +259,16 @@ def cmd_train(args: argparse.Namespace) -> int:
             resume=args.resume,
             exp=args.exp,
             vec_env=args.vec_env,
+            start_method=args.start_method,
             threads=args.threads,
             progress=not args.json,
             command=["rtg", *sys.argv[1:]],
         )
     except (ModelFileError, ValueError) as err:
+        raise CLIError(str(err).splitlines()[0]) from None
+    except ConnectionError as err:  # a --vec-env subproc worker died; it printed its own error
+        raise CLIError(f"a subprocess worker stopped ({err}); its error is printed above") from None
+    except OSError as err:  # a full disk or a lost mount mid-run (TrainingStopped), said in one line
         raise CLIError(str(err).splitlines()[0]) from None
     payload = {
         "run_dir": str(result.run_dir),
@@ -157,6 +291,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from agents import bench
 
+    _check_int("--poses", args.poses, 1, MAX_POSES)  # every target: a bad flag is refused, never ignored
     if args.target == "reconfig":
         result = bench.bench_reconfig(mode=args.mode, poses=args.poses)
     elif args.target == "traverse":
@@ -171,62 +306,120 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- plan
+def _scan_speeds(args: argparse.Namespace) -> Any:
+    """The take-off speeds of ``--island-scan``, checked (every plan mode checks them)."""
+    import numpy as np
+
+    for flag in ("--scan-from", "--scan-to", "--scan-step"):
+        _check_finite(flag, getattr(args, flag[2:].replace("-", "_")))
+    low, high, step = args.scan_from, args.scan_to, args.scan_step
+    if low < 0:
+        raise CLIError(f"--scan-from must be at least 0 m/s, got {low}")
+    if step <= 0:
+        raise CLIError(f"--scan-step must be positive, got {step}")
+    if low > high:
+        raise CLIError(f"--scan-from {low} must not exceed --scan-to {high}")
+    stop = high + 1e-9  # the scan includes --scan-to
+    if not (stop - low) / step <= MAX_SCAN_SPEEDS:
+        raise CLIError(
+            f"--scan-step {step} makes more than {MAX_SCAN_SPEEDS} take-off speeds from {low} to {high} m/s; "
+            f"use a step of at least {(high - low) / (MAX_SCAN_SPEEDS - 1):.3g}"
+        )
+    return np.arange(low, stop, step)
+
+
+def _check_plan_options(args: argparse.Namespace) -> Any:
+    """Every option of ``rtg plan``, whatever the mode, before any work; returns the scan's speeds."""
+    _check_int("--segments", args.segments, 1, MAX_SEGMENTS)
+    _check_int("--torques", args.torques, 2, MAX_TORQUES)
+    _check_int("--suspension-states", args.suspension_states, 0, MAX_SUSPENSION_STATES)
+    speeds = _scan_speeds(args)
+    modes = [
+        flag
+        for flag, chosen in (
+            ("--suspension-states", args.suspension_states > 0),
+            ("--island-scan", args.island_scan),
+            ("--model point-mass", args.model == "point-mass"),
+        )
+        if chosen
+    ]
+    if len(modes) > 1:
+        raise CLIError(f"{modes[0]} and {modes[1]} are different kinds of run: give one of them")
+    if args.compare_constrained and args.model != "point-mass":
+        raise CLIError("--compare-constrained needs --model point-mass")
+    if args.suspension_states and args.plot is None:
+        raise CLIError("--suspension-states needs --plot FILE.png")
+    return speeds
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     import time
 
     import numpy as np
+    import yaml
 
     from envs.traverse.terrain import make_profile
     from envs.traverse.vehicle import VehicleParams
     from planners.dfs import plan_both
 
+    speeds = _check_plan_options(args)
     try:
         profile = make_profile(args.terrain)
+    except (OSError, ValueError) as err:
+        raise CLIError(_first_line(err)) from None
+    try:
         params = VehicleParams.load(args.vehicle_set)
-    except ValueError as err:
-        raise CLIError(str(err)) from None
+    except (OSError, TypeError, ValueError, yaml.YAMLError) as err:
+        why = _first_line(err)
+        mark = getattr(err, "problem_mark", None)
+        if isinstance(err, yaml.MarkedYAMLError) and mark is not None:  # its text spans lines
+            why = f"not valid YAML: {err.problem} at line {mark.line + 1}, column {mark.column + 1}"
+        raise CLIError(f"--vehicle-set {args.vehicle_set}: {why}") from None
+    if not profile.goal_x > 0.0:  # every mode starts at x = 0
+        goal = f"the goal (x = {profile.goal_x:g} m)"
+        raise CLIError(f"terrain {args.terrain}: {goal} must lie beyond the start at x = 0")
+    plot = None
+    if args.plot is not None:  # last: it creates the plot's folder
+        _needs_matplotlib("--plot")
+        plot = _output_file("--plot", args.plot)
     if args.suspension_states:
         from agents.plots import plot_suspension_states
+        from envs.traverse.vehicle import WHEEL_VY, WHEEL_Y
         from planners.dfs import DepthFirstPlanner
 
-        if not args.plot:
-            raise CLIError("--suspension-states needs --plot FILE.png")
         # The same body state for every run, moving: at speed the suspension's state matters.
         base = DepthFirstPlanner(params, profile, args.segments, args.torques, start_speed=8.0)
         runs = []
         for offset in np.linspace(-0.03, 0.03, args.suspension_states):  # wheel offsets, m
             state = base.initial_state.copy()
-            state[[7, 13]] += offset  # both wheels, relative to an unchanged body...
-            state[[10, 16]] += 30.0 * offset  # ...and moving: +-0.9 m/s at the extremes
+            state[list(WHEEL_Y)] += offset  # both wheels, relative to an unchanged body...
+            state[list(WHEEL_VY)] += 30.0 * offset  # ...and moving: +-0.9 m/s at the extremes
             traj = DepthFirstPlanner(params, profile, args.segments, args.torques, initial_state=state).plan("max")
             runs.append((float(offset), traj))
-        plot_suspension_states(args.terrain, runs, args.plot)
+        written = plot_suspension_states(args.terrain, runs, plot)
         payload = {
             "terrain": args.terrain,
-            "plot": args.plot,
+            "plot": written,
             "runs": [{"wheel_offset_m": o, **t.as_json()} for o, t in runs],
         }
-        _emit(args, payload, f"{args.terrain}: {len(runs)} maximum trajectories written to {args.plot}")
+        _emit(args, payload, f"{args.terrain}: {len(runs)} maximum trajectories written to {written}")
         return 0
     if args.island_scan:
         from planners.dfs import island_scan
 
-        speeds = np.arange(args.scan_from, args.scan_to + 1e-9, args.scan_step)
         with _progress(1, "island scan", not args.json):
             scan = island_scan(params, profile, speeds)
         payload = {"terrain": args.terrain, **scan}
-        if args.plot:
+        if plot is not None:
             from agents.plots import plot_island_scan
 
-            plot_island_scan(args.terrain, scan, args.plot)
-            payload["plot"] = args.plot
+            payload["plot"] = plot_island_scan(args.terrain, scan, plot)
         bands = "; ".join(f"{b['from']:.1f}-{b['to']:.1f} m/s ({', '.join(b['failures'])})" for b in scan["islands"])
-        _emit(
-            args,
-            payload,
+        text = (
             f"{args.terrain}: {sum(scan['ok'])}/{len(speeds)} take-off speeds succeed; "
-            f"islands of inadmissibility: {bands or 'none'}",
+            f"islands of inadmissibility: {bands or 'none'}"
         )
+        _emit(args, payload, text + (f"\nplot: {payload['plot']}" if plot is not None else ""))
         return 0
     if args.model == "point-mass":
         from planners.point_mass import time_optimal_profile
@@ -252,20 +445,17 @@ def cmd_plan(args: argparse.Namespace) -> int:
                 ).plan("max")
                 overlays[label] = traj
                 payload.setdefault("nine_dof", {})[label] = traj.as_json()
-        if args.plot:
+        if plot is not None:
             from agents.plots import plot_point_mass
 
-            plot_point_mass(profile, result, args.plot, overlays)
-            payload["plot"] = args.plot
+            payload["plot"] = plot_point_mass(profile, result, plot, overlays)
         text = (
             f"{args.terrain}: point-mass time-optimal profile, {result.t[-1]:.2f} s to the goal, "
             f"top speed {result.v.max():.2f} m/s; slowest point of the MVC {result.mvc.min():.2f} m/s "
             f"at x = {result.x[int(np.argmin(result.mvc))]:.1f} m"
         )
-        _emit(args, payload, text)
+        _emit(args, payload, text + (f"\nplot: {payload['plot']}" if plot is not None else ""))
         return 0
-    if args.segments < 1 or args.torques < 2:
-        raise CLIError(f"--segments must be >= 1 and --torques >= 2, got {args.segments} and {args.torques}")
     with _progress(2 * args.segments, "segments", not args.json) as bar:
         result = plan_both(params, profile, args.segments, args.torques, progress=bar.update)
     payload = {
@@ -278,11 +468,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
         "max": result["max"].as_json(),
         "min": result["min"].as_json(),
     }
-    if args.plot:
+    if plot is not None:
         from agents.plots import plot_trajectories
 
-        plot_trajectories(profile, result["max"], result["min"], args.plot)
-        payload["plot"] = args.plot
+        payload["plot"] = plot_trajectories(profile, result["max"], result["min"], plot)
     lines = [f"{args.terrain}: n = {args.segments}, m = {args.torques}, {payload['wall_time_s']:.2f} s"]
     for kind in ("max", "min"):
         tr = result[kind]
@@ -291,6 +480,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
             f"{kind}: {'reached the goal' if tr.ok else 'failed'}{where}; top speed {max(tr.v):.2f} m/s, "
             f"{sum(tr.airborne)} segments with a wheel off the ground"
         )
+    if plot is not None:
+        lines.append(f"plot: {payload['plot']}")
     _emit(args, payload, "\n".join(lines))
     return 0 if result["max"].ok and result["min"].ok else 1
 
@@ -299,6 +490,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from agents.reproduce import format_reproduction, reproduce_srr
 
+    _check_int("--episodes", args.episodes, 1)
+    if args.plot_dir is not None:
+        _needs_matplotlib("--plot-dir")
+        _output_dir("--plot-dir", args.plot_dir)
     with _progress(1, "reproduce", not args.json) as bar:
         result = reproduce_srr(episodes=args.episodes, plot_dir=args.plot_dir, progress=bar)
     _emit(args, result, format_reproduction(result))
@@ -309,8 +504,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from agents.compare import compare, format_comparison
 
-    if args.episodes < 1:
-        raise CLIError(f"--episodes must be at least 1, got {args.episodes}")
+    _check_int("--episodes", args.episodes, 1)
+    if args.robustness_episodes is not None:
+        _check_int("--robustness-episodes", args.robustness_episodes, 1)
+    _check_seed("--seed", args.seed)
+    if args.plot_dir is not None:  # before the minutes of episodes, not after them
+        _needs_matplotlib("--plot-dir")
+        _output_dir("--plot-dir", args.plot_dir)
     total = args.episodes * (3 + 5) + 4 * 2 * (args.robustness_episodes or args.episodes)
     with _progress(total, "episodes", not args.json) as bar:
         try:
@@ -321,8 +521,38 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- warmup
+def cmd_warmup(args: argparse.Namespace) -> int:
+    from agents.warmup import warm_up
+
+    if not args.json:
+        print("rtg: compiling the numba kernels (once after an install)...", file=sys.stderr)
+    result = warm_up()
+    text = (
+        f"{result['kernels']} kernels ready; {result['compiled']} compiled now, in {result['wall_time_s']:.1f} s"
+        if result["compiled"]
+        else f"{result['kernels']} kernels were compiled already ({result['wall_time_s']:.1f} s to load them)"
+    )
+    _emit(args, {**result, "wall_time_s": round(result["wall_time_s"], 3)}, text)
+    return 0
+
+
+def _say_if_compiling() -> None:
+    """A fresh install compiles its kernels inside the first episode, for about a minute on two
+    cores: say so, or the first progress bar looks frozen."""
+    from agents.warmup import cold_kernels
+
+    cold = cold_kernels()
+    if cold:
+        print(
+            f"rtg: compiling {cold} numba kernels first, once after an install (about a minute on two cores; "
+            "'rtg warmup' does it ahead)",
+            file=sys.stderr,
+        )
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rtg", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="rtg", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("check", help="run Gymnasium's and stable-baselines3's check_env on every id and variant")
@@ -333,10 +563,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("env_id", help="e.g. SRRReconfig-v0")
     p.add_argument("--policy", action="append", help="policy name (repeat); default: all references of the env")
     p.add_argument("--episodes", type=int, default=10, help="episodes per policy (default 10)")
-    p.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="first episode seed, in [0, 2**32 - 1] (default 0)")
     p.add_argument("--env-kwargs", help="JSON object of keyword arguments for gymnasium.make")
-    p.add_argument("--plot-dir", help="write a bar chart with the intervals and per-step traces here")
-    p.add_argument("--plot-traces", type=int, default=3, help="episodes per policy drawn in the trace plot")
+    p.add_argument(
+        "--plot-dir",
+        help="write a bar chart with the intervals and per-step traces in this folder (made if missing)",
+    )
+    p.add_argument(
+        "--plot-traces",
+        type=int,
+        default=3,
+        help=f"episodes per policy drawn in the trace plot, 0 to {MAX_TRACE_EPISODES} (default 3)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_evaluate)
 
@@ -350,6 +588,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", help="a checkpoint (zip) or run folder to continue, with its step count")
     p.add_argument("--exp", default="ppo", help="experiment name in the run folder's name (default ppo)")
     p.add_argument("--vec-env", default="dummy", choices=["dummy", "subproc"], help="vector env class")
+    p.add_argument(
+        "--start-method",
+        choices=["fork", "forkserver", "spawn"],
+        help="how --vec-env subproc starts its workers (default: stable-baselines3's, forkserver where available)",
+    )
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: fastest for small nets)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_train)
@@ -357,14 +600,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="speed benchmarks")
     p.add_argument("target", choices=["reconfig", "traverse", "plan"], help="what to time")
     p.add_argument("--mode", default="both", choices=["shoulders", "arm", "both"], help="CG reconfiguration mode")
-    p.add_argument("--poses", type=int, default=1024, help="measured poses to optimize (default 1024)")
+    p.add_argument(
+        "--poses", type=int, default=1024, help=f"measured poses to optimize, 1 to {MAX_POSES} (default 1024)"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("plan", help="maximum- and minimum-velocity trajectories by depth-first search")
     p.add_argument("terrain", help="a library name (e.g. single_hill) or a CSV path with columns x,y")
-    p.add_argument("--segments", type=int, default=600, help="terrain segments n (default 600)")
-    p.add_argument("--torques", type=int, default=80, help="torque levels m (default 80)")
+    p.add_argument("--segments", type=int, default=600, help=f"terrain segments n, 1 to {MAX_SEGMENTS} (default 600)")
+    p.add_argument("--torques", type=int, default=80, help=f"torque levels m, 2 to {MAX_TORQUES} (default 80)")
     p.add_argument("--vehicle-set", default="passenger", help="passenger, mars_rover or a YAML path")
     p.add_argument(
         "--model",
@@ -372,7 +617,11 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["nine-dof", "point-mass"],
         help="nine-dof: the depth-first search; point-mass: Shiller and Gwo's time-optimal profile",
     )
-    p.add_argument("--plot", help="write velocity-against-x and actuation plots to this PNG")
+    p.add_argument(
+        "--plot",
+        help="write the plot to this .png (or .pdf, .svg) file, its folder made if missing; "
+        "a name without an extension gets .png",
+    )
     p.add_argument(
         "--compare-constrained",
         action="store_true",
@@ -382,39 +631,55 @@ def build_parser() -> argparse.ArgumentParser:
         "--suspension-states",
         type=int,
         default=0,
-        help="plot this many maximum trajectories from different initial suspension states (Fig 28)",
+        help=f"plot this many (at most {MAX_SUSPENSION_STATES}) maximum trajectories from different initial "
+        "suspension states (Fig 28; needs --plot)",
     )
     p.add_argument(
         "--island-scan",
         action="store_true",
         help="scan take-off speeds for islands of inadmissibility instead of planning",
     )
-    p.add_argument("--scan-from", type=float, default=4.0, help="lowest take-off speed of the scan, m/s")
+    p.add_argument("--scan-from", type=float, default=4.0, help="lowest take-off speed of the scan, m/s (>= 0)")
     p.add_argument("--scan-to", type=float, default=25.0, help="highest take-off speed of the scan, m/s")
-    p.add_argument("--scan-step", type=float, default=0.5, help="speed step of the scan, m/s")
+    p.add_argument(
+        "--scan-step",
+        type=float,
+        default=0.5,
+        help=f"speed step of the scan, m/s (> 0; at most {MAX_SCAN_SPEEDS} speeds a scan)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("compare", help="the main job: shipped PPO agents against the reference policies")
     p.add_argument("--episodes", type=int, default=20, help="held-out terrains per env (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="first episode seed, in [0, 2**32 - 1] (default 0)")
     p.add_argument("--robustness-episodes", type=int, help="episodes per robustness case (default --episodes)")
-    p.add_argument("--plot-dir", help="write the bar charts, traces and robustness plot here")
+    p.add_argument(
+        "--plot-dir", help="write the bar charts, traces and robustness plot in this folder (made if missing)"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("reproduce", help="the main job: the thesis's SRR results on our terrain suite")
     p.add_argument("--episodes", type=int, default=20, help="held-out random terrains (default 20)")
-    p.add_argument("--plot-dir", help="write stability-against-distance plots here (needs matplotlib)")
+    p.add_argument(
+        "--plot-dir", help="write stability-against-distance plots in this folder (made if missing; needs matplotlib)"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("warmup", help="compile every numba kernel now, once after an install (about a minute)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_warmup, compiles=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
     try:
+        args = parser.parse_args(argv)
+        if getattr(args, "compiles", True):
+            _say_if_compiling()
         return int(args.func(args) or 0)
     except CLIError as err:
         print(f"rtg: error: {err}", file=sys.stderr)
@@ -422,6 +687,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("rtg: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (rtg plan ... --json | head): no traceback
+        try:  # and none at exit, when Python flushes what is left into the closed pipe
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (AttributeError, OSError, ValueError):  # a stdout without a file (pytest's capture)
+            pass
+        return 141  # 128 + SIGPIPE, as a shell reports a program that a closed pipe stopped
 
 
 if __name__ == "__main__":

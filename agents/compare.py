@@ -125,9 +125,16 @@ def compare(
     robustness_episodes: int | None = None,
 ) -> dict[str, Any]:
     """Evaluate the shipped PPO agents beside the references on ``episodes`` held-out terrains
-    per env (seeds ``seed``, ``seed + 1``, ...), check the targets and test robustness."""
+    per env (seeds ``seed``, ``seed + 1``, ...), check the targets and test robustness.
+
+    ``plot_dir`` is made (with its parents) before any episode runs; OSError where it cannot be.
+    """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
+    if robustness_episodes is not None and robustness_episodes < 1:
+        raise ValueError(f"robustness_episodes must be at least 1, got {robustness_episodes}")
+    if plot_dir:
+        Path(plot_dir).mkdir(parents=True, exist_ok=True)
     tick = progress.update if progress is not None else None
     traces = 2 if plot_dir else 0
     srr = evaluate("SRRReconfig-v0", ["fixed", "cg", "ppo"], episodes, seed, SRR_ENV_KWARGS, tick, traces=traces)

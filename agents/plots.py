@@ -2,9 +2,23 @@
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
+
+PLOT_FORMATS = ("png", "pdf", "svg")
+"""The file types a plot may be written as (by its name's extension): the ones matplotlib writes
+with no extra software (``pgf`` needs LaTeX, ``avif`` a Pillow plugin)."""
+
+
+def plot_path(path: str | os.PathLike) -> str:
+    """The file that a plot written to ``path`` lands in: as matplotlib does, a name without an
+    extension gets ``.png`` (``plots/run`` -> ``plots/run.png``)."""
+    path = os.fspath(path)
+    if os.path.splitext(path)[1][1:]:
+        return path
+    return path.rstrip(".") + ".png"
 
 
 def _pyplot():
@@ -17,10 +31,13 @@ def _pyplot():
     return plt
 
 
-def _save(fig: Any, path: str) -> None:
+def _save(fig: Any, path: str) -> str:
+    """Write ``fig`` to :func:`plot_path` of ``path`` and close it; returns the path written."""
+    written = plot_path(path)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(written, dpi=110)
     _pyplot().close(fig)
+    return written
 
 
 def _ground_behind(ax: Any, profile: Any, xs: np.ndarray, colour: str = "0.85") -> Any:
@@ -41,7 +58,7 @@ def _envelope(ax: Any, xs: np.ndarray, min_traj: Any, max_traj: Any, label: str)
     ax.fill_between(xs[span], lo, hi, color="tab:green", alpha=0.15, label=label)
 
 
-def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> None:
+def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> str:
     """Figs 39–41: velocity against x for both trajectories over the terrain, the envelope
     between them shaded, airborne stretches marked, and the two actuation histories."""
     plt = _pyplot()
@@ -67,10 +84,10 @@ def plot_trajectories(profile: Any, max_traj: Any, min_traj: Any, path: str) -> 
     ax_q.set_xlabel("x (m)")
     ax_q.legend(loc="lower left", fontsize=8)
     ax_q.grid(alpha=0.3)
-    _save(fig, path)
+    return _save(fig, path)
 
 
-def plot_point_mass(profile: Any, result: Any, path: str, overlays: dict | None = None) -> None:
+def plot_point_mass(profile: Any, result: Any, path: str, overlays: dict | None = None) -> str:
     """Fig 44: the limit curves, the MVC and the time-optimal profile, over the terrain; with
     ``overlays`` ({label: trajectory}) the nine-DOF maximum trajectories beside it (Fig 45)."""
     plt = _pyplot()
@@ -92,10 +109,10 @@ def plot_point_mass(profile: Any, result: Any, path: str, overlays: dict | None 
     ax.set_ylabel("speed (m/s)")
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
-    _save(fig, path)
+    return _save(fig, path)
 
 
-def plot_island_scan(terrain: str, scan: dict, path: str) -> None:
+def plot_island_scan(terrain: str, scan: dict, path: str) -> str:
     """Success or failure of the traverse against take-off speed, islands shaded."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(10, 3.2))
@@ -116,10 +133,10 @@ def plot_island_scan(terrain: str, scan: dict, path: str) -> None:
     ax.set_title(f"{terrain}: islands of inadmissibility (shaded) between successful speeds")
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
-    _save(fig, path)
+    return _save(fig, path)
 
 
-def plot_suspension_states(terrain: str, runs: list, path: str) -> None:
+def plot_suspension_states(terrain: str, runs: list, path: str) -> str:
     """Fig 28: maximum trajectories from one body state and several suspension states."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(10, 4))
@@ -130,7 +147,7 @@ def plot_suspension_states(terrain: str, runs: list, path: str) -> None:
     ax.set_title(f"{terrain}: maximum velocity trajectories, same body state, different suspension states")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    _save(fig, path)
+    return _save(fig, path)
 
 
 BAR_METRICS = {
@@ -163,7 +180,7 @@ def plot_evaluation(report: dict, plot_dir: str, envelope: bool = True) -> list[
     return paths
 
 
-def _plot_bars(report: dict, metrics: tuple, path: str) -> None:
+def _plot_bars(report: dict, metrics: tuple, path: str) -> str:
     plt = _pyplot()
     names = list(report["policies"])
     fig, axes = plt.subplots(1, len(metrics), figsize=(5 * len(metrics), 4), squeeze=False)
@@ -185,10 +202,10 @@ def _plot_bars(report: dict, metrics: tuple, path: str) -> None:
         ax.tick_params(axis="x", rotation=20)
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle(f"{report['env']}: {report['episodes']} held-out episodes from seed {report['seed']}", fontsize=10)
-    _save(fig, path)
+    return _save(fig, path)
 
 
-def _plot_stability_traces(report: dict, path: str) -> None:
+def _plot_stability_traces(report: dict, path: str) -> str:
     plt = _pyplot()
     episodes = max(len(v) for v in report["traces"].values())
     fig, axes = plt.subplots(episodes, 1, figsize=(10, 2.6 * episodes), sharex=True, squeeze=False)
@@ -206,10 +223,10 @@ def _plot_stability_traces(report: dict, path: str) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="lower right")
     axes[-1, 0].set_xlabel("distance driven (m)")
-    _save(fig, path)
+    return _save(fig, path)
 
 
-def _plot_speed_traces(report: dict, path: str, envelope: bool) -> None:
+def _plot_speed_traces(report: dict, path: str, envelope: bool) -> str:
     import gymnasium as gym
 
     import envs  # noqa: F401
@@ -244,10 +261,10 @@ def _plot_speed_traces(report: dict, path: str, envelope: bool) -> None:
         ax.legend(fontsize=7, loc="upper left", ncol=2)
     axes[-1, 0].set_xlabel("x (m)")
     env.close()
-    _save(fig, path)
+    return _save(fig, path)
 
 
-def plot_robustness(robustness: dict, path: str) -> None:
+def plot_robustness(robustness: dict, path: str) -> str:
     """Success rate with its 95 % interval, PPO beside the open-loop DFS replay, per perturbation."""
     plt = _pyplot()
     cases = list(robustness)
@@ -267,4 +284,4 @@ def plot_robustness(robustness: dict, path: str) -> None:
     ax.set_title("HighSpeedTraverse-v0, held-out rough profiles: closed-loop PPO against the open-loop DFS plan")
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
-    _save(fig, path)
+    return _save(fig, path)

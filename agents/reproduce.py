@@ -54,7 +54,14 @@ def _compare(traces: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
 
 
 def reproduce_srr(episodes: int = 20, plot_dir: str | None = None, progress: Any = None) -> dict[str, Any]:
-    """Run every comparison; returns the numbers behind the README's SRR table."""
+    """Run every comparison; returns the numbers behind the README's SRR table.
+
+    ``plot_dir`` is made (with its parents) before any episode runs; OSError where it cannot be.
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    if plot_dir is not None:
+        Path(plot_dir).mkdir(parents=True, exist_ok=True)
     cases = {
         "hillside, shoulders+arm": ({"terrain": "hillside", "reconfigure": "both"}, [0]),
         "hillside, shoulders only": ({"terrain": "hillside", "reconfigure": "shoulders"}, [0]),

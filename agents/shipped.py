@@ -2,10 +2,11 @@
 
 Each lives in ``agents/models/ENV_ID/`` as a bundle of :mod:`agents.artifacts`. The checksums
 below are the ones that count: a shipped file that does not match them is refused before it is
-read, whatever its sidecar says. ``command`` is how each was trained (from a clone, on the
-two-core CPU machine); the bundle is that run's ``best.*`` (the EvalCallback's best on the
-validation terrains, seeds 10,000 on, which ``rtg evaluate`` never scores) copied here with
-the run's ``run.json``.
+read, whatever its sidecar says. The sidecar has its own: it says which env, env kwargs and
+architecture the weights are for, so it is checked before anything in it is parsed.
+``command`` is how each was trained (from a clone, on the two-core CPU machine); the bundle is
+that run's ``best.*`` (the EvalCallback's best on the validation terrains, seeds 10,000 on,
+which ``rtg evaluate`` never scores) copied here with the run's ``run.json``.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ class ShippedModel:
     env_id: str
     model_sha256: str
     normalization_sha256: str
+    sidecar_sha256: str
     command: str
     """The ``rtg train`` command that produced it."""
 
@@ -32,18 +34,25 @@ class ShippedModel:
     def model_path(self) -> Path:
         return self.folder / "best.zip"
 
+    @property
+    def expected_sha256(self) -> dict[str, str]:
+        """The checksums :func:`agents.artifacts.read_bundle` holds the three files to."""
+        return {"model": self.model_sha256, "normalization": self.normalization_sha256, "sidecar": self.sidecar_sha256}
+
 
 SHIPPED: dict[str, ShippedModel] = {
     "SRRReconfig-v0": ShippedModel(
         env_id="SRRReconfig-v0",
         model_sha256="99e6d949ac2110738ecdd8ca2998f79f94089a29842a00ee667b1b98db7d2cd4",
         normalization_sha256="c19d565050bc4e6d05eaf9a33793c0738af1a34ec0e0be9391e14db66b3fb721",
+        sidecar_sha256="8c7a7644ba82ee7c815e64325ba21415ba54ba6ec1b323107eee349af757f99c",
         command="rtg train SRRReconfig-v0 --seed 0",
     ),
     "HighSpeedTraverse-v0": ShippedModel(
         env_id="HighSpeedTraverse-v0",
         model_sha256="2526a739204cbb040f54e3e6d5aeb26c04f9bdfe271a77a3d6cdb1662b7c2b0c",
         normalization_sha256="423e6dd2e9e16bb6dc78edf5d9f0b2b8307901d517aa6b33fd7f45c2845061e0",
+        sidecar_sha256="75ce451e262667336432b941525cd8de02b78c8d065ac534d1d1abf79a7a205b",
         command="rtg train HighSpeedTraverse-v0 --seed 0",
     ),
 }
@@ -57,5 +66,4 @@ def load_shipped(env_id: str, env: Any = None) -> Any:
     if env_id not in SHIPPED:
         raise ValueError(f"no shipped PPO model for {env_id!r}; shipped: {sorted(SHIPPED)}")
     entry = SHIPPED[env_id]
-    expected = {"model": entry.model_sha256, "normalization": entry.normalization_sha256}
-    return load_agent(entry.model_path, env, expected_sha256=expected)
+    return load_agent(entry.model_path, env, expected_sha256=entry.expected_sha256)

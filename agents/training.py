@@ -1,14 +1,18 @@
 """PPO training behind ``rtg train``: hyperparameters from ``configs/ppo.yml``, VecNormalize,
 held-out evaluation, checkpoints, TensorBoard logs, resume, and a save on Ctrl-C.
 
-A run folder is ``OUT/ENV__EXP__SEED__YYYYmmdd-HHMMSS`` and holds:
+A run folder is ``OUT/ENV__EXP__SEED__YYYYmmdd-HHMMSS`` (``-2``, ``-3``, ... appended when a
+run of that name already exists) and holds:
 
 * ``config.yml``: the hyperparameters as read (rl-baselines3-zoo's format) plus rtg's own;
-* ``run.json``: the command, seed, step target, package versions and how the run ended;
+* ``run.json``: the command, seed, step target, package versions and how each session ended
+  (with the error of a failed one);
 * ``model.*``: the last model (also written when the run is interrupted), ``best.*``: the best
   held-out evaluation so far, ``checkpoints/step_NNNNNNNNN.*``: periodic checkpoints, each a
   bundle of :mod:`agents.artifacts`;
-* ``eval/evaluations.npz`` (EvalCallback's), ``progress.csv`` and ``tb/`` (TensorBoard).
+* ``eval/evaluations.npz`` (EvalCallback's, written atomically), ``progress.csv``, ``tb/``
+  (TensorBoard) and ``monitor/session-N/`` (each session's Monitor files);
+* ``run.lock``: held (``flock``) by the one ``rtg train`` working in the folder.
 """
 
 from __future__ import annotations
@@ -16,10 +20,17 @@ from __future__ import annotations
 import copy
 import dataclasses
 import datetime
+import functools
+import io
 import json
 import math
+import operator
+import os
+import re
 import signal
 import sys
+import zipfile
+import zlib
 from collections.abc import Callable
 from importlib.resources import files
 from pathlib import Path
@@ -30,12 +41,17 @@ import numpy as np
 import yaml
 
 import envs  # noqa: F401  (registers the ids)
+from agents import artifacts
 from agents.artifacts import (
+    MAX_SIDECAR_BYTES,
     ModelFileError,
     apply_normalization,
-    atomic_write_bytes,
+    check_plain_json,
     load_normalization_arrays,
+    parse_json,
     read_bundle,
+    read_limited,
+    read_torch_member,
     save_bundle,
 )
 
@@ -60,6 +76,7 @@ PPO_KEYS = {
     "stats_window_size",
 }
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
+NUMBER_KEYS = ("gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm")
 NORMALIZE_KEYS = {"norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"}
 POLICY_KWARGS_KEYS = {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", "full_std"}
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
@@ -67,6 +84,31 @@ RTG_KEYS = {"env_kwargs", "eval_env_kwargs", "eval_freq", "eval_episodes", "chec
 EVAL_SEED_OFFSET = 10_000
 """The EvalCallback's episodes start from ``seed + EVAL_SEED_OFFSET``; ``rtg evaluate`` scores from
 seed 0 up, so choosing the best model never sees a scored terrain."""
+
+MAX_LAYERS = 8
+MAX_UNITS = 4096
+MAX_POLICY_PARAMETERS = 2**24
+"""A policy of more parameters is refused: its bundle (weights and Adam's two moments, 12 bytes
+a parameter) would pass :data:`~agents.artifacts.MAX_MODEL_BYTES`, and building it from a
+model file's word alone would take what the file never had to hold."""
+MAX_N_ENVS = 256
+MAX_ROLLOUT = 2**22
+"""Most ``n_steps * n_envs``: the rollout buffer is allocated up front."""
+MAX_SEED = 2**32 - 1
+"""numpy's and stable-baselines3's seeds are 32-bit."""
+VEC_ENVS = ("dummy", "subproc")
+START_METHODS = ("fork", "forkserver", "spawn")
+EXP_NAME = re.compile(r"[A-Za-z0-9._-]{1,64}")
+
+
+def qualified_id(env_id: str) -> str:
+    """``env_id`` as gymnasium resolves it in any process: ``envs:SRRReconfig-v0`` makes
+    ``gym.make`` import the package that registers the id, so a spawned or forkserver worker,
+    which never ran the parent's imports, finds it. Every id handed to gymnasium goes through
+    here; the package's name is taken from the module itself."""
+    if env_id not in envs.ENV_IDS:
+        raise ValueError(f"unknown environment id {env_id!r}; choose from {list(envs.ENV_IDS)}")
+    return f"{envs.__name__}:{env_id}"
 
 
 def default_config_path() -> Path:
@@ -86,6 +128,10 @@ class LinearSchedule:
         return f"lin_{self.initial}"
 
 
+def _is_number(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+
+
 def _schedule(key: str, value: Any) -> Any:
     if isinstance(value, str):
         kind, _, number = value.partition("_")
@@ -96,7 +142,7 @@ def _schedule(key: str, value: Any) -> Any:
         if kind != "lin" or not math.isfinite(initial):
             raise ValueError(f"{key}: {value!r} is not a schedule; write a number or 'lin_<initial value>'")
         return LinearSchedule(initial)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not _is_number(value):
         raise ValueError(f"{key} must be a number or 'lin_<initial value>', got {value!r}")
     return float(value)
 
@@ -113,7 +159,7 @@ class TrainConfig:
 
     @property
     def n_envs(self) -> int:
-        return int(self.entry["n_envs"])
+        return int(self.entry.get("n_envs", 1))
 
     @property
     def n_timesteps(self) -> int:
@@ -133,7 +179,7 @@ class TrainConfig:
         """PPO's constructor arguments (schedules as callables, policy_kwargs resolved)."""
         kwargs = {key: self.entry[key] for key in PPO_KEYS if key in self.entry}
         for key in SCHEDULE_KEYS:
-            if key in kwargs:
+            if kwargs.get(key) is not None:
                 kwargs[key] = _schedule(key, kwargs[key])
         kwargs["policy_kwargs"] = policy_kwargs(self.entry.get("policy_kwargs", {}))
         return kwargs
@@ -155,25 +201,95 @@ def policy_kwargs(raw: dict[str, Any]) -> dict[str, Any]:
     if "activation_fn" in out:
         name = out["activation_fn"]
         classes = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
-        if name not in classes:
+        if not isinstance(name, str) or name not in classes:
             raise ValueError(f"policy_kwargs.activation_fn must be one of {list(ACTIVATIONS)}, got {name!r}")
         out["activation_fn"] = classes[name]
     return out
 
 
+def _check_layers(env_id: str, key: str, layers: Any) -> None:
+    if not isinstance(layers, list) or len(layers) > MAX_LAYERS:
+        raise ValueError(f"{env_id}: {key} must be a list of at most {MAX_LAYERS} layer widths, got {layers!r:.80}")
+    for width in layers:
+        if isinstance(width, bool) or not isinstance(width, int) or not 1 <= width <= MAX_UNITS:
+            raise ValueError(f"{env_id}: {key} layer widths must be whole numbers 1 to {MAX_UNITS}, got {width!r:.80}")
+
+
+def _check_policy_kwargs(env_id: str, kwargs: Any) -> None:
+    if isinstance(kwargs, str):
+        raise ValueError(
+            f"{env_id}: policy_kwargs is the string {kwargs!r}; rtg evaluates no strings, write a mapping "
+            "such as {net_arch: [64, 64]}"
+        )
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"{env_id}: policy_kwargs must be a mapping, got {kwargs!r:.80}")
+    unknown = sorted(set(kwargs) - POLICY_KWARGS_KEYS, key=str)
+    if unknown:
+        raise ValueError(f"{env_id}: unknown policy_kwargs entry {unknown[0]!r}")
+    arch = kwargs.get("net_arch", [])
+    if isinstance(arch, dict):
+        odd = sorted(set(arch) - {"pi", "vf"}, key=str)
+        if odd:
+            raise ValueError(f"{env_id}: policy_kwargs.net_arch may have pi and vf, not {odd[0]!r}")
+        for key, layers in arch.items():
+            _check_layers(env_id, f"policy_kwargs.net_arch.{key}", layers)
+    else:
+        _check_layers(env_id, "policy_kwargs.net_arch", arch)
+    if "log_std_init" in kwargs and not _is_number(kwargs["log_std_init"]):
+        raise ValueError(f"{env_id}: policy_kwargs.log_std_init must be a number, got {kwargs['log_std_init']!r:.80}")
+    for key in ("ortho_init", "squash_output", "full_std"):
+        if key in kwargs and not isinstance(kwargs[key], bool):
+            raise ValueError(f"{env_id}: policy_kwargs.{key} must be true or false, got {kwargs[key]!r:.80}")
+    policy_kwargs(kwargs)
+
+
+def _check_whole(env_id: str, entry: dict[str, Any], key: str, default: Any, low: int, high: float) -> None:
+    value = entry.get(key, default)
+    ok = _is_number(value) and value == int(value)
+    if not ok or value < 1:
+        raise ValueError(f"{env_id}: {key} must be a positive whole number, got {value!r:.80}")
+    if value < low or value > high:
+        raise ValueError(f"{env_id}: {key} must be from {low} to {high:g}, got {value!r}")
+
+
 def _check_entry(env_id: str, entry: dict[str, Any]) -> None:
-    unknown = sorted(set(entry) - ZOO_KEYS - PPO_KEYS)
+    """The rules every set of hyperparameters passes, from a config file, a resumed run's
+    sidecar or a model file's: nothing in it is evaluated, and what it makes rtg allocate is
+    bounded."""
+    if not isinstance(entry, dict):
+        raise ValueError(f"{env_id}: the hyperparameters must be a mapping, got {entry!r:.80}")
+    unknown = sorted(set(entry) - ZOO_KEYS - PPO_KEYS, key=str)
     if unknown:
         raise ValueError(f"{env_id}: unknown hyperparameter {unknown[0]!r}")
     if entry.get("policy", "MlpPolicy") != "MlpPolicy":
-        raise ValueError(f"{env_id}: policy must be 'MlpPolicy', got {entry['policy']!r}")
-    for key in ("n_envs", "n_timesteps", "n_steps", "batch_size", "n_epochs"):
-        value = entry.get(key, 1)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 1 or value != int(value):
-            raise ValueError(f"{env_id}: {key} must be a positive whole number, got {value!r}")
+        raise ValueError(f"{env_id}: policy must be 'MlpPolicy', got {entry['policy']!r:.80}")
+    _check_whole(env_id, entry, "n_envs", 1, 1, MAX_N_ENVS)
+    _check_whole(env_id, entry, "n_timesteps", 1, 1, 1e15)
+    _check_whole(env_id, entry, "n_steps", 2048, 1, MAX_ROLLOUT)
+    _check_whole(env_id, entry, "batch_size", 64, 1, MAX_ROLLOUT)
+    _check_whole(env_id, entry, "n_epochs", 10, 1, 10_000)
+    rollout = int(entry.get("n_steps", 2048)) * int(entry.get("n_envs", 1))
+    if rollout > MAX_ROLLOUT:
+        raise ValueError(f"{env_id}: n_steps * n_envs is {rollout}, more than the {MAX_ROLLOUT} rtg allows")
+    if entry.get("normalize_advantage", True) and entry.get("batch_size", 64) < 2:
+        raise ValueError(f"{env_id}: batch_size must be at least 2 when advantages are normalized")
     for key in SCHEDULE_KEYS:
-        if key in entry:
+        if key in entry and not (key == "clip_range_vf" and entry[key] is None):
             _schedule(f"{env_id}: {key}", entry[key])
+    for key in NUMBER_KEYS:
+        if key in entry and not _is_number(entry[key]):
+            raise ValueError(f"{env_id}: {key} must be a number, got {entry[key]!r:.80}")
+    for key in ("normalize_advantage", "use_sde"):
+        if key in entry and not isinstance(entry[key], bool):
+            raise ValueError(f"{env_id}: {key} must be true or false, got {entry[key]!r:.80}")
+    if "sde_sample_freq" in entry:
+        value = entry["sde_sample_freq"]
+        if isinstance(value, bool) or not isinstance(value, int) or value < -1:
+            raise ValueError(f"{env_id}: sde_sample_freq must be a whole number >= -1, got {value!r:.80}")
+    if "stats_window_size" in entry:
+        _check_whole(env_id, entry, "stats_window_size", 100, 1, 10**6)
+    if entry.get("target_kl") is not None and not (_is_number(entry["target_kl"]) and entry["target_kl"] > 0):
+        raise ValueError(f"{env_id}: target_kl must be a positive number or null, got {entry['target_kl']!r:.80}")
     normalize = entry.get("normalize", False)
     if isinstance(normalize, str):
         raise ValueError(
@@ -181,23 +297,32 @@ def _check_entry(env_id: str, entry: dict[str, Any]) -> None:
             "such as {norm_obs: true, norm_reward: false}"
         )
     if isinstance(normalize, dict):
-        unknown = sorted(set(normalize) - NORMALIZE_KEYS)
+        unknown = sorted(set(normalize) - NORMALIZE_KEYS, key=str)
         if unknown:
             raise ValueError(f"{env_id}: unknown normalize argument {unknown[0]!r}")
+        for key, value in normalize.items():
+            if (key.startswith("norm_") and not isinstance(value, bool)) or (
+                not key.startswith("norm_") and not (_is_number(value) and value > 0)
+            ):
+                raise ValueError(f"{env_id}: normalize.{key} has the bad value {value!r:.80}")
     elif not isinstance(normalize, bool):
-        raise ValueError(f"{env_id}: normalize must be true, false or a mapping, got {normalize!r}")
-    kwargs = entry.get("policy_kwargs", {})
-    if isinstance(kwargs, str):
-        raise ValueError(
-            f"{env_id}: policy_kwargs is the string {kwargs!r}; rtg evaluates no strings, write a mapping "
-            "such as {net_arch: [64, 64]}"
-        )
-    if not isinstance(kwargs, dict):
-        raise ValueError(f"{env_id}: policy_kwargs must be a mapping, got {kwargs!r}")
-    unknown = sorted(set(kwargs) - POLICY_KWARGS_KEYS)
+        raise ValueError(f"{env_id}: normalize must be true, false or a mapping, got {normalize!r:.80}")
+    _check_policy_kwargs(env_id, entry.get("policy_kwargs", {}))
+
+
+def _check_rtg(env_id: str, rtg: dict[str, Any]) -> None:
+    """rtg's own settings, from a config file or a sidecar."""
+    if not isinstance(rtg, dict):
+        raise ValueError(f"{env_id}: rtg settings must be a mapping, got {rtg!r:.80}")
+    unknown = sorted(set(rtg) - RTG_KEYS, key=str)
     if unknown:
-        raise ValueError(f"{env_id}: unknown policy_kwargs entry {unknown[0]!r}")
-    policy_kwargs(kwargs)
+        raise ValueError(f"{env_id}: unknown rtg setting {unknown[0]!r}; choose from {sorted(RTG_KEYS)}")
+    for key in ("env_kwargs", "eval_env_kwargs"):
+        check_env_kwargs(env_id, rtg.get(key, {}), f"{env_id}: rtg.{key}")
+    for key in ("eval_freq", "eval_episodes", "checkpoint_freq"):
+        value = rtg.get(key, 1)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{env_id}: rtg.{key} must be a whole number >= 1, got {value!r:.80}")
 
 
 def load_config(env_id: str, path: str | Path | None = None) -> TrainConfig:
@@ -209,44 +334,113 @@ def load_config(env_id: str, path: str | Path | None = None) -> TrainConfig:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as err:
         raise ValueError(f"config file {path} is not valid YAML: {str(err).splitlines()[0]}") from None
+    except (UnicodeDecodeError, RecursionError) as err:
+        raise ValueError(f"config file {path} could not be read: {str(err).splitlines()[0]}") from None
     if not isinstance(data, dict):
         raise ValueError(f"config file {path} must map env ids to hyperparameters")
     if env_id not in data and "default" not in data:
         raise ValueError(f"config file {path} has no entry for {env_id!r} and no 'default' entry")
+    for key in ("default", env_id):
+        if not isinstance(data.get(key) or {}, dict):
+            raise ValueError(f"config file {path}: {key} must map hyperparameter names to values")
     entry = {**(data.get("default") or {}), **(data.get(env_id) or {})}
     _check_entry(env_id, entry)
     rtg_all = data.get("rtg") or {}
+    if not isinstance(rtg_all, dict) or not all(isinstance(rtg_all.get(k) or {}, dict) for k in ("default", env_id)):
+        raise ValueError(f"config file {path}: rtg must map env ids to rtg settings")
     rtg = {**(rtg_all.get("default") or {}), **(rtg_all.get(env_id) or {})}
-    unknown = sorted(set(rtg) - RTG_KEYS)
-    if unknown:
-        raise ValueError(f"{env_id}: unknown rtg setting {unknown[0]!r}; choose from {sorted(RTG_KEYS)}")
-    for key in ("env_kwargs", "eval_env_kwargs"):
-        if not isinstance(rtg.get(key, {}), dict):
-            raise ValueError(f"{env_id}: rtg.{key} must be a mapping, got {rtg[key]!r}")
-    for key in ("eval_freq", "eval_episodes", "checkpoint_freq"):
-        value = rtg.get(key, 1)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{env_id}: rtg.{key} must be a whole number >= 1, got {value!r}")
+    _check_rtg(env_id, rtg)
     return TrainConfig(env_id, entry, rtg)
 
 
+def check_sidecar(sidecar: dict[str, Any], path: Path) -> None:
+    """A sidecar's settings pass the rules a config's do (its field types are checked by
+    :func:`agents.artifacts.check_sidecar_fields`)."""
+    env_id = sidecar["env_id"]
+    try:
+        _check_entry(env_id, sidecar["hyperparams"])
+        _check_rtg(env_id, sidecar["rtg"])
+        check_env_kwargs(env_id, sidecar["env_kwargs"], f"{env_id}: env_kwargs")
+    except ValueError as err:
+        raise ModelFileError(f"sidecar {path}: {err}") from None
+    # Weights trained on normalized observations act wrongly on raw ones, and the other way round.
+    normalized = TrainConfig(env_id, sidecar["hyperparams"], sidecar["rtg"]).normalize_kwargs is not None
+    if normalized != (sidecar.get("normalization") is not None):
+        has = "has a" if sidecar.get("normalization") is not None else "has no"
+        raise ModelFileError(
+            f"sidecar {path}: normalize is {sidecar['hyperparams'].get('normalize', False)!r} but the bundle "
+            f"{has} normalization file"
+        )
+
+
 # ---------------------------------------------------------------------- environments
+@functools.cache
+def _constructor_parameters(env_id: str) -> frozenset[str]:
+    """The keyword arguments of the class our registration names for ``env_id``."""
+    import inspect
+
+    from gymnasium.envs.registration import load_env_creator
+
+    qualified_id(env_id)  # one of ours, and so registered by the import above
+    creator = load_env_creator(gym.spec(env_id).entry_point)
+    names = {
+        name
+        for name, p in inspect.signature(creator).parameters.items()
+        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+    }
+    return frozenset(names - {"self", "render_mode"})  # training and model files never render
+
+
+def check_env_kwargs(env_id: str, kwargs: Any, where: str) -> None:
+    """Env keyword arguments are plain JSON values, and each names an argument of our env's
+    constructor: none reaches ``gym.make``'s own arguments or anything else."""
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"{where} must be a mapping, got {kwargs!r:.80}")
+    check_plain_json(kwargs, where)
+    allowed = _constructor_parameters(env_id)
+    unknown = sorted(set(kwargs) - allowed)
+    if unknown:
+        raise ValueError(f"{where}: {unknown[0]!r} is not an argument of {env_id}; choose from {sorted(allowed)}")
+
+
+def make_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
+    """One env made from checked kwargs, through the module-qualified id."""
+    check_env_kwargs(env_id, env_kwargs, f"{env_id}: env kwargs")
+    try:
+        return gym.make(qualified_id(env_id), **env_kwargs)
+    except TypeError as err:  # a value of the wrong type deep in a constructor
+        raise ValueError(f"{env_id}: env kwargs {env_kwargs!r:.200} are not accepted: {err}") from None
+
+
 def make_vec_env(
-    env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], vec_env: str = "dummy", monitor_dir: Any = None
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    vec_env: str = "dummy",
+    monitor_dir: Any = None,
+    start_method: str | None = None,
 ) -> Any:
-    """``n_envs`` Monitor-wrapped copies of the env, seeded ``seed``, ``seed + 1``, ..."""
+    """``n_envs`` Monitor-wrapped copies of the env, seeded ``seed``, ``seed + 1``, ...
+
+    :param start_method: SubprocVecEnv's (``fork``, ``forkserver``, ``spawn``; default
+        stable-baselines3's).
+    """
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     classes = {"dummy": DummyVecEnv, "subproc": SubprocVecEnv}
     if vec_env not in classes:
         raise ValueError(f"vec_env must be 'dummy' or 'subproc', got {vec_env!r}")
+    check_env_kwargs(env_id, env_kwargs, f"{env_id}: env kwargs")
+    vec_env_kwargs = {"start_method": start_method} if vec_env == "subproc" and start_method else None
     return sb3_make_vec_env(
-        env_id,
+        qualified_id(env_id),
         n_envs=n_envs,
         seed=seed,
         env_kwargs=env_kwargs,
         vec_env_cls=classes[vec_env],
+        vec_env_kwargs=vec_env_kwargs,
         monitor_dir=None if monitor_dir is None else str(monitor_dir),
     )
 
@@ -262,19 +456,65 @@ def _wrap_normalize(venv: Any, config: TrainConfig, training: bool) -> Any:
     return VecNormalize(venv, **kwargs)
 
 
+def policy_parameter_count(observation_space: Any, action_space: Any, entry: dict[str, Any]) -> int:
+    """An upper bound (exact without gSDE) on the parameters of the MlpPolicy that ``entry``
+    builds for these spaces, counted without building it."""
+    from gymnasium.spaces.utils import flatdim
+
+    obs_dim, act_dim = flatdim(observation_space), flatdim(action_space)
+    arch = entry.get("policy_kwargs", {}).get("net_arch", {"pi": [64, 64], "vf": [64, 64]})
+    pi, vf = (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (arch, arch)
+
+    def mlp(widths: list[int]) -> tuple[int, int]:
+        count, previous = 0, obs_dim
+        for width in widths:
+            count, previous = count + (previous + 1) * width, width
+        return count, previous
+
+    (n_pi, last_pi), (n_vf, last_vf) = mlp(pi), mlp(vf)
+    log_std = last_pi * act_dim if entry.get("use_sde", False) else act_dim
+    return n_pi + n_vf + (last_pi + 1) * act_dim + (last_vf + 1) + log_std
+
+
+def _check_policy_size(config: TrainConfig, observation_space: Any, action_space: Any) -> None:
+    count = policy_parameter_count(observation_space, action_space, config.entry)
+    if count > MAX_POLICY_PARAMETERS:
+        raise ValueError(
+            f"{config.env_id}: policy_kwargs.net_arch makes a policy of {count:,} parameters, more than the "
+            f"{MAX_POLICY_PARAMETERS:,} rtg allows"
+        )
+
+
+def _env_spaces(config: TrainConfig) -> tuple[Any, Any]:
+    """The training env's spaces, after making the training and evaluation envs once each (a
+    bad env kwarg is refused now, not after the run folder exists) and checking the policy's
+    size against them."""
+    spaces = None
+    for kwargs in (config.env_kwargs, config.eval_env_kwargs):
+        env = make_env(config.env_id, kwargs)
+        try:
+            spaces = spaces or (env.observation_space, env.action_space)
+        finally:
+            env.close()
+    _check_policy_size(config, *spaces)
+    return spaces
+
+
 # ---------------------------------------------------------------------- callbacks
 def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: int, seed: int, show: bool) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 
     class SaveBundle(BaseCallback):
-        """Saves the model and its normalization as the bundle ``stem`` (best model on a new best)."""
+        """Saves the best model and its normalization as the bundle ``stem``, with the mean
+        return that made it the best (a resume takes its bar from there)."""
 
         def __init__(self, stem: Path) -> None:
             super().__init__()
             self.stem = stem
 
         def _on_step(self) -> bool:
-            save_bundle(self.stem, self.model, meta, self.model.get_vec_normalize_env())
+            best = {**meta, "eval_mean_reward": float(self.parent.best_mean_reward)}
+            save_bundle(self.stem, self.model, best, self.model.get_vec_normalize_env())
             return True
 
     class Checkpoints(BaseCallback):
@@ -302,7 +542,12 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
             from tqdm import tqdm
 
             self.bar = tqdm(
-                total=total, initial=self.model.num_timesteps, desc="timesteps", unit="step", file=sys.stderr
+                total=total,
+                initial=self.model.num_timesteps,
+                desc="timesteps",
+                unit="step",
+                file=sys.stderr,
+                leave=False,  # as the CLI's other bars: what stays is the result, or one error line
             )
 
         def _on_step(self) -> bool:
@@ -312,36 +557,126 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
         def _on_training_end(self) -> None:
             self.bar.close()
 
+        def erase(self) -> None:
+            """Take the bar off the screen if learn stopped early (an error, Ctrl-C) and so never
+            ended training: what follows is the one-line report."""
+            if self.bar is not None:
+                self.bar.close()
+
+    class AtomicEvalCallback(EvalCallback):
+        """EvalCallback whose ``evaluations.npz`` is always whole. stable-baselines3 (2.9.2)
+        ``np.savez``-es the whole history straight onto the path at each evaluation, so a kill
+        mid-write leaves a torn file; here it writes into memory (``np.savez`` takes a file
+        object as it takes a path) and the bytes go through the atomic writer."""
+
+        def __init__(self, *args: Any, evaluations_path: Path, **kwargs: Any) -> None:
+            super().__init__(*args, log_path=None, **kwargs)
+            self.evaluations_path = evaluations_path
+
+        def _init_callback(self) -> None:
+            import warnings
+
+            with warnings.catch_warnings():
+                # Evaluation runs in this process by design, whatever the training envs' class.
+                warnings.filterwarnings("ignore", message="Training and eval env are not of the same type")
+                super()._init_callback()
+
+        def _on_step(self) -> bool:
+            sink = io.BytesIO()
+            self.log_path = sink
+            try:
+                keep_going = super()._on_step()
+            finally:
+                self.log_path = None
+            if sink.tell():
+                artifacts.atomic_write_bytes(self.evaluations_path, sink.getvalue())
+            return keep_going
+
     n_envs = config.n_envs
-    evaluation = EvalCallback(
+    evaluation = AtomicEvalCallback(
         _wrap_normalize(
             make_vec_env(config.env_id, 1, seed + EVAL_SEED_OFFSET, config.eval_env_kwargs), config, training=False
         ),
+        evaluations_path=run_dir / "eval" / "evaluations.npz",
         callback_on_new_best=SaveBundle(run_dir / "best"),
         n_eval_episodes=int(config.rtg.get("eval_episodes", 10)),
         eval_freq=max(int(config.rtg.get("eval_freq", 50_000)) // n_envs, 1),
-        log_path=str(run_dir / "eval"),
         deterministic=True,
         verbose=0,
     )
-    _continue_evaluations(evaluation, run_dir / "eval" / "evaluations.npz")
+    _continue_evaluations(evaluation, run_dir / "eval" / "evaluations.npz", run_dir / "best.json")
     callbacks = [Checkpoints(int(config.rtg.get("checkpoint_freq", 50_000))), evaluation]
     if show:
         callbacks.append(Progress())
     return CallbackList(callbacks)
 
 
-def _continue_evaluations(callback: Any, path: Path) -> None:
+def _warn(message: str) -> None:
+    print(f"rtg: warning: {message}", file=sys.stderr)
+
+
+def read_evaluations(path: Path) -> dict[str, np.ndarray]:
+    """An ``evaluations.npz``, checked: ``timesteps`` (n,), ``results`` and ``ep_lengths``
+    (n, episodes), finite. Raises ValueError for a torn or foreign file."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            if sum(info.file_size for info in archive.infolist()) > 64 * 2**20:
+                raise ValueError("it unpacks to more than 64 MiB")
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as err:
+        raise ValueError(str(err).splitlines()[0] if str(err) else type(err).__name__) from None
+    missing = sorted({"timesteps", "results", "ep_lengths"} - set(arrays))
+    if missing:
+        raise ValueError(f"it has no {missing[0]!r}")
+    steps, results, lengths = arrays["timesteps"], arrays["results"], arrays["ep_lengths"]
+    if steps.ndim != 1 or steps.dtype.kind not in "iu":
+        raise ValueError(f"timesteps has shape {steps.shape} and dtype {steps.dtype}")
+    for name, array in (("results", results), ("ep_lengths", lengths)) + (
+        (("successes", arrays["successes"]),) if "successes" in arrays else ()
+    ):
+        if array.ndim != 2 or array.shape[0] != steps.shape[0] or array.dtype.kind not in "iufb":
+            raise ValueError(f"{name} has shape {array.shape} and dtype {array.dtype}")
+        if not np.all(np.isfinite(array)):
+            raise ValueError(f"{name} is not finite")
+    return arrays
+
+
+def _continue_evaluations(callback: Any, path: Path, best_sidecar: Path) -> None:
     """A resumed run's EvalCallback goes on from the evaluations so far: it appends to them
-    and only a better mean than the best so far replaces ``best.*``."""
-    if not path.is_file():
-        return
-    with np.load(path, allow_pickle=False) as data:
-        callback.evaluations_timesteps = [int(t) for t in data["timesteps"]]
-        callback.evaluations_results = [list(r) for r in data["results"]]
-        callback.evaluations_length = [list(n) for n in data["ep_lengths"]]
-        if data["results"].size:
-            callback.best_mean_reward = float(np.max(np.mean(data["results"], axis=1)))
+    and only a better mean than the best so far replaces ``best.*``. An unreadable history is
+    set aside with a warning and the evaluations start afresh; the best model's own recorded
+    mean still sets the bar."""
+    bars = []
+    if best_sidecar.is_file():
+        try:
+            reward = parse_json(read_limited(best_sidecar, MAX_SIDECAR_BYTES, "sidecar"), best_sidecar)
+            reward = reward.get("eval_mean_reward") if isinstance(reward, dict) else None
+        except (OSError, ValueError):
+            reward = None
+        if _is_number(reward):
+            bars.append(float(reward))
+    if path.exists():
+        try:
+            data = read_evaluations(path)
+        except ValueError as err:
+            aside = path.with_name(path.name + ".unreadable")
+            try:
+                os.replace(path, aside)
+                kept = f"kept as {aside.name}"
+            except OSError:
+                kept = "left in place"
+            _warn(f"{path} is unreadable ({err}); the evaluations start afresh (the file is {kept})")
+        else:
+            callback.evaluations_timesteps = [int(t) for t in data["timesteps"]]
+            callback.evaluations_results = [[float(x) for x in r] for r in data["results"]]
+            callback.evaluations_length = [[int(n) for n in r] for r in data["ep_lengths"]]
+            if "successes" in data:
+                callback.evaluations_successes = [[bool(s) for s in r] for r in data["successes"]]
+            if data["results"].size:
+                bars.append(float(np.max(np.mean(data["results"], axis=1))))
+    if bars:
+        callback.best_mean_reward = max(bars)
 
 
 # ---------------------------------------------------------------------- training
@@ -382,6 +717,19 @@ def build_model(config: TrainConfig, venv: Any, seed: int) -> Any:
     return PPO("MlpPolicy", venv, seed=seed, verbose=0, device="cpu", **config.ppo_kwargs())
 
 
+def _build_policy(config: TrainConfig, observation_space: Any, action_space: Any) -> Any:
+    """The policy (and its Adam) a model of ``config`` has, with PPO's own settings."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    return ActorCriticPolicy(
+        observation_space,
+        action_space,
+        lambda _: 0.0,
+        use_sde=bool(config.entry.get("use_sde", False)),
+        **config.ppo_kwargs()["policy_kwargs"],
+    )
+
+
 @dataclasses.dataclass
 class TrainResult:
     run_dir: Path
@@ -390,9 +738,142 @@ class TrainResult:
     model: Path
 
 
+class TrainingStopped(OSError):
+    """Training stopped because a file of the run could not be written (a full disk, a lost
+    mount). ``run.json`` says ``failed`` with the reason wherever it could still be written."""
+
+    def __init__(self, cause: OSError, run_dir: Path, marked: bool) -> None:
+        super().__init__(cause.errno, cause.strerror, cause.filename)
+        self.cause, self.run_dir, self.marked = cause, run_dir, marked
+
+    def __str__(self) -> str:
+        what = f"could not write {self.filename}" if self.filename else "could not write a file of the run"
+        reason = self.strerror or str(self.cause) or type(self.cause).__name__
+        record = "its run.json says failed" if self.marked else "its run.json could not be updated"
+        return f"{what}: {reason}; training stopped ({self.run_dir}: {record})"
+
+
 def run_name(env_id: str, exp: str, seed: int, when: datetime.datetime | None = None) -> str:
     when = when or datetime.datetime.now()
     return f"{env_id}__{exp}__{seed}__{when:%Y%m%d-%H%M%S}"
+
+
+def check_exp(exp: Any) -> str:
+    """An experiment name is one plain path component: it cannot lead out of the runs folder."""
+    if not isinstance(exp, str) or not EXP_NAME.fullmatch(exp) or exp in (".", ".."):
+        raise ValueError(f"exp must be 1 to 64 letters, digits or '._-' (not '.' or '..'), got {exp!r:.80}")
+    return exp
+
+
+def _whole_number(name: str, value: Any, low: int, high: int | None = None) -> int:
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        number = operator.index(value)
+    except TypeError:
+        raise ValueError(f"{name} must be a whole number, got {value!r:.80}") from None
+    if number < low or (high is not None and number > high):
+        span = f"from {low} to {high}" if high is not None else f"at least {low}"
+        raise ValueError(f"{name} must be {span}, got {number}")
+    return number
+
+
+def _create_run_dir(out: Path, env_id: str, exp: str, seed: int) -> Path:
+    """Make ``out`` and a new run folder in it, named uniquely by ``mkdir`` itself (atomic):
+    two runs started in the same second get ``NAME`` and ``NAME-2``. Creating the folder is
+    also the test that ``out`` is writable (``os.access`` says yes to root)."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out {out} is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ValueError(f"out {out}: cannot create it ({err.strerror or err})") from None
+    base = run_name(env_id, exp, seed)
+    for n in range(1, 1000):
+        run_dir = out / (base if n == 1 else f"{base}-{n}")
+        try:
+            run_dir.mkdir()
+        except FileExistsError:
+            continue
+        except OSError as err:
+            raise ValueError(f"out {out}: cannot create a run folder there ({err.strerror or err})") from None
+        return run_dir
+    raise ValueError(f"out {out}: 999 runs named {base} already exist")
+
+
+def _lock_run(run_dir: Path) -> int | None:
+    """Hold ``run.lock`` in ``run_dir`` exclusively (non-blocking): two ``rtg train`` in one
+    folder would overwrite each other's checkpoints and logs. Released when the process ends,
+    however it ends. Returns the descriptor (None where ``fcntl`` does not exist)."""
+    try:
+        import fcntl
+    except ImportError:
+        return None
+    path = run_dir / "run.lock"
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise ValueError(f"cannot write in run folder {run_dir} ({err.strerror or err})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise ValueError(f"run folder {run_dir} is in use by another rtg train (it holds the lock {path})") from None
+    return fd
+
+
+def _unlock(fd: int | None) -> None:
+    if fd is not None:
+        os.close(fd)  # closing the descriptor releases the flock
+
+
+@dataclasses.dataclass
+class _ResumeState:
+    steps: int
+    params: dict[str, Any]
+    normalization: dict[str, np.ndarray] | None
+
+
+def _check_arguments(
+    env_id: Any,
+    timesteps: Any,
+    seed: Any,
+    n_envs: Any,
+    threads: Any,
+    vec_env: Any,
+    start_method: Any,
+    exp: Any,
+    progress: Any,
+    command: Any,
+    learn_hook: Any,
+) -> tuple[int | None, int, int | None, int]:
+    """Every argument of :func:`train`, checked before anything is read or made."""
+    import multiprocessing
+
+    if not isinstance(env_id, str):
+        raise ValueError(f"env_id must be a string, got {env_id!r:.80}")
+    qualified_id(env_id)
+    timesteps = None if timesteps is None else _whole_number("timesteps", timesteps, 1)
+    seed = _whole_number("seed", seed, 0, MAX_SEED)
+    n_envs = None if n_envs is None else _whole_number("n_envs", n_envs, 1, MAX_N_ENVS)
+    threads = _whole_number("threads", threads, 1, 1024)
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {list(VEC_ENVS)}, got {vec_env!r:.80}")
+    if start_method is not None:
+        if start_method not in START_METHODS:
+            raise ValueError(f"start_method must be one of {list(START_METHODS)}, got {start_method!r:.80}")
+        if vec_env != "subproc":
+            raise ValueError("start_method applies to vec_env 'subproc' only")
+        if start_method not in multiprocessing.get_all_start_methods():
+            raise ValueError(f"start_method {start_method!r} is not available on this platform")
+    check_exp(exp)
+    if not isinstance(progress, bool):
+        raise ValueError(f"progress must be true or false, got {progress!r:.80}")
+    if command is not None and not (isinstance(command, list) and all(isinstance(c, str) for c in command)):
+        raise ValueError(f"command must be a list of strings, got {command!r:.80}")
+    if learn_hook is not None and not callable(learn_hook):
+        raise ValueError(f"learn_hook must be callable, got {learn_hook!r:.80}")
+    return timesteps, seed, n_envs, threads
 
 
 def train(
@@ -409,48 +890,109 @@ def train(
     progress: bool = True,
     command: list[str] | None = None,
     learn_hook: Callable[[Any], None] | None = None,
+    start_method: str | None = None,
 ) -> TrainResult:
     """Train (or, with ``resume``, continue training) PPO on ``env_id``; see the module docstring.
 
+    Every argument, the config and any model file are checked, and the output folder made,
+    before any training work starts; a refusal is a ValueError (ModelFileError for a model
+    file) with a one-line message, and leaves no run folder behind.
+
     :param timesteps: total steps of the run (default: the config's ``n_timesteps``; when
         resuming, the resumed run's target).
+    :param seed: 0 to 2**32 - 1.
     :param resume: a checkpoint bundle (zip or sidecar) or a run folder (its latest checkpoint
-        or last model); training continues in that run's folder with its step count and
-        normalization.
+        or last model); training continues in that run's folder with its step count,
+        settings and normalization (``config_path`` and ``n_envs`` do not apply).
+    :param exp: the experiment's name in the run folder's name: letters, digits, ``._-``.
+    :param start_method: SubprocVecEnv's start method (``vec_env="subproc"`` only).
     :param learn_hook: called with the model before ``learn`` (tests use it to interrupt).
+    :raises TrainingStopped: (an OSError) when a file of the run could not be written.
     """
     import torch
 
-    if env_id not in envs.ENV_IDS:
-        raise ValueError(f"unknown environment id {env_id!r}; choose from {list(envs.ENV_IDS)}")
-    if timesteps is not None and timesteps < 1:
-        raise ValueError(f"timesteps must be at least 1, got {timesteps}")
-    if threads < 1:
-        raise ValueError(f"threads must be at least 1, got {threads}")
-    torch.set_num_threads(threads)
-
-    state = None
+    timesteps, seed, n_envs, threads = _check_arguments(
+        env_id, timesteps, seed, n_envs, threads, vec_env, start_method, exp, progress, command, learn_hook
+    )
+    if not isinstance(out, (str, os.PathLike)):
+        raise ValueError(f"out must be a path, got {out!r:.80}")
     if resume is not None:
-        run_dir, stem = _resume_target(Path(resume))
-        sidecar, model_zip, norm_path = read_bundle(stem)
-        if sidecar["env_id"] != env_id:
-            raise ValueError(f"checkpoint {model_zip} is of {sidecar['env_id']}, not {env_id}")
-        config = TrainConfig(env_id, sidecar["hyperparams"], sidecar["rtg"])
-        seed = int(sidecar["seed"])
-        total = int(timesteps or sidecar["total_timesteps"])
-        state = (sidecar, model_zip, norm_path)
+        if not isinstance(resume, (str, os.PathLike)) or not os.path.exists(resume):
+            raise ValueError(f"resume: {resume} does not exist")
+        if config_path is not None or n_envs is not None:
+            raise ValueError("a resumed run keeps its own settings: config_path and n_envs do not apply")
+        run_dir = _resume_folder(Path(resume))
+        lock = _lock_run(run_dir)
+        try:
+            config, seed, total, state = _read_resume(env_id, Path(resume), timesteps)
+        except BaseException:
+            _unlock(lock)
+            raise
     else:
         config = load_config(env_id, config_path)
         if n_envs is not None:
-            if n_envs < 1:
-                raise ValueError(f"n_envs must be at least 1, got {n_envs}")
             config.entry["n_envs"] = n_envs
-        total = int(timesteps or config.n_timesteps)
-        run_dir = Path(out) / run_name(env_id, exp, seed)
-        run_dir.mkdir(parents=True, exist_ok=False)
+            _check_entry(env_id, config.entry)
+        total = timesteps or config.n_timesteps
+        _env_spaces(config)
+        state = None
+        run_dir = _create_run_dir(Path(out), env_id, exp, seed)
+        lock = _lock_run(run_dir)
         text = yaml.safe_dump({env_id: config.entry, "rtg": {env_id: config.rtg}}, sort_keys=True)
-        atomic_write_bytes(run_dir / "config.yml", text.encode())
+        try:
+            artifacts.atomic_write_bytes(run_dir / "config.yml", text.encode())
+        except OSError as err:
+            _unlock(lock)
+            for leftover in (run_dir / "run.lock", run_dir):
+                try:
+                    leftover.unlink() if leftover.is_file() else leftover.rmdir()
+                except OSError:
+                    pass
+            raise ValueError(f"out {out}: cannot write a run folder there ({err.strerror or err})") from None
+    torch.set_num_threads(threads)
+    try:
+        return _session(run_dir, config, seed, total, state, vec_env, start_method, progress, command, learn_hook)
+    finally:
+        _unlock(lock)
 
+
+def _read_resume(env_id: str, resume: Path, timesteps: int | None) -> tuple[TrainConfig, int, int, _ResumeState]:
+    """What a resume continues from, every part of it checked as a config and a model file are."""
+    _, stem = _resume_target(resume)
+    sidecar, model_zip, norm_path = read_bundle(stem)
+    json_path = artifacts.bundle_paths(stem)[2]
+    if sidecar["env_id"] != env_id:
+        raise ValueError(f"checkpoint {model_zip} is of {sidecar['env_id']}, not {env_id}")
+    config = TrainConfig(env_id, sidecar["hyperparams"], sidecar["rtg"])
+    try:
+        observation_space, action_space = _env_spaces(config)
+    except ValueError as err:
+        raise ModelFileError(f"sidecar {json_path}: {err}") from None
+    policy = _build_policy(config, observation_space, action_space)
+    params = _read_parameters(model_zip, policy, optimizer=True)
+    normalization = None
+    if norm_path is not None:
+        normalization = load_normalization_arrays(norm_path, observation_space.shape)
+    total = timesteps or sidecar["total_timesteps"]
+    return config, sidecar["seed"], total, _ResumeState(sidecar["num_timesteps"], params, normalization)
+
+
+def _session(
+    run_dir: Path,
+    config: TrainConfig,
+    seed: int,
+    total: int,
+    state: _ResumeState | None,
+    vec_env: str,
+    start_method: str | None,
+    progress: bool,
+    command: list[str] | None,
+    learn_hook: Callable[[Any], None] | None,
+) -> TrainResult:
+    """One session of training in ``run_dir``: run.json records it from start to end, and a
+    failure to write any file of the run ends it with ``failed`` and the reason, not a
+    traceback (:class:`TrainingStopped`)."""
+    env_id = config.env_id
     meta = {
         "env_id": env_id,
         "env_kwargs": config.env_kwargs,
@@ -460,24 +1002,34 @@ def train(
         "total_timesteps": total,
         "run": run_dir.name,
     }
-    done_steps = 0 if state is None else int(state[0]["num_timesteps"])
-    # A resumed run draws new episodes: its envs are seeded past the steps already taken.
-    venv = make_vec_env(env_id, config.n_envs, seed + done_steps, config.env_kwargs, vec_env, run_dir / "monitor")
-    venv = _wrap_normalize(venv, config, training=True)
-    model = build_model(config, venv, seed + done_steps)
-    if state is not None:
-        sidecar, model_zip, norm_path = state
-        model.set_parameters(str(model_zip), exact_match=True, device="cpu")  # weights only: nothing unpickled
-        model.num_timesteps = done_steps
-        if norm_path is not None:
-            apply_normalization(venv, load_normalization_arrays(norm_path))
-    session = _write_run_json(run_dir, env_id, seed, total, command, status="running", steps=model.num_timesteps)
-    model.set_logger(_logger(run_dir, session))
-
-    callbacks = _callbacks(run_dir, config, meta, total, seed, progress)
-    interrupted = failed = False
+    done_steps = 0 if state is None else state.steps
+    try:
+        session = _write_run_json(run_dir, env_id, seed, total, command, status="running", steps=done_steps)
+    except OSError as err:
+        raise TrainingStopped(err, run_dir, marked=False) from err
+    venv = model = callbacks = None
+    interrupted, failure = False, None
     previous_term = _save_on_sigterm()
     try:
+        # A resumed run draws new episodes: its envs are seeded past the steps already taken.
+        venv = make_vec_env(
+            env_id,
+            config.n_envs,
+            seed + done_steps,
+            config.env_kwargs,
+            vec_env,
+            run_dir / "monitor" / f"session-{session}",  # Monitor opens its files "w": one folder a session
+            start_method,
+        )
+        venv = _wrap_normalize(venv, config, training=True)
+        model = build_model(config, venv, (seed + done_steps) % (MAX_SEED + 1))
+        if state is not None:
+            model.set_parameters(state.params, exact_match=True, device="cpu")
+            model.num_timesteps = done_steps
+            if state.normalization is not None:
+                apply_normalization(venv, state.normalization)
+        model.set_logger(_logger(run_dir, session))
+        callbacks = _callbacks(run_dir, config, meta, total, seed, progress)
         if learn_hook is not None:
             learn_hook(model)
         remaining = max(total - model.num_timesteps, 0)
@@ -485,22 +1037,50 @@ def train(
             model.learn(remaining, callback=callbacks, reset_num_timesteps=False)
     except KeyboardInterrupt:
         interrupted = True
-    except BaseException:
-        failed = True
-        raise
+    except BaseException as err:  # recorded in run.json, then raised again below
+        failure = err
     finally:
         if previous_term is not None:
             signal.signal(signal.SIGTERM, previous_term)
-        save_bundle(run_dir / "model", model, meta, model.get_vec_normalize_env())
-        status = "failed" if failed else "interrupted" if interrupted else "finished"
-        _write_run_json(run_dir, env_id, seed, total, command, status=status, steps=model.num_timesteps)
-        model.logger.close()
-        for env in [venv] + [c.eval_env for c in callbacks.callbacks if hasattr(c, "eval_env")]:
-            try:
-                env.close()
-            except (EOFError, BrokenPipeError):  # subprocess workers that Ctrl-C already stopped
-                pass
-    return TrainResult(run_dir, int(model.num_timesteps), interrupted, run_dir / "model.zip")
+    save_error = None
+    if model is not None:
+        try:
+            save_bundle(run_dir / "model", model, meta, model.get_vec_normalize_env())
+        except OSError as err:
+            save_error = err
+    reason = failure or save_error
+    status = "failed" if reason is not None else "interrupted" if interrupted else "finished"
+    error = None if reason is None else f"{type(reason).__name__}: {str(reason).splitlines()[0] if str(reason) else ''}"
+    steps = done_steps if model is None else model.num_timesteps
+    marked = True
+    try:
+        _write_run_json(run_dir, env_id, seed, total, command, status=status, steps=steps, error=error)
+    except OSError as err:
+        marked = False
+        save_error = save_error or err
+    for callback in callbacks.callbacks if callbacks is not None else ():
+        if hasattr(callback, "erase"):
+            callback.erase()
+    if model is not None:
+        try:
+            model.logger.close()
+        except OSError:
+            pass
+    eval_envs = [c.eval_env for c in callbacks.callbacks if hasattr(c, "eval_env")] if callbacks else []
+    for env in [venv, *eval_envs]:
+        if env is None:
+            continue
+        try:
+            env.close()
+        except (EOFError, BrokenPipeError, ConnectionError):  # subprocess workers that Ctrl-C already stopped
+            pass
+    # A worker's lost pipe is an OSError too, but not a write that failed: that is a crash.
+    if failure is not None and (not isinstance(failure, OSError) or isinstance(failure, ConnectionError)):
+        raise failure
+    if failure is not None or save_error is not None:
+        cause = failure if failure is not None else save_error
+        raise TrainingStopped(cause, run_dir, marked) from cause
+    return TrainResult(run_dir, int(steps), interrupted, run_dir / "model.zip")
 
 
 def _save_on_sigterm() -> Any:
@@ -517,10 +1097,20 @@ def _save_on_sigterm() -> Any:
     return signal.signal(signal.SIGTERM, stop)
 
 
+def _resume_folder(path: Path) -> Path:
+    """The run folder that ``--resume path`` continues in."""
+    from agents.artifacts import stem_of
+
+    if path.is_dir():
+        return path
+    stem = stem_of(path)
+    return stem.parent.parent if stem.parent.name == "checkpoints" else stem.parent
+
+
 def _resume_target(path: Path) -> tuple[Path, Path]:
-    """``(run folder, bundle stem)`` of what ``--resume`` names. For a run folder: its bundle
+    """``(run folder, bundle stem)`` that ``--resume path`` continues in and from. For a run folder: its bundle
     with the most steps that passes its checks (a save cut short between two renames leaves
-    a bundle whose files disagree; the one before it is taken instead)."""
+    a bundle whose files disagree; the one before it is taken instead, with a warning)."""
     from agents.artifacts import complete_bundles, stem_of
 
     if path.is_dir():
@@ -530,21 +1120,133 @@ def _resume_target(path: Path) -> tuple[Path, Path]:
         for _steps, stem in candidates:
             try:
                 read_bundle(stem)
-            except ModelFileError:
+            except ModelFileError as err:
+                _warn(f"not resuming from {stem.name}: {err}")
                 continue
             return path, stem
         raise ModelFileError(f"run folder {path} has no complete checkpoint or model to resume from")
-    stem = stem_of(path)
-    run_dir = stem.parent.parent if stem.parent.name == "checkpoints" else stem.parent
-    return run_dir, stem
+    return _resume_folder(path), stem_of(path)
+
+
+def _read_parameters(model_zip: Path, policy: Any, optimizer: bool) -> dict[str, Any]:
+    """The state dicts of a model zip, each member's size bounded by what ``policy`` (built
+    from the checked settings) needs before it is decompressed, and each tensor checked for
+    its name, shape, dtype and finiteness before it is used."""
+    import torch
+
+    reference = policy.state_dict()
+    n = len(reference)
+    weights = sum(t.numel() * t.element_size() for t in reference.values())
+    slack = 65_536 + 1_024 * n  # torch's pickle, zip headers and 64-byte record alignment
+    where = f"model file {model_zip}"
+    params = {"policy": read_torch_member(model_zip, "policy.pth", weights + slack)}
+    _check_tensors(params["policy"], reference, f"{where}: policy.pth")
+    if optimizer:
+        state = read_torch_member(model_zip, "policy.optimizer.pth", 2 * weights + 4 * n + 3 * slack)
+        _check_optimizer_state(state, policy.optimizer, f"{where}: policy.optimizer.pth", torch)
+        params["policy.optimizer"] = state
+    return params
+
+
+def _check_tensors(loaded: Any, reference: dict[str, Any], where: str) -> None:
+    import torch
+
+    if not isinstance(loaded, dict) or set(loaded) != set(reference):
+        names = sorted(set(loaded) ^ set(reference), key=str) if isinstance(loaded, dict) else ["(not a mapping)"]
+        raise ModelFileError(f"{where} does not hold this policy's parameters (first difference: {names[0]!r})")
+    for name, ref in reference.items():
+        tensor = loaded[name]
+        if not isinstance(tensor, torch.Tensor) or tensor.shape != ref.shape or tensor.dtype != ref.dtype:
+            got = f"{tuple(tensor.shape)} {tensor.dtype}" if isinstance(tensor, torch.Tensor) else type(tensor).__name__
+            raise ModelFileError(f"{where}: {name} is {got}, not {tuple(ref.shape)} {ref.dtype}")
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise ModelFileError(f"{where}: {name} is not finite")
+
+
+def _check_optimizer_state(loaded: Any, optimizer: Any, where: str, torch: Any) -> None:
+    """Adam's state dict as this policy's Adam would write it: the same groups and settings,
+    and per parameter a step count and moments of the parameter's shape."""
+    reference = optimizer.state_dict()
+    if not isinstance(loaded, dict) or set(loaded) != {"state", "param_groups"}:
+        raise ModelFileError(f"{where} is not an optimizer state")
+    groups = loaded["param_groups"]
+    if not isinstance(groups, list) or len(groups) != len(reference["param_groups"]):
+        raise ModelFileError(f"{where}: param_groups do not match the policy's optimizer")
+    for group, ref in zip(groups, reference["param_groups"]):
+        if not isinstance(group, dict) or set(group) != set(ref) or group["params"] != ref["params"]:
+            raise ModelFileError(f"{where}: param_groups do not match the policy's optimizer")
+        for key, value in group.items():
+            if key != "params" and not _same_kind(value, ref[key]):
+                raise ModelFileError(f"{where}: param_groups {key} is {value!r:.80}")
+    shapes = {}
+    for ref, group in zip(reference["param_groups"], optimizer.param_groups):
+        shapes.update({index: p.shape for index, p in zip(ref["params"], group["params"])})
+    state = loaded["state"]
+    if not isinstance(state, dict) or not set(state) <= set(shapes):
+        raise ModelFileError(f"{where}: its state is not of this policy's parameters")
+    for index, entry in state.items():
+        if not isinstance(entry, dict) or not {"step", "exp_avg", "exp_avg_sq"} <= set(entry) <= {
+            "step",
+            "exp_avg",
+            "exp_avg_sq",
+            "max_exp_avg_sq",
+        }:
+            raise ModelFileError(f"{where}: the state of parameter {index} is not Adam's")
+        for key, tensor in entry.items():
+            shape = () if key == "step" else shapes[index]
+            if not isinstance(tensor, torch.Tensor) or tuple(tensor.shape) != tuple(shape):
+                raise ModelFileError(f"{where}: {key} of parameter {index} is not a tensor of shape {tuple(shape)}")
+            if not tensor.is_floating_point() or not bool(torch.isfinite(tensor).all()):
+                raise ModelFileError(f"{where}: {key} of parameter {index} is not finite floating point")
+
+
+def _same_kind(value: Any, reference: Any) -> bool:
+    """An optimizer setting of the kind the fresh optimizer has (numbers finite)."""
+    if isinstance(reference, bool) or reference is None:
+        return type(value) is type(reference)
+    if isinstance(reference, (int, float)):
+        return _is_number(value)
+    if isinstance(reference, (tuple, list)):
+        return (
+            isinstance(value, (tuple, list))
+            and len(value) == len(reference)
+            and all(_same_kind(v, r) for v, r in zip(value, reference))
+        )
+    return type(value) is type(reference)
+
+
+def _read_run_record(path: Path) -> dict[str, Any]:
+    """``run.json`` as a mapping with a list of sessions; an unreadable one is set aside with a
+    warning (it is a record, not something a resume depends on)."""
+    if not path.exists():
+        return {"sessions": []}
+    try:
+        record = parse_json(read_limited(path, MAX_SIDECAR_BYTES, "run record"), path, "run record")
+        if not isinstance(record, dict) or not isinstance(record.get("sessions"), list):
+            raise ModelFileError("it is not an rtg run record")
+        if not all(isinstance(s, dict) for s in record["sessions"]):
+            raise ModelFileError("its sessions are not records")
+    except (OSError, ValueError) as err:
+        aside = path.with_name(path.name + ".unreadable")
+        os.replace(path, aside)
+        _warn(f"{path} is unreadable ({err}); a new record begins (the old one is kept as {aside.name})")
+        return {"sessions": []}
+    return record
 
 
 def _write_run_json(
-    run_dir: Path, env_id: str, seed: int, total: int, command: list[str] | None, status: str, steps: int
+    run_dir: Path,
+    env_id: str,
+    seed: int,
+    total: int,
+    command: list[str] | None,
+    status: str,
+    steps: int,
+    error: str | None = None,
 ) -> int:
     """Update ``run.json``; returns the number of the session it records (1 for a fresh run)."""
     path = run_dir / "run.json"
-    record = json.loads(path.read_text()) if path.is_file() else {"sessions": []}
+    record = _read_run_record(path)
     record.update(
         {
             "env_id": env_id,
@@ -555,13 +1257,16 @@ def _write_run_json(
             "versions": _versions(),
         }
     )
+    record.pop("error", None)
     now = datetime.datetime.now().isoformat(timespec="seconds")
-    if status == "running":
+    if status == "running" or not record["sessions"]:
         record["sessions"].append({"command": command, "started": now})
-    else:
+    if status != "running":
         record["sessions"][-1]["ended"] = now
         record["sessions"][-1]["status"] = status
-    atomic_write_bytes(path, (json.dumps(record, indent=2) + "\n").encode())
+        if error is not None:
+            record["sessions"][-1]["error"] = record["error"] = error
+    artifacts.atomic_write_bytes(path, (json.dumps(record, indent=2) + "\n").encode())
     return len(record["sessions"])
 
 
@@ -591,43 +1296,50 @@ class PPOAgent:
 
 
 def load_agent(path: str | Path, env: gym.Env | None = None, expected_sha256: dict[str, str] | None = None) -> PPOAgent:
-    """Load a saved bundle weights-only, after checking its checksums.
+    """Load a saved bundle weights-only, after checking its checksums and its settings.
+
+    Only this package's env ids are accepted and made (nothing in the file names a module to
+    import); the env kwargs must be plain JSON naming our constructors' arguments; the policy's
+    size is bounded, and the zip's parameter member is compared with what that policy needs
+    before it is decompressed.
 
     :param path: a model zip, its sidecar, or a run folder (its ``model`` bundle).
     :param env: if given, the bundle must be for this env's id and spaces.
-    :raises ModelFileError: for a missing, incomplete, truncated or altered bundle.
+    :param expected_sha256: ``{"model", "normalization", "sidecar"}`` checksums to hold the
+        files to instead of the sidecar's own (the shipped models).
+    :raises ModelFileError: for a missing, incomplete, truncated, altered or refused bundle.
     """
-    from stable_baselines3.common.policies import ActorCriticPolicy
-    from stable_baselines3.common.save_util import load_from_zip_file
-
     path = Path(path)
     if path.is_dir():
         path = path / "model.zip"
     sidecar, model_zip, norm_path = read_bundle(path, expected_sha256)
+    json_path = artifacts.bundle_paths(artifacts.stem_of(model_zip))[2]
     env_id = sidecar["env_id"]
     if env is not None and env.spec is not None and env.spec.id != env_id:
         raise ValueError(f"model {model_zip} was trained on {env_id}, not {env.spec.id}")
-    trained_on = gym.make(env_id, **sidecar["env_kwargs"])  # the spaces the weights fit
-    if env is None:
-        env = trained_on
-    else:
-        trained_on.close()
-        for name in ("observation_space", "action_space"):
-            ours, theirs = getattr(env, name), getattr(trained_on, name)
+    try:
+        trained_on = make_env(env_id, sidecar["env_kwargs"])  # the spaces the weights fit
+    except ValueError as err:
+        raise ModelFileError(f"sidecar {json_path}: {err}") from None
+    observation_space, action_space = trained_on.observation_space, trained_on.action_space
+    trained_on.close()
+    if env is not None:
+        for name, theirs in (("observation_space", observation_space), ("action_space", action_space)):
+            ours = getattr(env, name)
             if ours.shape != theirs.shape:
                 raise ValueError(
                     f"model {model_zip} was trained with {name} of shape {theirs.shape} "
                     f"(env kwargs {sidecar['env_kwargs']}), this env's is {ours.shape}"
                 )
+        observation_space, action_space = env.observation_space, env.action_space
     config = TrainConfig(env_id, sidecar["hyperparams"], sidecar["rtg"])
-    policy = ActorCriticPolicy(
-        env.observation_space, env.action_space, lambda _: 0.0, **config.ppo_kwargs()["policy_kwargs"]
-    )
     try:
-        _, params, _ = load_from_zip_file(str(model_zip), device="cpu", load_data=False)
-        policy.load_state_dict(params["policy"], strict=True)
-    except Exception as err:  # a corrupt zip that still matches its sidecar: say so, in one line
-        raise ModelFileError(f"model file {model_zip} could not be read: {err}") from None
+        _check_policy_size(config, observation_space, action_space)
+    except ValueError as err:
+        raise ModelFileError(f"sidecar {json_path}: {err}") from None
+    policy = _build_policy(config, observation_space, action_space)
+    params = _read_parameters(model_zip, policy, optimizer=False)
+    policy.load_state_dict(params["policy"], strict=True)
     policy.set_training_mode(False)
-    normalization = None if norm_path is None else load_normalization_arrays(norm_path)
+    normalization = None if norm_path is None else load_normalization_arrays(norm_path, observation_space.shape)
     return PPOAgent(policy, normalization, copy.deepcopy(sidecar))

@@ -1,8 +1,11 @@
 """The ``rtg`` command line: help, JSON output, and one-line errors on bad input."""
 
 import json
+import os
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -55,29 +58,257 @@ def test_bench_json_keys(capsys):
     assert all(result[k] > 0 for k in ("cg_single_us", "cg_batched_us_per_pose", "env_steps_per_s"))
 
 
-@pytest.mark.parametrize(
-    "argv, message",
-    [
-        (["evaluate", "Nope-v0"], "unknown environment id"),
-        (["evaluate", "SRRReconfig-v0", "--policy", "magic"], "unknown policy"),
-        (["evaluate", "SRRReconfig-v0", "--episodes", "0"], "--episodes"),
-        (["evaluate", "SRRReconfig-v0", "--env-kwargs", "{bad"], "not valid JSON"),
-        (
-            ["evaluate", "SRRReconfig-v0", "--episodes", "1", "--env-kwargs", '{"terrain": "moon"}'],
-            "unknown SRR terrain",
-        ),
-        (["train", "Nope-v0"], "unknown environment id"),
-        (["evaluate", "SRRReconfig-v0", "--policy", "ppo:"], "needs a path"),
-        (["evaluate", "SRRReconfig-v0", "--policy", "ppo:/nonexistent/model.zip"], "does not exist"),
-        (["plan", "/nonexistent/profile.csv"], "does not exist"),
-        (["train", "SRRReconfig-v0", "--config", "/nonexistent.yml"], "does not exist"),
-        (["train", "SRRReconfig-v0", "--resume", "/nonexistent"], "does not exist"),
+PLAN_MODES = {
+    "nine-dof": [],
+    "point-mass": ["--model", "point-mass"],
+    "island-scan": ["--island-scan"],
+    "suspension-states": ["--suspension-states", "2", "--plot", "{tmp}/states.png"],
+}
+"""Every mode of ``rtg plan``: each checks every option, whether it uses it or not."""
+
+BAD_PLAN_OPTIONS = [
+    (["--segments", "0"], "--segments"),
+    (["--segments", "-1"], "--segments"),
+    (["--segments", "1000000000"], "--segments"),
+    (["--segments", "many"], "--segments"),
+    (["--torques", "1"], "--torques"),
+    (["--torques", "1000000000"], "--torques"),
+    (["--suspension-states", "-1"], "--suspension-states"),
+    (["--suspension-states", "1000000"], "--suspension-states"),
+    (["--scan-step", "0"], "--scan-step"),
+    (["--scan-step", "-1"], "--scan-step"),
+    (["--scan-step", "nan"], "--scan-step"),
+    (["--scan-step", "1e-9"], "--scan-step"),  # 2.1e10 speeds
+    (["--scan-from", "nan"], "--scan-from"),
+    (["--scan-from", "-1"], "--scan-from"),
+    (["--scan-from", "30"], "--scan-from"),  # above --scan-to's 25
+    (["--scan-to", "inf"], "--scan-to"),
+    (["--scan-from", "0", "--scan-to", "1e9", "--scan-step", "1"], "--scan-step"),
+    (["--vehicle-set", "nope"], "--vehicle-set"),
+    (["--vehicle-set", "{tmp}/bad.yml"], "--vehicle-set"),  # not YAML
+    (["--vehicle-set", "{tmp}/f.txt"], "--vehicle-set"),  # YAML, but not a mapping
+    (["--plot", "{tmp}/f.txt/plan.png"], "--plot"),  # under a file
+    (["--plot", "{tmp}/adir"], "--plot"),  # a directory
+    (["--plot", "{tmp}/plan.xyz"], "--plot"),  # not a format we write
+    (["--plot", ""], "--plot"),
+    (["--model", "magic"], "--model"),
+]
+
+BAD_INPUT = [
+    (["evaluate", "Nope-v0"], "unknown environment id"),
+    (["evaluate", "SRRReconfig-v0", "--policy", "magic"], "unknown policy"),
+    (["evaluate", "SRRReconfig-v0", "--episodes", "0"], "--episodes"),
+    (["evaluate", "SRRReconfig-v0", "--episodes", "-1"], "--episodes"),
+    (["evaluate", "SRRReconfig-v0", "--env-kwargs", "{bad"], "not valid JSON"),
+    (
+        ["evaluate", "SRRReconfig-v0", "--episodes", "1", "--env-kwargs", '{"terrain": "moon"}'],
+        "unknown SRR terrain",
+    ),
+    (["train", "Nope-v0"], "unknown environment id"),
+    (["evaluate", "SRRReconfig-v0", "--policy", "ppo:"], "needs a path"),
+    (["evaluate", "SRRReconfig-v0", "--policy", "ppo:/nonexistent/model.zip"], "does not exist"),
+    (["plan", "/nonexistent/profile.csv"], "does not exist"),
+    (["plan", "{tmp}/behind.csv"], "must lie beyond the start"),  # the goal at x < 0
+    (["train", "SRRReconfig-v0", "--config", "/nonexistent.yml"], "does not exist"),
+    (["train", "SRRReconfig-v0", "--resume", "/nonexistent"], "does not exist"),
+    # seeds: ints in [0, 2**32 - 1], for every command but train
+    (["evaluate", "SRRReconfig-v0", "--seed", "-1"], "--seed"),
+    (["evaluate", "SRRReconfig-v0", "--seed", str(2**32)], "--seed"),
+    (["evaluate", "SRRReconfig-v0", "--seed", "zero"], "--seed"),  # argparse's error, as one line
+    (["compare", "--seed", "-1"], "--seed"),
+    (["compare", "--seed", str(2**32)], "--seed"),
+    # counts
+    (["evaluate", "SRRReconfig-v0", "--plot-traces", "-1"], "--plot-traces"),
+    (["evaluate", "SRRReconfig-v0", "--plot-traces", "1000"], "--plot-traces"),  # too tall a figure
+    (["reproduce", "--episodes", "0"], "--episodes"),
+    (["reproduce", "--episodes", "-1"], "--episodes"),
+    (["compare", "--episodes", "0"], "--episodes"),
+    (["compare", "--robustness-episodes", "0"], "--robustness-episodes"),
+    (["compare", "--robustness-episodes", "-1"], "--robustness-episodes"),
+    (["bench", "reconfig", "--poses", "0"], "--poses"),
+    (["bench", "reconfig", "--poses", "-1"], "--poses"),
+    (["bench", "reconfig", "--poses", str(10**9)], "--poses"),
+    (["bench", "traverse", "--poses", "0"], "--poses"),  # checked though this target does not use it
+    (["bench", "nothing"], "invalid choice"),
+    # output locations, checked before any work
+    (["evaluate", "SRRReconfig-v0", "--policy", "fixed", "--plot-dir", "{tmp}/f.txt"], "--plot-dir"),
+    (["evaluate", "SRRReconfig-v0", "--policy", "fixed", "--plot-dir", "{tmp}/f.txt/plots"], "--plot-dir"),
+    (["evaluate", "SRRReconfig-v0", "--policy", "fixed", "--plot-dir", ""], "--plot-dir"),
+    (["compare", "--episodes", "1", "--plot-dir", "{tmp}/f.txt"], "--plot-dir"),
+    (["compare", "--episodes", "1", "--plot-dir", "{tmp}/f.txt/plots"], "--plot-dir"),
+    (["reproduce", "--episodes", "1", "--plot-dir", "{tmp}/f.txt"], "--plot-dir"),
+    (["reproduce", "--episodes", "1", "--plot-dir", "{tmp}/f.txt/plots"], "--plot-dir"),
+    # plan: every option in every mode, and modes that do not go together
+    *[
+        (["plan", "two_ramps", *PLAN_MODES[mode], *option], flag)
+        for mode in PLAN_MODES
+        for option, flag in BAD_PLAN_OPTIONS
     ],
-)
-def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
-    assert main(argv) == 2
+    (["plan", "two_ramps", "--island-scan", "--model", "point-mass"], "--island-scan"),
+    (["plan", "two_ramps", "--island-scan", *PLAN_MODES["suspension-states"]], "--suspension-states"),
+    (["plan", "two_ramps", "--compare-constrained"], "--compare-constrained"),
+    (["plan", "two_ramps", "--suspension-states", "2"], "--suspension-states needs --plot"),
+    (["plan", "two_ramps", "--bogus"], "unrecognized arguments"),
+    ([], "required"),
+]
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Make every piece of real work fail the test: a bad input must be refused before any."""
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("work started before the input was checked")
+
+    import agents.bench
+    import agents.compare
+    import agents.evaluation
+    import agents.reproduce
+    import planners.dfs
+    import planners.point_mass
+
+    for module, name in (
+        (agents.evaluation, "run_episode"),
+        (agents.compare, "evaluate"),
+        (agents.reproduce, "trace"),
+        (agents.bench, "measured_poses"),
+        (agents.bench, "bench_traverse"),
+        (agents.bench, "bench_plan"),
+        (planners.dfs, "take_off_outcome"),
+        (planners.dfs, "plan_both"),
+        (planners.point_mass, "time_optimal_profile"),
+    ):
+        monkeypatch.setattr(module, name, forbidden)
+    monkeypatch.setattr(planners.dfs.DepthFirstPlanner, "plan", forbidden)
+
+
+@pytest.fixture
+def bad_paths(tmp_path):
+    """``{tmp}`` in an argv: a folder holding a file f.txt (its YAML is a string, not a mapping),
+    a folder adir, malformed YAML bad.yml, and a profile whose goal lies behind the start."""
+    (tmp_path / "f.txt").write_text("hello\n")
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "bad.yml").write_text("mu: [1\n")
+    (tmp_path / "behind.csv").write_text("x,y\n-10,0\n-5,0\n-1,0\n")
+    return tmp_path
+
+
+def _argv(argv, tmp):
+    return [a.replace("{tmp}", str(tmp)) for a in argv]
+
+
+def _case_id(case):
+    argv, _message = case
+    return " ".join(argv).replace("{tmp}", "T") or "(nothing)"
+
+
+@pytest.mark.parametrize("argv, message", BAD_INPUT, ids=[_case_id(c) for c in BAD_INPUT])
+def test_bad_input_is_one_line_and_exit_2(capsys, no_work, bad_paths, argv, message):
+    assert main(_argv(argv, bad_paths)) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    _assert_one_error_line(captured.err, message)
+    # nothing was written where a plot was refused
+    assert not (bad_paths / "f.txt").is_dir() and (bad_paths / "f.txt").read_text() == "hello\n"
+
+
+@pytest.mark.parametrize("mode", sorted(PLAN_MODES))
+def test_plan_plot_reports_the_file_it_wrote(capsys, tmp_path, mode):
+    """A name without an extension gets .png, as matplotlib does, and the report names that file;
+    a missing folder is made."""
+    argv = ["plan", "two_ramps", "--segments", "3", "--torques", "2", "--scan-from", "8", "--scan-to", "8"]
+    argv += [a for a in PLAN_MODES[mode] if a not in ("--plot", "{tmp}/states.png")]
+    if mode == "suspension-states":
+        argv[argv.index("--suspension-states") + 1] = "1"
+    plot = tmp_path / "new" / "folder" / "plan"
+    assert main([*argv, "--plot", str(plot), "--json"]) in (0, 1)  # 1: a trajectory failed
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1
+    written = json.loads(out)["plot"]
+    assert written == str(plot) + ".png" and Path(written).stat().st_size > 1000
+    assert not plot.exists()
+    assert main([*argv, "--plot", str(tmp_path / "plan.svg")]) in (0, 1)  # other formats keep their name
+    text = capsys.readouterr().out
+    assert str(tmp_path / "plan.svg") in text and (tmp_path / "plan.svg").is_file()
+
+
+def test_plot_path_is_what_matplotlib_writes():
+    from agents.plots import plot_path
+
+    assert plot_path("a/plan") == "a/plan.png"
+    assert plot_path("plan.") == "plan.png"
+    assert plot_path("plan.pdf") == "plan.pdf"
+    assert plot_path(Path("p.png")) == "p.png"
+
+
+def test_compare_refuses_a_bad_plot_dir_before_any_episode(capsys, monkeypatch, tmp_path):
+    import agents.compare
+    import agents.evaluation
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("an episode ran before --plot-dir was checked")
+
+    monkeypatch.setattr(agents.compare, "evaluate", forbidden)
+    monkeypatch.setattr(agents.evaluation, "run_episode", forbidden)
+    (tmp_path / "f.txt").write_text("")
+    bad = tmp_path / "f.txt" / "plots"
+    start = time.perf_counter()
+    assert main(["compare", "--episodes", "1", "--plot-dir", str(bad)]) == 2
+    assert time.perf_counter() - start < 5.0
+    _assert_one_error_line(capsys.readouterr().err, "--plot-dir")
+    # called as a library, the functions refuse it before their work too
+    with pytest.raises(NotADirectoryError):
+        agents.compare.compare(1, plot_dir=str(bad))
+    import agents.reproduce
+
+    monkeypatch.setattr(agents.reproduce, "trace", forbidden)
+    with pytest.raises(NotADirectoryError):
+        agents.reproduce.reproduce_srr(1, plot_dir=str(bad))
+
+
+def test_a_missing_plot_dir_is_created_with_its_parents(capsys, tmp_path):
+    plots = tmp_path / "a" / "b"
+    argv = ["evaluate", "SRRReconfig-v0", "--policy", "fixed", "--episodes", "1", "--plot-traces", "1"]
+    assert main([*argv, "--plot-dir", str(plots), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["plots"] and all(Path(p).parent == plots and Path(p).is_file() for p in report["plots"])
+    assert sorted(p.name for p in plots.iterdir()) == sorted(Path(p).name for p in report["plots"])  # no probe left
+
+
+@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root writes in read-only folders")
+def test_a_read_only_plot_dir_is_refused(capsys, no_work, tmp_path):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o500)
+    try:
+        assert main(["evaluate", "SRRReconfig-v0", "--policy", "fixed", "--plot-dir", str(folder)]) == 2
+        assert main(["plan", "two_ramps", "--plot", str(folder / "plan.png")]) == 2
+    finally:
+        folder.chmod(0o700)
     err = capsys.readouterr().err
-    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert err.count("\n") == 2 and err.count("rtg: error: --plot") == 2
+
+
+def test_a_folder_that_refuses_the_probe_file_is_refused(capsys, no_work, monkeypatch, tmp_path):
+    """What a read-only folder does to a non-root user (and a read-only mount to root): the
+    probe file cannot be created. Simulated, so that it runs as root too."""
+    import agents.cli
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(agents.cli.tempfile, "mkstemp", refuse)
+    assert main(["compare", "--episodes", "1", "--plot-dir", str(tmp_path)]) == 2
+    _assert_one_error_line(capsys.readouterr().err, "--plot-dir: cannot write in")
+    assert main(["plan", "two_ramps", "--plot", str(tmp_path / "plan.png")]) == 2
+    _assert_one_error_line(capsys.readouterr().err, "--plot: cannot write in")
+
+
+def test_plots_without_matplotlib_are_refused_up_front(capsys, no_work, monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises ImportError
+    assert main(["reproduce", "--episodes", "1", "--plot-dir", str(tmp_path / "plots")]) == 2
+    _assert_one_error_line(capsys.readouterr().err, "needs matplotlib")
+    assert not (tmp_path / "plots").exists()
 
 
 def _assert_one_error_line(err, message):
@@ -119,3 +350,17 @@ def test_train_with_an_unknown_env_exits_2_as_a_process():
     proc = subprocess.run([sys.executable, "-m", "agents.cli", "train", "Nope-v0"], capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     _assert_one_error_line(proc.stderr, "unknown environment id")
+
+
+def test_a_closed_stdout_is_no_traceback():
+    """``rtg plan ... --json | head -c 10``: the reader leaves after a few bytes of a big report."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "agents.cli", "plan", "single_hill", "--model", "point-mass", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout.read(10).startswith(b"{")  # more than a pipe holds follows
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.stderr.close()
+    assert proc.wait(timeout=60) == 141 and "Traceback" not in err and "Exception ignored" not in err

@@ -6,6 +6,8 @@ import inspect
 import json
 import pickle
 import re
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -294,6 +296,7 @@ def test_checkpoints_are_written_whole(tmp_path):
     assert EVAL_SEED_OFFSET >= 10_000
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.0, 0.13, 0.31])
 def test_a_run_killed_at_any_moment_leaves_loadable_checkpoints(tmp_path, delay):
     """SIGKILL (no chance to clean up) while checkpoints are being written every few steps:
@@ -339,6 +342,7 @@ def _stop_at_once(model):
     raise KeyboardInterrupt
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
 def test_ctrl_c_or_sigterm_to_the_command_saves_and_says_how_to_resume(tmp_path, signame):
     import os
@@ -363,17 +367,11 @@ def test_ctrl_c_or_sigterm_to_the_command_saves_and_says_how_to_resume(tmp_path,
     load_agent(run)
 
 
-def _tiny_config(tmp_path, **rtg):
+def _tiny_config(tmp_path, entry=None, **rtg):
     config = tmp_path / "ppo.yml"
     settings = {"checkpoint_freq": 64, "eval_freq": 64, "eval_episodes": 1, **rtg}
-    config.write_text(
-        yaml.safe_dump(
-            {
-                "SRRReconfig-v0": {"n_envs": 1, "n_steps": 32, "batch_size": 32, "n_epochs": 1, "n_timesteps": 128},
-                "rtg": {"SRRReconfig-v0": settings},
-            }
-        )
-    )
+    hyper = {"n_envs": 1, "n_steps": 32, "batch_size": 32, "n_epochs": 1, "n_timesteps": 128, **(entry or {})}
+    config.write_text(yaml.safe_dump({"SRRReconfig-v0": hyper, "rtg": {"SRRReconfig-v0": settings}}))
     return config
 
 
@@ -434,3 +432,462 @@ def test_a_model_for_other_spaces_is_refused_by_shape_not_as_corrupt(srr_run):
     env = gym.make("SRRReconfig-v0", reconfigure="shoulders")
     with pytest.raises(ValueError, match=r"action_space of shape \(5,\)"):
         load_agent(srr_run, env)
+
+
+# ---------------------------------------------------------------------- workers in fresh processes
+def _one_line_error(err: str, message: str) -> None:
+    line = err.rsplit("\r", 1)[-1]  # a progress bar may draw first, erasing itself with carriage returns
+    assert "Traceback" not in err and err.count("\n") == 1, err
+    assert line.startswith("rtg: error: ") and message in line, err
+
+
+VEC_CONFIG = {"n_envs": 2, "n_steps": 16, "batch_size": 32, "n_timesteps": 32}
+
+
+@pytest.mark.parametrize(
+    ("vec_env", "start_method"),
+    [("dummy", None), ("subproc", None), ("subproc", "fork"), ("subproc", "forkserver"), ("subproc", "spawn")],
+)
+def test_every_vec_env_and_start_method_trains_through_the_cli(tmp_path, monkeypatch, capsys, vec_env, start_method):
+    """forkserver and spawn workers start as fresh interpreters that never imported ``envs``:
+    the ids they are handed must resolve there. Each run completes with its model bundle."""
+    import multiprocessing
+
+    methods = []
+    real_get_context = multiprocessing.get_context
+    monkeypatch.setattr(multiprocessing, "get_context", lambda m=None: methods.append(m) or real_get_context(m))
+    config = _tiny_config(tmp_path, VEC_CONFIG, checkpoint_freq=32, eval_freq=32)
+    argv = ["train", "SRRReconfig-v0", "--config", str(config), "--out", str(tmp_path / "runs"), "--json"]
+    argv += ["--vec-env", vec_env] + (["--start-method", start_method] if start_method else [])
+    assert main(argv) == 0, capsys.readouterr().err[-2000:]
+    payload = json.loads(capsys.readouterr().out)
+    run = Path(payload["run_dir"])
+    assert payload["num_timesteps"] == 32 and json.loads((run / "run.json").read_text())["status"] == "finished"
+    for stem in ("model", "best", "checkpoints/step_000000032"):
+        load_agent(run / f"{stem}.zip")
+    assert sorted(p.name for p in (run / "monitor" / "session-1").iterdir()) == ["0.monitor.csv", "1.monitor.csv"]
+    if start_method is not None:
+        assert start_method in methods
+
+
+def test_ids_given_to_workers_resolve_in_a_fresh_interpreter():
+    """What a spawned worker does: gym.make of the id with nothing of ours imported."""
+    from agents.training import qualified_id
+
+    ids = [qualified_id(env_id) for env_id in envs.ENV_IDS]
+    code = "import sys, gymnasium as gym\nfor i in sys.argv[1:]: gym.make(i).close()\nassert 'envs' in sys.modules"
+    proc = subprocess.run([sys.executable, "-c", code, *ids], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    bare = subprocess.run([sys.executable, "-c", code, envs.ENV_IDS[0]], capture_output=True, text=True, timeout=120)
+    assert bare.returncode != 0 and "NameNotFound" in bare.stderr  # why the ids are qualified
+
+
+def test_every_id_training_and_loading_hand_to_gymnasium_is_module_qualified(tmp_path, monkeypatch):
+    import gymnasium
+
+    made = []
+    real_make = gymnasium.make
+    monkeypatch.setattr(gymnasium, "make", lambda env_id, **kw: made.append(env_id) or real_make(env_id, **kw))
+    result = train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False)
+    train("SRRReconfig-v0", timesteps=192, resume=result.run_dir, progress=False)
+    load_agent(result.run_dir)
+    assert made and set(made) == {"envs:SRRReconfig-v0"}
+
+
+# ---------------------------------------------------------------------- arguments and outputs
+BAD_TRAIN_FLAGS = [
+    (["--seed", "-1"], "seed must be from 0 to 4294967295"),
+    (["--seed", str(2**32)], "seed must be from 0 to 4294967295"),
+    (["--timesteps", "0"], "timesteps must be at least 1"),
+    (["--n-envs", "0"], "n_envs must be from 1 to 256"),
+    (["--n-envs", "100000"], "n_envs must be from 1 to 256"),
+    (["--threads", "0"], "threads must be from 1"),
+    (["--exp", "../../x"], "exp must be"),
+    (["--exp", "a/b"], "exp must be"),
+    (["--exp", "."], "exp must be"),
+    (["--exp", ".."], "exp must be"),
+    (["--exp", ""], "exp must be"),
+    (["--exp", "x" * 65], "exp must be"),
+    (["--start-method", "spawn"], "applies to vec_env 'subproc' only"),
+]
+
+
+@pytest.mark.parametrize(("flags", "message"), BAD_TRAIN_FLAGS)
+def test_bad_train_flags_are_refused_before_any_folder_exists(tmp_path, capsys, flags, message):
+    out = tmp_path / "runs"
+    argv = ["train", "SRRReconfig-v0", "--config", str(_tiny_config(tmp_path)), "--out", str(out), *flags]
+    assert main(argv) == 2
+    _one_line_error(capsys.readouterr().err, message)
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["ppo.yml"]
+
+
+def _unwritable_folder(tmp_path):
+    import os
+
+    if os.geteuid() == 0:
+        pytest.skip("root writes into a read-only folder")
+    folder = tmp_path / "readonly"
+    folder.mkdir()
+    folder.chmod(0o500)
+    return folder
+
+
+@pytest.mark.parametrize(
+    ("where", "message"),
+    [
+        ("a file", "is not a folder"),
+        ("under a file", "cannot create it"),
+        ("read-only", "cannot create a run folder there"),
+        ("under read-only", "cannot create it"),
+    ],
+)
+def test_an_unusable_out_is_refused_in_one_line_before_any_work(tmp_path, capsys, where, message):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    out = {
+        "a file": lambda: afile,
+        "under a file": lambda: afile / "runs",
+        "read-only": lambda: _unwritable_folder(tmp_path),
+        "under read-only": lambda: _unwritable_folder(tmp_path) / "runs",
+    }[where]()
+    config = _tiny_config(tmp_path)
+    assert main(["train", "SRRReconfig-v0", "--config", str(config), "--out", str(out)]) == 2
+    _one_line_error(capsys.readouterr().err, message)
+    assert afile.read_text() == "x" and not (out.is_dir() and any(out.iterdir()))
+
+
+BAD_TRAIN_ARGUMENTS = [
+    ({"timesteps": True}, "timesteps must be a whole number"),
+    ({"timesteps": 64.0}, "timesteps must be a whole number"),
+    ({"timesteps": "64"}, "timesteps must be a whole number"),
+    ({"timesteps": -3}, "timesteps must be at least 1"),
+    ({"seed": True}, "seed must be a whole number"),
+    ({"seed": 1.0}, "seed must be a whole number"),
+    ({"seed": -1}, "seed must be from 0"),
+    ({"seed": 2**32}, "seed must be from 0"),
+    ({"n_envs": 2.0}, "n_envs must be a whole number"),
+    ({"n_envs": 0}, "n_envs must be from 1"),
+    ({"threads": False}, "threads must be a whole number"),
+    ({"progress": "yes"}, "progress must be true or false"),
+    ({"command": "rtg train"}, "command must be a list of strings"),
+    ({"learn_hook": 5}, "learn_hook must be callable"),
+    ({"exp": None}, "exp must be"),
+    ({"exp": "../x"}, "exp must be"),
+    ({"out": 5}, "out must be a path"),
+    ({"vec_env": "thread"}, "vec_env must be one of"),
+    ({"vec_env": "subproc", "start_method": "thread"}, "start_method must be one of"),
+    ({"resume": 5}, "does not exist"),
+]
+
+
+@pytest.mark.parametrize(("kwargs", "message"), BAD_TRAIN_ARGUMENTS)
+def test_train_checks_its_arguments_as_a_library_call(tmp_path, kwargs, message):
+    kwargs = {"config_path": _tiny_config(tmp_path), "out": tmp_path / "runs", "progress": False, **kwargs}
+    with pytest.raises(ValueError, match=re.escape(message)):
+        train("SRRReconfig-v0", **kwargs)
+    assert not (tmp_path / "runs").exists()
+
+
+def test_numpy_integers_are_whole_numbers(tmp_path):
+    result = train(
+        "SRRReconfig-v0",
+        timesteps=np.int64(32),
+        seed=np.uint32(2**32 - 1),
+        config_path=_tiny_config(tmp_path),
+        out=tmp_path / "runs",
+        progress=False,
+    )
+    assert result.num_timesteps == 32 and result.run_dir.name.startswith("SRRReconfig-v0__ppo__4294967295__")
+    resumed = train("SRRReconfig-v0", timesteps=64, resume=result.run_dir, progress=False)  # seed + steps wraps
+    assert resumed.num_timesteps == 64
+
+
+def test_a_resume_keeps_its_own_settings(tmp_path):
+    result = train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False)
+    for kwargs in ({"n_envs": 2}, {"config_path": _tiny_config(tmp_path)}):
+        with pytest.raises(ValueError, match="keeps its own settings"):
+            train("SRRReconfig-v0", resume=result.run_dir, progress=False, **kwargs)
+
+
+# ---------------------------------------------------------------------- a full disk
+def _failing_writes(monkeypatch, fail_at: int, until: int | None = None):
+    """The atomic writer, failing with ENOSPC on calls ``fail_at`` to ``until`` (all later ones
+    if None); returns the list of paths it was asked to write."""
+    import errno
+
+    from agents import artifacts
+
+    real = artifacts.atomic_write_bytes
+    calls = []
+
+    def write(path, data):
+        calls.append(Path(path).name)
+        n = len(calls)
+        if n >= fail_at and (until is None or n <= until):
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(path, data)
+
+    monkeypatch.setattr(artifacts, "atomic_write_bytes", write)
+    return calls
+
+
+def test_a_full_disk_at_any_save_fails_the_run_in_one_line(tmp_path, monkeypatch, capsys):
+    """ENOSPC at each write of a run in turn (config, run.json, checkpoint, best, evaluations,
+    the last model, run.json again): one line, exit 2, and run.json says failed with the
+    reason wherever it can still be written."""
+    config = _tiny_config(tmp_path, {"n_timesteps": 64}, checkpoint_freq=32, eval_freq=32)
+    with monkeypatch.context() as m:
+        writes = _failing_writes(m, fail_at=10**9)
+        assert main(["train", "SRRReconfig-v0", "--config", str(config), "--out", str(tmp_path / "ok")]) == 0
+    capsys.readouterr()
+    names = list(writes)
+    assert {"config.yml", "run.json", "step_000000032.zip", "best.zip", "evaluations.npz", "model.json"} <= set(names)
+    for n, name in enumerate(names, start=1):
+        out = tmp_path / f"runs{n}"
+        with monkeypatch.context() as m:
+            _failing_writes(m, fail_at=n, until=n)
+            code = main(["train", "SRRReconfig-v0", "--config", str(config), "--out", str(out)])
+        err = capsys.readouterr().err
+        assert code == 2, (n, name, err)
+        _one_line_error(err, "No space left on device")
+        runs = list(out.iterdir()) if out.exists() else []
+        if n == 1:  # config.yml: refused as an unusable out, and the empty folder removed
+            assert runs == []
+            continue
+        (run,) = runs
+        if n == 2:  # the first run.json
+            assert not (run / "run.json").exists() and "could not be updated" in err
+            continue
+        record = json.loads((run / "run.json").read_text())
+        if n == len(names):  # the last run.json
+            assert record["status"] == "running" and "could not be updated" in err
+        else:
+            assert record["status"] == "failed" and "No space left on device" in record["error"], (n, name)
+            assert record["sessions"][-1]["status"] == "failed" and "run.json says failed" in err
+
+
+@pytest.mark.parametrize("fail_from", [3, 6, 9])
+def test_a_disk_that_stays_full_still_ends_in_one_line(tmp_path, monkeypatch, capsys, fail_from):
+    from agents.training import TrainingStopped
+
+    config = _tiny_config(tmp_path, {"n_timesteps": 64}, checkpoint_freq=32, eval_freq=32)
+    with monkeypatch.context() as m:
+        _failing_writes(m, fail_at=fail_from)
+        assert main(["train", "SRRReconfig-v0", "--config", str(config), "--out", str(tmp_path / "cli")]) == 2
+    _one_line_error(capsys.readouterr().err, "No space left on device")
+    _failing_writes(monkeypatch, fail_at=fail_from)
+    with pytest.raises(TrainingStopped) as info:
+        train("SRRReconfig-v0", config_path=config, out=tmp_path / "api", progress=False)
+    assert info.value.errno == 28 and isinstance(info.value, OSError)
+    (run,) = (tmp_path / "api").iterdir()
+    assert json.loads((run / "run.json").read_text())["status"] == "running"  # nothing could be written
+
+
+# ---------------------------------------------------------------------- evaluations
+def test_evaluations_are_never_written_in_place(tmp_path, monkeypatch):
+    """stable-baselines3 np.savez-es straight onto eval/evaluations.npz; here every savez goes to
+    memory and the file only ever appears whole, through the atomic writer."""
+    from agents import artifacts
+
+    targets, written = [], []
+    real_savez, real_write = np.savez, artifacts.atomic_write_bytes
+    monkeypatch.setattr(np, "savez", lambda file, *a, **k: targets.append(file) or real_savez(file, *a, **k))
+    monkeypatch.setattr(artifacts, "atomic_write_bytes", lambda p, d: written.append(Path(p).name) or real_write(p, d))
+    train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False)
+    assert targets and not any(isinstance(t, (str, Path)) for t in targets)
+    assert written.count("evaluations.npz") == 2
+
+
+def _valid_npz(**arrays) -> bytes:
+    import io
+
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    return buffer.getvalue()
+
+
+TORN_EVALUATIONS = {
+    "empty": lambda whole: b"",
+    "first 100 bytes": lambda whole: whole[:100],
+    "half": lambda whole: whole[: len(whole) // 2],
+    "all but the last byte": lambda whole: whole[:-1],
+    "garbage": lambda whole: b"PK\x03\x04" + bytes(range(256)) * 4,
+    "no results": lambda whole: _valid_npz(timesteps=np.array([64]), ep_lengths=np.array([[100]])),
+    "ragged": lambda whole: _valid_npz(
+        timesteps=np.array([64, 128]), results=np.zeros((1, 1)), ep_lengths=np.zeros((2, 1), int)
+    ),
+    "not finite": lambda whole: _valid_npz(
+        timesteps=np.array([64]), results=np.array([[np.nan]]), ep_lengths=np.array([[100]])
+    ),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(TORN_EVALUATIONS))
+def test_a_torn_evaluations_file_is_set_aside_and_the_run_resumes(tmp_path, capsys, damage):
+    first = train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False)
+    path = first.run_dir / "eval" / "evaluations.npz"
+    torn = TORN_EVALUATIONS[damage](path.read_bytes())
+    path.write_bytes(torn)
+    capsys.readouterr()
+    assert main(["train", "SRRReconfig-v0", "--resume", str(first.run_dir), "--timesteps", "192", "--json"]) == 0
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    warnings = [line for line in err.splitlines() if line.startswith("rtg: warning:")]
+    assert len(warnings) == 1 and "evaluations.npz is unreadable" in warnings[0], err
+    assert list(np.load(path)["timesteps"]) == [192]  # afresh, from this session on
+    assert (path.parent / "evaluations.npz.unreadable").read_bytes() == torn
+
+
+def test_the_best_models_bar_survives_a_torn_history(tmp_path):
+    """After a torn history (or a kill between the best model's save and the evaluations'),
+    the best model's own recorded mean keeps a worse evaluation from replacing it."""
+    import types
+
+    from agents.training import _continue_evaluations
+
+    eval_dir = tmp_path / "eval"
+    eval_dir.mkdir()
+    best = tmp_path / "best.json"
+    for best_reward, history, torn, expected in [
+        (5.0, [[1.0, 2.0]], False, 5.0),
+        (5.0, [[7.0, 9.0]], False, 8.0),
+        (5.0, None, True, 5.0),
+        (None, [[3.0]], False, 3.0),
+        (None, None, True, -np.inf),
+    ]:
+        best.write_text(json.dumps({} if best_reward is None else {"eval_mean_reward": best_reward}))
+        path = eval_dir / "evaluations.npz"
+        if torn:
+            path.write_bytes(b"PK\x03\x04torn")
+        else:
+            n = len(history)
+            path.write_bytes(
+                _valid_npz(timesteps=np.arange(n) + 1, results=np.array(history), ep_lengths=np.ones((n, 1), int))
+            )
+        callback = types.SimpleNamespace(
+            best_mean_reward=-np.inf, evaluations_timesteps=[], evaluations_results=[], evaluations_length=[]
+        )
+        _continue_evaluations(callback, path, best)
+        assert callback.best_mean_reward == expected
+        assert len(callback.evaluations_timesteps) == (0 if torn else len(history))
+
+
+SLOW_ZIP_WRITES = """
+import sys, time, zipfile
+write = zipfile._ZipWriteFile.write
+def slow(self, data):
+    time.sleep(0.03)  # every zip write slowed: a kill lands inside a save, not between saves
+    return write(self, data)
+zipfile._ZipWriteFile.write = slow
+from agents.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("delay", [0.0, 0.15])
+def test_a_run_killed_while_it_evaluates_resumes(tmp_path, capsys, delay):
+    """SIGKILL while evaluations.npz is being saved (zip writes slowed so that the kill lands
+    inside the save): the file on disk is whole or absent, and the run resumes."""
+    import os
+    import signal
+    import time
+
+    config = _tiny_config(tmp_path, {"n_timesteps": 10**6}, eval_freq=32, eval_episodes=2, checkpoint_freq=10**6)
+    out = tmp_path / "runs"
+    argv = [sys.executable, "-c", SLOW_ZIP_WRITES, "train", "SRRReconfig-v0", "--config", str(config)]
+    proc = subprocess.Popen([*argv, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("*/eval/evaluations.npz")) and time.monotonic() < deadline:
+            time.sleep(0.005)
+        time.sleep(delay)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait()
+    (run,) = out.iterdir()
+    with np.load(run / "eval" / "evaluations.npz") as whole:  # stable-baselines3's own write tears here
+        assert len(whole["timesteps"]) == len(whole["results"]) == len(whole["ep_lengths"]) >= 1
+    steps = json.loads((run / "run.json").read_text())["num_timesteps"]
+    assert main(["train", "SRRReconfig-v0", "--resume", str(run), "--timesteps", str(steps + 64), "--json"]) == 0
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "unreadable" not in err
+    assert json.loads((run / "run.json").read_text())["status"] == "finished"
+
+
+# ---------------------------------------------------------------------- sessions, locks and names
+def test_each_session_keeps_its_own_monitor_files(tmp_path):
+    first = train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False)
+    session1 = first.run_dir / "monitor" / "session-1" / "0.monitor.csv"
+    before = session1.read_bytes()
+    assert before.count(b"\n") > 2  # header lines and episodes
+    train("SRRReconfig-v0", timesteps=192, resume=first.run_dir, progress=False)
+    train("SRRReconfig-v0", timesteps=256, resume=first.run_dir, progress=False)
+    assert session1.read_bytes() == before
+    for n in (2, 3):
+        assert (first.run_dir / "monitor" / f"session-{n}" / "0.monitor.csv").stat().st_size > 0
+    assert sorted(p.name for p in (first.run_dir / "monitor").iterdir()) == ["session-1", "session-2", "session-3"]
+
+
+def _lock_is_held(run_dir: Path) -> bool:
+    import fcntl
+    import os
+
+    fd = os.open(run_dir / "run.lock", os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+    return False
+
+
+def test_a_run_folder_is_locked_while_it_trains(tmp_path, capsys):
+    import fcntl
+    import os
+
+    seen = []
+
+    def look(model):
+        seen.append(_lock_is_held(Path(model.logger.dir)))
+
+    first = train(
+        "SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False, learn_hook=look
+    )
+    train("SRRReconfig-v0", timesteps=192, resume=first.run_dir, progress=False, learn_hook=look)
+    assert seen == [True, True] and not _lock_is_held(first.run_dir)
+    record = (first.run_dir / "run.json").read_text()
+    fd = os.open(first.run_dir / "run.lock", os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another rtg train, as the kernel sees it
+        checkpoint = first.run_dir / "checkpoints" / "step_000000128.zip"
+        for target in (first.run_dir, first.run_dir / "model.zip", checkpoint):
+            assert main(["train", "SRRReconfig-v0", "--resume", str(target), "--timesteps", "256"]) == 2
+            _one_line_error(capsys.readouterr().err, f"it holds the lock {first.run_dir / 'run.lock'}")
+    finally:
+        os.close(fd)
+    assert (first.run_dir / "run.json").read_text() == record
+
+
+def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path, monkeypatch):
+    import threading
+
+    from agents import training
+
+    monkeypatch.setattr(training, "run_name", lambda env_id, exp, seed, when=None: "SAME")
+    names = [
+        train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False).run_dir.name
+        for _ in range(3)
+    ]
+    assert names == ["SAME", "SAME-2", "SAME-3"]
+    made = []
+    threads = [
+        threading.Thread(target=lambda: made.append(training._create_run_dir(tmp_path / "race", "E", "x", 0)))
+        for _ in range(16)
+    ]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert len(set(made)) == 16 and all(p.is_dir() for p in made)

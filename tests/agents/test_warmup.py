@@ -1,0 +1,24 @@
+"""``rtg warmup`` and the notice that a fresh install is compiling its kernels."""
+
+import json
+import os
+
+from agents import warmup
+from agents.cli import main
+
+
+def test_warmup_leaves_no_kernel_uncompiled(capsys):
+    assert main(["warmup", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["kernels"] == len(list(warmup._dispatchers())) > 20
+    assert warmup.cold_kernels() == 0
+
+
+def test_a_cold_cache_is_announced_before_the_work(monkeypatch, capsys):
+    real_exists = os.path.exists
+    monkeypatch.setattr(os.path, "exists", lambda p: False if str(p).endswith(".nbi") else real_exists(p))
+    assert warmup.cold_kernels() == len(list(warmup._dispatchers()))
+    assert main(["bench", "reconfig", "--poses", "4", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "compiling" in captured.err and "rtg warmup" in captured.err
+    json.loads(captured.out)  # stdout still holds exactly the one JSON object
