@@ -27,6 +27,32 @@ def strict_fields(cls: type, values: Mapping[str, Any], what: str) -> dict[str, 
     return {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
 
 
+MAX_PARAMETER_FILE_BYTES = 2**16
+"""A parameter file is a few dozen lines; anything larger is not one (and is not read whole)."""
+
+
+def read_parameter_file(path: Any, what: str) -> str:
+    """The text of a YAML parameter file: a regular file of at most ``MAX_PARAMETER_FILE_BYTES``,
+    in UTF-8; else ValueError naming it."""
+    import os
+    import stat
+
+    name = str(path)
+    try:
+        info = os.stat(name)
+    except OSError:
+        raise ValueError(f"{what} parameter file {name!r} does not exist") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise ValueError(f"{what} parameter file {name!r} is not a regular file")
+    if info.st_size > MAX_PARAMETER_FILE_BYTES:
+        raise ValueError(f"{what} parameter file {name!r} is {info.st_size} bytes; at most {MAX_PARAMETER_FILE_BYTES}")
+    try:
+        with open(name, encoding="utf-8") as handle:
+            return handle.read(MAX_PARAMETER_FILE_BYTES + 1)
+    except UnicodeDecodeError:
+        raise ValueError(f"{what} parameter file {name!r} is not UTF-8 text") from None
+
+
 def is_real(value: Any) -> bool:
     """A finite real number: Python's or numpy's, but not a bool (``True`` is no difficulty)."""
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)

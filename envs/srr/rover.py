@@ -46,7 +46,7 @@ import numpy as np
 import yaml
 from numba import njit
 
-from envs.params import strict_fields
+from envs.params import read_parameter_file, strict_fields
 
 N_JOINTS = 5
 N_WHEELS = 4
@@ -181,11 +181,11 @@ class RoverParams:
         if path is None:
             text = resources.files("configs").joinpath("srr_rover.yml").read_text()
         else:
-            path = Path(path)
-            if not path.is_file():
-                raise ValueError(f"rover parameter file {str(path)!r} does not exist")
-            text = path.read_text()
-        data = yaml.safe_load(text) or {}
+            text = read_parameter_file(path, "rover")
+        try:
+            data = yaml.safe_load(text) or {}
+        except yaml.YAMLError as err:
+            raise ValueError(f"rover parameter file is not valid YAML: {str(err).splitlines()[0]}") from None
         if not isinstance(data, dict):
             raise ValueError("a rover parameter file must hold a mapping of name: value")
         return cls.from_dict(data)

@@ -39,7 +39,7 @@ from numba import njit
 # every read; the per-step Python work is what limits the env's speed.
 from pymunk._chipmunk import lib as _lib
 
-from envs.params import checked_number, is_real, shown, strict_fields
+from envs.params import checked_number, is_real, read_parameter_file, shown, strict_fields
 from envs.traverse.terrain import TerrainProfile
 
 PARAMETER_RANGES: dict[str, tuple[float, float, str]] = {
@@ -157,11 +157,15 @@ class VehicleParams:
         if isinstance(name_or_path, str) and name_or_path in VEHICLES:
             text = resources.files("configs").joinpath(VEHICLES[name_or_path]).read_text()
         else:
-            path = Path(name_or_path)
-            if not path.is_file():
+            if not isinstance(name_or_path, (str, Path)):
+                raise ValueError(f"vehicle_set must be {sorted(VEHICLES)} or a YAML path, got {name_or_path!r}")
+            if not Path(name_or_path).exists():
                 raise ValueError(f"unknown vehicle {str(name_or_path)!r}: neither {sorted(VEHICLES)} nor a file")
-            text = path.read_text()
-        data = yaml.safe_load(text) or {}
+            text = read_parameter_file(name_or_path, "vehicle")
+        try:
+            data = yaml.safe_load(text) or {}
+        except yaml.YAMLError as err:
+            raise ValueError(f"vehicle parameter file is not valid YAML: {str(err).splitlines()[0]}") from None
         if not isinstance(data, dict):
             raise ValueError("a vehicle parameter file must hold a mapping of name: value")
         data.update(overrides)

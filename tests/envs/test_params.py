@@ -38,3 +38,22 @@ def test_flag_setting_takes_bools_only():
     for bad in ("no", 0, 1, None, np.int64(1)):
         with pytest.raises(ValueError, match="^f must be True or False"):
             flag_setting("f", bad)
+
+
+@pytest.mark.parametrize("loader", ["vehicle", "rover"])
+def test_parameter_files_that_are_not_small_yaml_text_are_refused_by_name(tmp_path, loader):
+    from envs.srr.rover import RoverParams
+    from envs.traverse.vehicle import VehicleParams
+
+    load = VehicleParams.load if loader == "vehicle" else RoverParams.from_yaml
+    huge = tmp_path / "huge.yml"
+    with huge.open("wb") as handle:
+        handle.truncate(40 * 2**30)  # sparse: read whole, this was a MemoryError
+    latin = tmp_path / "latin.yml"
+    latin.write_bytes("mu: 0.7 # café".encode("latin-1"))
+    broken = tmp_path / "broken.yml"
+    broken.write_text("mu: [0.7\n")
+    cases = {huge: "bytes; at most", tmp_path: "not a regular file", latin: "not UTF-8", broken: "not valid YAML"}
+    for path, message in cases.items():
+        with pytest.raises(ValueError, match=message):
+            load(path)
