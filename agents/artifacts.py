@@ -294,8 +294,10 @@ _SHA256 = re.compile(r"[0-9a-f]{64}")
 
 def check_sidecar_fields(sidecar: Any, path: Path) -> None:
     """The sidecar's fields are of the types rtg writes, and its env id is one of this
-    package's: an id is never resolved through an import of a module it names."""
-    import envs
+    package's: an id is never resolved through an import of a module it names. The id is left
+    in ``sidecar`` as the registry's name (sidecars write ``rough_terrain_gym:ID``; older ones
+    the bare ``ID``)."""
+    from rough_terrain_gym import envs
 
     if not isinstance(sidecar, dict) or sidecar.get("format") != FORMAT_VERSION:
         raise ModelFileError(f"sidecar {path} is not an rtg model sidecar of format {FORMAT_VERSION}")
@@ -303,11 +305,13 @@ def check_sidecar_fields(sidecar: Any, path: Path) -> None:
         if key not in sidecar:
             raise ModelFileError(f"sidecar {path} has no {key!r}")
     env_id = sidecar["env_id"]
-    if not isinstance(env_id, str) or env_id not in envs.ENV_IDS:
+    try:
+        sidecar["env_id"] = envs.registered_id(env_id)
+    except ValueError:
         raise ModelFileError(
-            f"sidecar {path} names the environment {env_id!r}, not one of this package's {list(envs.ENV_IDS)}; "
-            "refusing it"
-        )
+            f"sidecar {path} names the environment {env_id!r}, not one of this package's "
+            f"{[envs.public_id(i) for i in envs.ENV_IDS]}; refusing it"
+        ) from None
     for key in ("env_kwargs", "hyperparams", "rtg"):
         if not isinstance(sidecar[key], dict):
             raise ModelFileError(f"sidecar {path}: {key} must be a mapping, got {sidecar[key]!r:.80}")
@@ -358,7 +362,7 @@ def read_bundle(path: Path, expected_sha256: dict[str, str] | None = None) -> tu
         the code); ``"sidecar"`` may be left out.
     :raises ModelFileError: naming the file and what is wrong with it.
     """
-    from agents.training import check_sidecar  # the hyperparameter rules live with the config reader
+    from rough_terrain_gym.agents.training import check_sidecar  # the hyperparameter rules live with the config reader
 
     zip_path, npz_path, json_path = bundle_paths(stem_of(Path(path)))
     if not zip_path.is_file():

@@ -7,9 +7,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from rough_terrain_gym.envs.srr.env import OBS_CONTACT_ANGLES, OBS_DELTA, OBS_JOINTS, OBS_PITCH, OBS_ROLL
 
-import envs  # noqa: F401  (registers the ids)
-from envs.srr.env import OBS_CONTACT_ANGLES, OBS_DELTA, OBS_JOINTS, OBS_PITCH, OBS_ROLL
+from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 
 
 def env_steps_per_second(env_id: str, steps: int, **kwargs: Any) -> float:
@@ -72,8 +72,8 @@ def bench_reconfig(mode: str = "both", poses: int = 1024, env_steps: int = 5000)
     """
     if poses < 1:
         raise ValueError(f"poses must be at least 1, got {poses}")
-    from envs.srr.rover import RoverParams
-    from planners.reconfig import LANES, PoseOptimizer
+    from rough_terrain_gym.envs.srr.rover import RoverParams
+    from rough_terrain_gym.planners.reconfig import LANES, PoseOptimizer
 
     params = RoverParams.from_yaml()
     env = gym.make("SRRReconfig-v0", reconfigure=mode)
@@ -107,8 +107,8 @@ def bench_reconfig(mode: str = "both", poses: int = 1024, env_steps: int = 5000)
 def bench_traverse(env_steps: int = 2000, physics_steps: int = 20000) -> dict[str, Any]:
     """Time the vehicle's physics step and ``HighSpeedTraverse-v0`` at its default 20 Hz control,
     with Gymnasium's ``Pendulum-v1`` timed in the same run for the ratio."""
-    from envs.traverse.terrain import make_profile
-    from envs.traverse.vehicle import VehicleParams, VehicleSim
+    from rough_terrain_gym.envs.traverse.terrain import make_profile
+    from rough_terrain_gym.envs.traverse.vehicle import VehicleParams, VehicleSim
 
     sim = VehicleSim(VehicleParams.load("passenger"), make_profile("flat"))
     sim.place(20.0)
@@ -133,9 +133,9 @@ def bench_traverse(env_steps: int = 2000, physics_steps: int = 20000) -> dict[st
 
 def bench_plan(segments: int = 600, torques: int = 80) -> dict[str, Any]:
     """Both trajectories of the default single-hill scenario (§3.4: n = 600, m = 80)."""
-    from envs.traverse.terrain import make_profile
-    from envs.traverse.vehicle import VehicleParams
-    from planners.dfs import plan_both
+    from rough_terrain_gym.envs.traverse.terrain import make_profile
+    from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
+    from rough_terrain_gym.planners.dfs import plan_both
 
     result = plan_both(VehicleParams.load("passenger"), make_profile("single_hill"), segments, torques)
     return {

@@ -11,7 +11,7 @@ from typing import Any
 
 import gymnasium as gym
 
-import envs
+from rough_terrain_gym import envs
 
 WARNING_WHITELIST: tuple[tuple[str, str], ...] = (
     # (regex on the message, why it is harmless)

@@ -116,7 +116,7 @@ def _output_file(flag: str, path: str) -> str:
     """Check, before any work, that the plot file ``path`` can be written (its folder as
     :func:`_output_dir`). Returns the path that the plot will be written to: ``path``, or
     ``path.png`` where ``path`` has no extension."""
-    from agents.plots import PLOT_FORMATS, plot_path
+    from rough_terrain_gym.agents.plots import PLOT_FORMATS, plot_path
 
     if not path:
         raise CLIError(f"{flag} must not be empty")
@@ -165,11 +165,14 @@ def _parse_env_kwargs(text: str | None) -> dict[str, Any]:
     return value
 
 
-def _check_env_id(env_id: str) -> None:
-    import envs
+def _check_env_id(env_id: str) -> str:
+    """The registry's name of an id given as ``rough_terrain_gym:ID`` or ``ID``."""
+    from rough_terrain_gym import envs
 
-    if env_id not in envs.ENV_IDS:
-        raise CLIError(f"unknown environment id {env_id!r}; choose from {list(envs.ENV_IDS)}")
+    try:
+        return envs.registered_id(env_id)
+    except ValueError as err:
+        raise CLIError(str(err)) from None
 
 
 def _emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
@@ -191,7 +194,7 @@ def _json_default(value: Any) -> Any:
 
 # ---------------------------------------------------------------------- check
 def cmd_check(args: argparse.Namespace) -> int:
-    from agents.checks import check_all, format_check_table
+    from rough_terrain_gym.agents.checks import check_all, format_check_table
 
     rows = check_all(progress=lambda total: _progress(total, "check_env", not args.json))
     failed = [r for r in rows if not r["ok"]]
@@ -201,15 +204,21 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- evaluate
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from agents.evaluation import POLICIES_BY_ENV, check_policy_name, evaluate, markdown_table, stats_table
+    from rough_terrain_gym.agents.evaluation import (
+        POLICIES_BY_ENV,
+        check_policy_name,
+        evaluate,
+        markdown_table,
+        stats_table,
+    )
 
-    _check_env_id(args.env_id)
+    args.env_id = _check_env_id(args.env_id)
     policies = args.policy or list(POLICIES_BY_ENV.get(args.env_id, ()))
     for name in policies:
         try:
             check_policy_name(name, args.env_id)
             if name.startswith("ppo:"):  # a bad model file is refused before any work starts
-                from agents.artifacts import read_bundle
+                from rough_terrain_gym.agents.artifacts import read_bundle
 
                 path = Path(name[4:])
                 read_bundle(path / "model.zip" if path.is_dir() else path)
@@ -231,7 +240,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         except (TypeError, ValueError) as err:
             raise CLIError(str(err).splitlines()[0]) from None
     if args.plot_dir is not None:
-        from agents.plots import plot_evaluation
+        from rough_terrain_gym.agents.plots import plot_evaluation
 
         report["plots"] = plot_evaluation(report, args.plot_dir)
     report.pop("traces", None)
@@ -244,10 +253,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- train
 def cmd_train(args: argparse.Namespace) -> int:
-    from agents.artifacts import ModelFileError
-    from agents.training import train
+    from rough_terrain_gym.agents.artifacts import ModelFileError
+    from rough_terrain_gym.agents.training import train
 
-    _check_env_id(args.env_id)
+    args.env_id = _check_env_id(args.env_id)
     try:  # train() checks every argument, file and output folder before it starts work
         result = train(
             args.env_id,
@@ -289,7 +298,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
-    from agents import bench
+    from rough_terrain_gym.agents import bench
 
     _check_int("--poses", args.poses, 1, MAX_POSES)  # every target: a bad flag is refused, never ignored
     if args.target == "reconfig":
@@ -357,10 +366,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     import numpy as np
     import yaml
-
-    from envs.traverse.terrain import make_profile
-    from envs.traverse.vehicle import VehicleParams
-    from planners.dfs import plan_both
+    from rough_terrain_gym.envs.traverse.terrain import make_profile
+    from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
+    from rough_terrain_gym.planners.dfs import plan_both
 
     speeds = _check_plan_options(args)
     try:
@@ -383,9 +391,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
         _needs_matplotlib("--plot")
         plot = _output_file("--plot", args.plot)
     if args.suspension_states:
-        from agents.plots import plot_suspension_states
-        from envs.traverse.vehicle import WHEEL_VY, WHEEL_Y
-        from planners.dfs import DepthFirstPlanner
+        from rough_terrain_gym.agents.plots import plot_suspension_states
+        from rough_terrain_gym.envs.traverse.vehicle import WHEEL_VY, WHEEL_Y
+        from rough_terrain_gym.planners.dfs import DepthFirstPlanner
 
         # The same body state for every run, moving: at speed the suspension's state matters.
         base = DepthFirstPlanner(params, profile, args.segments, args.torques, start_speed=8.0)
@@ -405,13 +413,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
         _emit(args, payload, f"{args.terrain}: {len(runs)} maximum trajectories written to {written}")
         return 0
     if args.island_scan:
-        from planners.dfs import island_scan
+        from rough_terrain_gym.planners.dfs import island_scan
 
         with _progress(1, "island scan", not args.json):
             scan = island_scan(params, profile, speeds)
         payload = {"terrain": args.terrain, **scan}
         if plot is not None:
-            from agents.plots import plot_island_scan
+            from rough_terrain_gym.agents.plots import plot_island_scan
 
             payload["plot"] = plot_island_scan(args.terrain, scan, plot)
         bands = "; ".join(f"{b['from']:.1f}-{b['to']:.1f} m/s ({', '.join(b['failures'])})" for b in scan["islands"])
@@ -422,7 +430,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         _emit(args, payload, text + (f"\nplot: {payload['plot']}" if plot is not None else ""))
         return 0
     if args.model == "point-mass":
-        from planners.point_mass import time_optimal_profile
+        from rough_terrain_gym.planners.point_mass import time_optimal_profile
 
         start = time.perf_counter()
         result = time_optimal_profile(params, profile)
@@ -434,7 +442,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         }
         overlays = {}
         if args.compare_constrained:
-            from planners.dfs import DepthFirstPlanner
+            from rough_terrain_gym.planners.dfs import DepthFirstPlanner
 
             for label, constrained in (
                 ("nine-DOF maximum, no slip and constant contact", True),
@@ -446,7 +454,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                 overlays[label] = traj
                 payload.setdefault("nine_dof", {})[label] = traj.as_json()
         if plot is not None:
-            from agents.plots import plot_point_mass
+            from rough_terrain_gym.agents.plots import plot_point_mass
 
             payload["plot"] = plot_point_mass(profile, result, plot, overlays)
         text = (
@@ -469,7 +477,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         "min": result["min"].as_json(),
     }
     if plot is not None:
-        from agents.plots import plot_trajectories
+        from rough_terrain_gym.agents.plots import plot_trajectories
 
         payload["plot"] = plot_trajectories(profile, result["max"], result["min"], plot)
     lines = [f"{args.terrain}: n = {args.segments}, m = {args.torques}, {payload['wall_time_s']:.2f} s"]
@@ -488,7 +496,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- reproduce
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from agents.reproduce import format_reproduction, reproduce_srr
+    from rough_terrain_gym.agents.reproduce import format_reproduction, reproduce_srr
 
     _check_int("--episodes", args.episodes, 1)
     if args.plot_dir is not None:
@@ -502,7 +510,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- compare
 def cmd_compare(args: argparse.Namespace) -> int:
-    from agents.compare import compare, format_comparison
+    from rough_terrain_gym.agents.compare import compare, format_comparison
 
     _check_int("--episodes", args.episodes, 1)
     if args.robustness_episodes is not None:
@@ -523,7 +531,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- warmup
 def cmd_warmup(args: argparse.Namespace) -> int:
-    from agents.warmup import warm_up
+    from rough_terrain_gym.agents.warmup import warm_up
 
     if not args.json:
         print("rtg: compiling the numba kernels (once after an install)...", file=sys.stderr)
@@ -539,8 +547,11 @@ def cmd_warmup(args: argparse.Namespace) -> int:
 
 def _say_if_compiling() -> None:
     """A fresh install compiles its kernels inside the first episode, for about a minute on two
-    cores: say so, or the first progress bar looks frozen."""
-    from agents.warmup import cold_kernels
+    cores: say so to a person watching, or the first progress bar looks frozen (a log or a
+    pipe reads stderr as the command's one error line)."""
+    if not sys.stderr.isatty():
+        return
+    from rough_terrain_gym.agents.warmup import cold_kernels
 
     cold = cold_kernels()
     if cold:

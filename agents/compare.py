@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+from rough_terrain_gym.agents.evaluation import evaluate, markdown_table, stats_table
 
-import envs  # noqa: F401  (registers the ids)
-from agents.evaluation import evaluate, markdown_table, stats_table
+from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 
 SRR_ENV_KWARGS: dict[str, Any] = {"reconfigure": "both"}
 """Random rough terrain (difficulty 0.7) from the held-out seeds."""
@@ -32,7 +32,7 @@ PERTURBED_SUSPENSION_M = 0.05
 def _open_loop_dfs(nominal_kwargs: dict[str, Any]) -> Callable[[gym.Env], Any]:
     """The DFS plan made for the nominal vehicle and start (the planner knows nothing of the
     perturbation) and replayed in the perturbed env: an open-loop plan's robustness."""
-    from planners.traverse_policies import DFSReplayPolicy, ReplanEachEpisode
+    from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy, ReplanEachEpisode
 
     def plan(env: gym.Env, seed: int | None) -> Any:
         nominal = gym.make(env.spec.id, **nominal_kwargs)
@@ -47,7 +47,7 @@ def _open_loop_dfs(nominal_kwargs: dict[str, Any]) -> Callable[[gym.Env], Any]:
 def robustness(episodes: int, seed: int, progress: Any = None) -> dict[str, Any]:
     """PPO (closed loop) against the open-loop DFS replay with friction ±20 % and a perturbed
     initial suspension state."""
-    from envs.traverse.vehicle import VehicleParams
+    from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
 
     mu = VehicleParams.load("passenger").mu
     nominal = {**TRAVERSE_ENV_KWARGS, "terrain_split": "test"}
@@ -156,7 +156,7 @@ def compare(
         "robustness": robustness(robustness_episodes or episodes, seed, tick),
     }
     if plot_dir:
-        from agents.plots import plot_evaluation, plot_robustness
+        from rough_terrain_gym.agents.plots import plot_evaluation, plot_robustness
 
         plots = plot_evaluation(srr, plot_dir) + plot_evaluation(traverse, plot_dir)
         plots.append(str(Path(plot_dir) / "traverse_robustness.png"))

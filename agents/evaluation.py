@@ -10,20 +10,20 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import envs  # noqa: F401  (registers the ids)
+from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 
 PolicyFactory = Callable[[gym.Env], Any]
 
 
 def _replanning(plan: Callable[[gym.Env], Any]) -> PolicyFactory:
-    from planners.traverse_policies import ReplanEachEpisode
+    from rough_terrain_gym.planners.traverse_policies import ReplanEachEpisode
 
     return lambda env: ReplanEachEpisode(lambda episode_env, seed: plan(episode_env))
 
 
 def _policy_factories() -> dict[str, PolicyFactory]:
-    from planners.policies import CGReconfigPolicy, FixedConfigurationPolicy
-    from planners.traverse_policies import (
+    from rough_terrain_gym.planners.policies import CGReconfigPolicy, FixedConfigurationPolicy
+    from rough_terrain_gym.planners.traverse_policies import (
         DFSReplayPolicy,
         FullThrottlePolicy,
         SpeedHoldPolicy,
@@ -66,11 +66,11 @@ def make_policy(name: str, env: gym.Env) -> Any:
     env_id = env.spec.id if env.spec is not None else None
     check_policy_name(name, env_id)
     if name == "ppo":
-        from agents.shipped import load_shipped
+        from rough_terrain_gym.agents.shipped import load_shipped
 
         return load_shipped(env_id, env)
     if name.startswith("ppo:"):
-        from agents.training import load_agent
+        from rough_terrain_gym.agents.training import load_agent
 
         return load_agent(name[4:], env)
     return _policy_factories()[name](env)

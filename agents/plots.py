@@ -228,9 +228,9 @@ def _plot_stability_traces(report: dict, path: str) -> str:
 
 def _plot_speed_traces(report: dict, path: str, envelope: bool) -> str:
     import gymnasium as gym
+    from rough_terrain_gym.planners.dfs import DepthFirstPlanner
 
-    import envs  # noqa: F401
-    from planners.dfs import DepthFirstPlanner
+    from rough_terrain_gym import envs  # noqa: F401
 
     plt = _pyplot()
     episodes = max(len(v) for v in report["traces"].values())

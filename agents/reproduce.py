@@ -14,9 +14,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from rough_terrain_gym.agents.evaluation import make_policy
 
-import envs  # noqa: F401  (registers the ids)
-from agents.evaluation import make_policy
+from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 
 SUITE_DIFFICULTY = 0.8
 """Difficulty of the held-out random terrains of the suite: the fixed rover comes within a few
@@ -102,7 +102,7 @@ def reproduce_srr(episodes: int = 20, plot_dir: str | None = None, progress: Any
 
 
 def _plots(kept: dict[str, dict[str, list[dict[str, Any]]]], out: Path) -> list[str]:
-    from agents.plots import _pyplot
+    from rough_terrain_gym.agents.plots import _pyplot
 
     plt = _pyplot()
     out.mkdir(parents=True, exist_ok=True)

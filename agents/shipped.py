@@ -28,7 +28,7 @@ class ShippedModel:
 
     @property
     def folder(self) -> Path:
-        return Path(str(files("agents").joinpath("models", self.env_id)))
+        return Path(str(files("rough_terrain_gym.agents").joinpath("models", self.env_id)))
 
     @property
     def model_path(self) -> Path:
@@ -36,7 +36,7 @@ class ShippedModel:
 
     @property
     def expected_sha256(self) -> dict[str, str]:
-        """The checksums :func:`agents.artifacts.read_bundle` holds the three files to."""
+        """The checksums :func:`rough_terrain_gym.agents.artifacts.read_bundle` holds the three files to."""
         return {"model": self.model_sha256, "normalization": self.normalization_sha256, "sidecar": self.sidecar_sha256}
 
 
@@ -45,14 +45,14 @@ SHIPPED: dict[str, ShippedModel] = {
         env_id="SRRReconfig-v0",
         model_sha256="99e6d949ac2110738ecdd8ca2998f79f94089a29842a00ee667b1b98db7d2cd4",
         normalization_sha256="c19d565050bc4e6d05eaf9a33793c0738af1a34ec0e0be9391e14db66b3fb721",
-        sidecar_sha256="8c7a7644ba82ee7c815e64325ba21415ba54ba6ec1b323107eee349af757f99c",
+        sidecar_sha256="337952aade9b09aaabe86781c67d903b19ec7874f28e0577b6a7646709769262",
         command="rtg train SRRReconfig-v0 --seed 0",
     ),
     "HighSpeedTraverse-v0": ShippedModel(
         env_id="HighSpeedTraverse-v0",
         model_sha256="2526a739204cbb040f54e3e6d5aeb26c04f9bdfe271a77a3d6cdb1662b7c2b0c",
         normalization_sha256="423e6dd2e9e16bb6dc78edf5d9f0b2b8307901d517aa6b33fd7f45c2845061e0",
-        sidecar_sha256="75ce451e262667336432b941525cd8de02b78c8d065ac534d1d1abf79a7a205b",
+        sidecar_sha256="af6e370d1389372efc32f7976903035ced3f6462bfe2a8e73515d76e2ccddbc7",
         command="rtg train HighSpeedTraverse-v0 --seed 0",
     ),
 }
@@ -60,8 +60,8 @@ SHIPPED: dict[str, ShippedModel] = {
 
 
 def load_shipped(env_id: str, env: Any = None) -> Any:
-    """The shipped PPO agent for ``env_id`` (an :class:`~agents.training.PPOAgent`)."""
-    from agents.training import load_agent
+    """The shipped PPO agent for ``env_id`` (an :class:`~rough_terrain_gym.agents.training.PPOAgent`)."""
+    from rough_terrain_gym.agents.training import load_agent
 
     if env_id not in SHIPPED:
         raise ValueError(f"no shipped PPO model for {env_id!r}; shipped: {sorted(SHIPPED)}")

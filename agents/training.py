@@ -39,10 +39,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import yaml
-
-import envs  # noqa: F401  (registers the ids)
-from agents import artifacts
-from agents.artifacts import (
+from rough_terrain_gym.agents import artifacts
+from rough_terrain_gym.agents.artifacts import (
     MAX_SIDECAR_BYTES,
     ModelFileError,
     apply_normalization,
@@ -54,6 +52,8 @@ from agents.artifacts import (
     read_torch_member,
     save_bundle,
 )
+
+from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 
 ZOO_KEYS = {"policy", "n_envs", "n_timesteps", "normalize", "policy_kwargs"}
 """rl-baselines3-zoo keys that are not PPO constructor arguments."""
@@ -89,7 +89,7 @@ MAX_LAYERS = 8
 MAX_UNITS = 4096
 MAX_POLICY_PARAMETERS = 2**24
 """A policy of more parameters is refused: its bundle (weights and Adam's two moments, 12 bytes
-a parameter) would pass :data:`~agents.artifacts.MAX_MODEL_BYTES`, and building it from a
+a parameter) would pass :data:`~rough_terrain_gym.agents.artifacts.MAX_MODEL_BYTES`, and building it from a
 model file's word alone would take what the file never had to hold."""
 MAX_N_ENVS = 256
 MAX_ROLLOUT = 2**22
@@ -102,17 +102,15 @@ EXP_NAME = re.compile(r"[A-Za-z0-9._-]{1,64}")
 
 
 def qualified_id(env_id: str) -> str:
-    """``env_id`` as gymnasium resolves it in any process: ``envs:SRRReconfig-v0`` makes
-    ``gym.make`` import the package that registers the id, so a spawned or forkserver worker,
-    which never ran the parent's imports, finds it. Every id handed to gymnasium goes through
-    here; the package's name is taken from the module itself."""
-    if env_id not in envs.ENV_IDS:
-        raise ValueError(f"unknown environment id {env_id!r}; choose from {list(envs.ENV_IDS)}")
-    return f"{envs.__name__}:{env_id}"
+    """``env_id`` as gymnasium resolves it in any process: ``rough_terrain_gym:SRRReconfig-v0``
+    makes ``gym.make`` import the package that registers the id, so a spawned or forkserver
+    worker, which never ran the parent's imports, finds it. Every id handed to gymnasium goes
+    through here."""
+    return envs.public_id(env_id)
 
 
 def default_config_path() -> Path:
-    return Path(str(files("configs").joinpath("ppo.yml")))
+    return Path(str(files("rough_terrain_gym.configs").joinpath("ppo.yml")))
 
 
 class LinearSchedule:
@@ -355,7 +353,7 @@ def load_config(env_id: str, path: str | Path | None = None) -> TrainConfig:
 
 def check_sidecar(sidecar: dict[str, Any], path: Path) -> None:
     """A sidecar's settings pass the rules a config's do (its field types are checked by
-    :func:`agents.artifacts.check_sidecar_fields`)."""
+    :func:`rough_terrain_gym.agents.artifacts.check_sidecar_fields`)."""
     env_id = sidecar["env_id"]
     try:
         _check_entry(env_id, sidecar["hyperparams"])
@@ -911,6 +909,7 @@ def train(
     """
     import torch
 
+    env_id = envs.registered_id(env_id)  # given with or without the package's prefix
     timesteps, seed, n_envs, threads = _check_arguments(
         env_id, timesteps, seed, n_envs, threads, vec_env, start_method, exp, progress, command, learn_hook
     )
@@ -994,7 +993,7 @@ def _session(
     traceback (:class:`TrainingStopped`)."""
     env_id = config.env_id
     meta = {
-        "env_id": env_id,
+        "env_id": envs.public_id(env_id),
         "env_kwargs": config.env_kwargs,
         "hyperparams": config.entry,
         "rtg": config.rtg,
@@ -1099,7 +1098,7 @@ def _save_on_sigterm() -> Any:
 
 def _resume_folder(path: Path) -> Path:
     """The run folder that ``--resume path`` continues in."""
-    from agents.artifacts import stem_of
+    from rough_terrain_gym.agents.artifacts import stem_of
 
     if path.is_dir():
         return path
@@ -1111,7 +1110,7 @@ def _resume_target(path: Path) -> tuple[Path, Path]:
     """``(run folder, bundle stem)`` that ``--resume path`` continues in and from. For a run folder: its bundle
     with the most steps that passes its checks (a save cut short between two renames leaves
     a bundle whose files disagree; the one before it is taken instead, with a warning)."""
-    from agents.artifacts import complete_bundles, stem_of
+    from rough_terrain_gym.agents.artifacts import complete_bundles, stem_of
 
     if path.is_dir():
         candidates = sorted(

@@ -13,15 +13,15 @@ from collections.abc import Iterator
 from typing import Any
 
 KERNEL_MODULES = (
-    "envs.srr.terrain",
-    "envs.srr.rover",
-    "envs.srr.stability",
-    "envs.srr.index",
-    "envs.srr.settle",
-    "envs.srr.env",
-    "envs.traverse.vehicle",
-    "planners.lane_math",
-    "planners.reconfig",
+    "rough_terrain_gym.envs.srr.terrain",
+    "rough_terrain_gym.envs.srr.rover",
+    "rough_terrain_gym.envs.srr.stability",
+    "rough_terrain_gym.envs.srr.index",
+    "rough_terrain_gym.envs.srr.settle",
+    "rough_terrain_gym.envs.srr.env",
+    "rough_terrain_gym.envs.traverse.vehicle",
+    "rough_terrain_gym.planners.lane_math",
+    "rough_terrain_gym.planners.reconfig",
 )
 """Every module that defines cached numba kernels."""
 
@@ -56,10 +56,10 @@ def warm_up() -> dict[str, Any]:
     """Compile (or load) every kernel by running what uses them once; returns what it did."""
     import gymnasium as gym
     import numpy as np
+    from rough_terrain_gym.planners.dfs import DepthFirstPlanner
+    from rough_terrain_gym.planners.policies import CGReconfigPolicy
 
-    import envs  # noqa: F401  (registers the ids)
-    from planners.dfs import DepthFirstPlanner
-    from planners.policies import CGReconfigPolicy
+    from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 
     start = time.perf_counter()
     cold = cold_kernels()
@@ -77,7 +77,7 @@ def warm_up() -> dict[str, Any]:
     planner = DepthFirstPlanner(env.unwrapped.params, env.unwrapped.profile, 8, 4)
     planner.cross(planner.initial_state, 0.0, 1.0)
     env.close()
-    from envs.srr.rover import rotation_matrix
+    from rough_terrain_gym.envs.srr.rover import rotation_matrix
 
     rotation_matrix(0.0, 0.0, 0.0, np.empty((3, 3)))  # called from Python by renderers only
     return {"kernels": sum(1 for _ in _dispatchers()), "compiled": cold, "wall_time_s": time.perf_counter() - start}

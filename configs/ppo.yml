@@ -7,7 +7,7 @@
 # repeat it through a YAML merge key so that the zoo's own train.py, which knows no `default`,
 # reads the same values:
 #
-#   python -m rl_zoo3.train --algo ppo --env SRRReconfig-v0 --gym-packages envs --conf-file configs/ppo.yml
+#   python -m rl_zoo3.train --algo ppo --env SRRReconfig-v0 --gym-packages rough_terrain_gym --conf-file configs/ppo.yml
 #
 # The zoo passes every key of an id's entry it does not know to the PPO constructor, and takes
 # env_kwargs on its command line (--env-kwargs), so what only rtg needs lives in the top-level

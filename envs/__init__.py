@@ -1,12 +1,33 @@
 """Gymnasium environments of rough-terrain-gym; importing this package registers every id.
 
-``gymnasium.make("envs:SRRReconfig-v0")`` imports it on demand.
+``gymnasium.make("rough_terrain_gym:SRRReconfig-v0")`` imports the package on demand, in any
+process, so the public ids carry its name: nothing need be imported first.
 """
 
 from gymnasium.envs.registration import register, registry
 
+PACKAGE = "rough_terrain_gym"
+"""The one top-level name the project installs."""
 ENV_IDS = ("SRRReconfig-v0", "HighSpeedTraverse-v0")
-"""Every environment id this package registers."""
+"""Every environment id this package registers (the registry's names, without the package)."""
+
+
+def public_id(env_id: str) -> str:
+    """``env_id`` as a user or a worker process hands it to gymnasium: ``rough_terrain_gym:SRRReconfig-v0``."""
+    return f"{PACKAGE}:{registered_id(env_id)}"
+
+
+def registered_id(env_id: str) -> str:
+    """The registry's name of one of our ids, given with or without ``rough_terrain_gym:``;
+    ValueError for anything else (no other module prefix is ever imported)."""
+    name = env_id[len(PACKAGE) + 1 :] if isinstance(env_id, str) and env_id.startswith(PACKAGE + ":") else env_id
+    if name not in ENV_IDS:
+        raise ValueError(
+            f"unknown environment id {env_id!r}; choose from {[PACKAGE + ':' + i for i in ENV_IDS]} "
+            "(the package prefix may be left out)"
+        )
+    return name
+
 
 VARIANTS = {
     "SRRReconfig-v0": (
@@ -29,9 +50,13 @@ VARIANTS = {
 
 if "SRRReconfig-v0" not in registry:
     # 100 steps of 10 cm: the 10 m path. The env never truncates itself.
-    register(id="SRRReconfig-v0", entry_point="envs.srr.env:SRRReconfigEnv", max_episode_steps=100)
+    register(id="SRRReconfig-v0", entry_point="rough_terrain_gym.envs.srr.env:SRRReconfigEnv", max_episode_steps=100)
 if "HighSpeedTraverse-v0" not in registry:
     # 60 s at the default 20 Hz control rate.
-    register(id="HighSpeedTraverse-v0", entry_point="envs.traverse.env:HighSpeedTraverseEnv", max_episode_steps=1200)
+    register(
+        id="HighSpeedTraverse-v0",
+        entry_point="rough_terrain_gym.envs.traverse.env:HighSpeedTraverseEnv",
+        max_episode_steps=1200,
+    )
 
-__all__ = ["ENV_IDS", "VARIANTS"]
+__all__ = ["ENV_IDS", "PACKAGE", "VARIANTS", "public_id", "registered_id"]

@@ -36,9 +36,8 @@ import math
 import time
 
 import numpy as np
-
-from envs.traverse.terrain import TerrainProfile
-from envs.traverse.vehicle import (
+from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
+from rough_terrain_gym.envs.traverse.vehicle import (
     BODY_PITCH,
     BODY_PITCH_RATE,
     BODY_VX,
@@ -164,7 +163,7 @@ class DepthFirstPlanner:
 
     def flight_torque(self, state: np.ndarray) -> float:
         """The same torque on both wheels that cancels their mean bearing friction in flight, N m,
-        computed as :class:`~planners.traverse_policies.DFSReplayPolicy` computes it from the
+        computed as :class:`~rough_terrain_gym.planners.traverse_policies.DFSReplayPolicy` computes it from the
         env's float32 observation, so that a replay is bit-identical."""
         action = flight_action(
             np.float32(state[WHEEL_SPIN[0]]),

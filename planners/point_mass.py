@@ -29,9 +29,8 @@ import dataclasses
 import math
 
 import numpy as np
-
-from envs.traverse.terrain import TerrainProfile
-from envs.traverse.vehicle import VehicleParams
+from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
+from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
 
 MVC_LIMITS = ("contact", "sliding", "tipover")
 """The limits that bound the MVC (the engine's only bounds the accelerations)."""

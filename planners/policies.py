@@ -6,10 +6,16 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
-from envs.srr.env import OBS_CONTACT_ANGLES, OBS_DELTA, OBS_JOINTS, OBS_PITCH, OBS_ROLL, joints_to_action
-from envs.srr.rover import RoverParams
-from planners.reconfig import PoseOptimizer
+from rough_terrain_gym.envs.srr.env import (
+    OBS_CONTACT_ANGLES,
+    OBS_DELTA,
+    OBS_JOINTS,
+    OBS_PITCH,
+    OBS_ROLL,
+    joints_to_action,
+)
+from rough_terrain_gym.envs.srr.rover import RoverParams
+from rough_terrain_gym.planners.reconfig import PoseOptimizer
 
 
 def _batch(obs: Any) -> tuple[np.ndarray, bool]:

@@ -43,9 +43,8 @@ import math
 
 import numpy as np
 from numba import literally, njit
-
-from envs.srr.index import barrier_derivatives, nominal_stability_angles
-from envs.srr.rover import (
+from rough_terrain_gym.envs.srr.index import barrier_derivatives, nominal_stability_angles
+from rough_terrain_gym.envs.srr.rover import (
     MODES,
     P_BX,
     P_BZ,
@@ -68,8 +67,8 @@ from envs.srr.rover import (
     leg_partials,
     tilt_partials,
 )
-from envs.srr.stability import axis_sin_cos
-from planners.lane_math import atan2, sincos
+from rough_terrain_gym.envs.srr.stability import axis_sin_cos
+from rough_terrain_gym.planners.lane_math import atan2, sincos
 
 _FD_STAB = 1e-7  # step along the analytic geometry tangents for the stability angles' derivative
 _ARMIJO = 1e-4

@@ -5,8 +5,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
-from envs.traverse.env import OBS_BODY_VX, OBS_CONTACT, OBS_GOAL_DISTANCE, OBS_PITCH_RATE, OBS_WHEEL_SPIN
+from rough_terrain_gym.envs.traverse.env import (
+    OBS_BODY_VX,
+    OBS_CONTACT,
+    OBS_GOAL_DISTANCE,
+    OBS_PITCH_RATE,
+    OBS_WHEEL_SPIN,
+)
 
 
 class _Constant:
@@ -89,7 +94,7 @@ class DFSReplayPolicy:
     def plan_for(cls, env: Any, segments: int = 600, torques: int = 80) -> DFSReplayPolicy:
         """Plan the maximum-velocity trajectory of ``env``'s terrain from its current start, with
         the env's own control interval, so that the replay is exact."""
-        from planners.dfs import DepthFirstPlanner
+        from rough_terrain_gym.planners.dfs import DepthFirstPlanner
 
         base = env.unwrapped
         if base.sim is None:
@@ -115,7 +120,7 @@ class DFSReplayPolicy:
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[np.ndarray, None]:
-        from planners.dfs import flight_action
+        from rough_terrain_gym.planners.dfs import flight_action
 
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
         action = np.empty((obs.shape[0], 1), dtype=np.float32)
@@ -144,7 +149,7 @@ class SpeedTrackPolicy:
 
     @classmethod
     def point_mass_for(cls, env: Any) -> SpeedTrackPolicy:
-        from planners.point_mass import time_optimal_profile
+        from rough_terrain_gym.planners.point_mass import time_optimal_profile
 
         base = env.unwrapped
         if base.sim is None:
@@ -155,7 +160,7 @@ class SpeedTrackPolicy:
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[np.ndarray, None]:
-        from envs.traverse.env import OBS_GOAL_DISTANCE
+        from rough_terrain_gym.envs.traverse.env import OBS_GOAL_DISTANCE
 
         obs = np.asarray(observation, dtype=np.float64)
         x = self.goal_x - obs[..., OBS_GOAL_DISTANCE]

@@ -9,19 +9,18 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from numba import njit
-
-from envs.common import OwnsRenderer, checked_action, ended_episode_error
-from envs.params import checked_number
-from envs.srr.index import nominal_stability_angles, stability_terms
-from envs.srr.rover import JOINT_NAMES, MODES, RoverParams
-from envs.srr.settle import (
+from rough_terrain_gym.envs.common import OwnsRenderer, checked_action, ended_episode_error
+from rough_terrain_gym.envs.params import checked_number
+from rough_terrain_gym.envs.srr.index import nominal_stability_angles, stability_terms
+from rough_terrain_gym.envs.srr.rover import JOINT_NAMES, MODES, RoverParams
+from rough_terrain_gym.envs.srr.settle import (
     STATUS_OK,
     STATUS_WHEEL_LIFTED,
     belly_points,
     settle_kernel,
 )
-from envs.srr.stability import stability_angles_kernel
-from envs.srr.terrain import TEST_SEEDS, TRAIN_SEEDS, Heightmap, make_terrain, terrain_height
+from rough_terrain_gym.envs.srr.stability import stability_angles_kernel
+from rough_terrain_gym.envs.srr.terrain import TEST_SEEDS, TRAIN_SEEDS, Heightmap, make_terrain, terrain_height
 
 LOOKAHEAD_AHEAD = (0.3, 0.4, 0.5, 0.6, 0.7)
 """Distances ahead of the pivot midpoint of the terrain samples in the observation, in m
@@ -439,7 +438,7 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
             return None
         if self.terrain is None:
             raise RuntimeError("call reset() before render()")
-        from envs.srr.render import SRRRenderer
+        from rough_terrain_gym.envs.srr.render import SRRRenderer
 
         if self._renderer is None:
             self._renderer = SRRRenderer(

@@ -14,9 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
-from envs.srr.rover import RoverParams, forward_kinematics
-from envs.srr.stability import force_angle_stability
+from rough_terrain_gym.envs.srr.rover import RoverParams, forward_kinematics
+from rough_terrain_gym.envs.srr.stability import force_angle_stability
 
 BARRIER_EPS = 0.05
 """Normalized stability angle below which 1/gamma is continued quadratically."""

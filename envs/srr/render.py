@@ -9,10 +9,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
-from envs.common import present_frame
-from envs.srr.rover import RoverParams, link_points
-from envs.srr.terrain import Heightmap
+from rough_terrain_gym.envs.common import present_frame
+from rough_terrain_gym.envs.srr.rover import RoverParams, link_points
+from rough_terrain_gym.envs.srr.terrain import Heightmap
 
 WIDTH, HEIGHT = 960, 420
 PANEL = 320

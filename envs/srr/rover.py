@@ -45,8 +45,7 @@ from typing import Any
 import numpy as np
 import yaml
 from numba import njit
-
-from envs.params import read_parameter_file, strict_fields
+from rough_terrain_gym.envs.params import read_parameter_file, strict_fields
 
 N_JOINTS = 5
 N_WHEELS = 4
@@ -179,7 +178,7 @@ class RoverParams:
     def from_yaml(cls, path: str | Path | None = None) -> RoverParams:
         """Load a YAML parameter set; ``None`` loads the shipped ``configs/srr_rover.yml``."""
         if path is None:
-            text = resources.files("configs").joinpath("srr_rover.yml").read_text()
+            text = resources.files("rough_terrain_gym.configs").joinpath("srr_rover.yml").read_text()
         else:
             text = read_parameter_file(path, "rover")
         try:

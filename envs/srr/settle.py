@@ -25,9 +25,8 @@ import math
 
 import numpy as np
 from numba import njit
-
-from envs.srr.rover import N_JOINTS, P_R, RoverParams, attitude_partials, body_geometry_partials
-from envs.srr.terrain import Heightmap, terrain_height, terrain_height_gradient
+from rough_terrain_gym.envs.srr.rover import N_JOINTS, P_R, RoverParams, attitude_partials, body_geometry_partials
+from rough_terrain_gym.envs.srr.terrain import Heightmap, terrain_height, terrain_height_gradient
 
 RIM_SAMPLES = 25
 """Samples of the wheel rim's lower half (7 deg apart: 1.2 cm of rim at r = 0.1008 m)."""

@@ -19,8 +19,7 @@ from typing import Any
 import numpy as np
 import yaml
 from numba import njit
-
-from envs.params import checked_number
+from rough_terrain_gym.envs.params import checked_number
 
 MARGIN = 1.0
 """Terrain beyond the path's ends, in m, so that every wheel stays on the map."""
@@ -228,7 +227,7 @@ _SCENARIO_KEYS = {
 
 
 def _scenario_specs() -> dict[str, dict[str, Any]]:
-    text = resources.files("configs").joinpath("srr_terrain.yml").read_text()
+    text = resources.files("rough_terrain_gym.configs").joinpath("srr_terrain.yml").read_text()
     return _checked_scenarios(yaml.safe_load(text), "configs/srr_terrain.yml")
 
 

@@ -8,11 +8,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-
-from envs.common import OwnsRenderer, checked_action, ended_episode_error
-from envs.params import checked_number, flag_setting
-from envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, make_profile
-from envs.traverse.vehicle import (
+from rough_terrain_gym.envs.common import OwnsRenderer, checked_action, ended_episode_error
+from rough_terrain_gym.envs.params import checked_number, flag_setting
+from rough_terrain_gym.envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, make_profile
+from rough_terrain_gym.envs.traverse.vehicle import (
     BODY_PITCH,
     BODY_PITCH_RATE,
     BODY_VX,
@@ -406,7 +405,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             return None
         if self.sim is None:
             raise RuntimeError("call reset() before render()")
-        from envs.traverse.render import TraverseRenderer
+        from rough_terrain_gym.envs.traverse.render import TraverseRenderer
 
         if self._renderer is None:
             self._renderer = TraverseRenderer(

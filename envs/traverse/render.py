@@ -8,10 +8,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from envs.common import present_frame
-from envs.traverse.terrain import TerrainProfile
-from envs.traverse.vehicle import D_CONTACT, VehicleParams, VehicleSim
+from rough_terrain_gym.envs.common import present_frame
+from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
+from rough_terrain_gym.envs.traverse.vehicle import D_CONTACT, VehicleParams, VehicleSim
 
 WIDTH, HEIGHT = 900, 400
 

@@ -38,9 +38,8 @@ from numba import njit
 # pymunk's own cffi layer: the calls its Body properties make, without building a Vec2d for
 # every read; the per-step Python work is what limits the env's speed.
 from pymunk._chipmunk import lib as _lib
-
-from envs.params import checked_number, is_real, read_parameter_file, shown, strict_fields
-from envs.traverse.terrain import TerrainProfile
+from rough_terrain_gym.envs.params import checked_number, is_real, read_parameter_file, shown, strict_fields
+from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
 
 PARAMETER_RANGES: dict[str, tuple[float, float, str]] = {
     "gravity": (0.0, 100.0, "m/s²"),
@@ -155,7 +154,7 @@ class VehicleParams:
         """A shipped set (``"passenger"``, ``"mars_rover"``) or a YAML path, with overrides."""
         text = None
         if isinstance(name_or_path, str) and name_or_path in VEHICLES:
-            text = resources.files("configs").joinpath(VEHICLES[name_or_path]).read_text()
+            text = resources.files("rough_terrain_gym.configs").joinpath(VEHICLES[name_or_path]).read_text()
         else:
             if not isinstance(name_or_path, (str, Path)):
                 raise ValueError(f"vehicle_set must be {sorted(VEHICLES)} or a YAML path, got {name_or_path!r}")
@@ -473,7 +472,7 @@ def max_stable_dt(params: VehicleParams) -> float:
     for the Mars rover (gripping: 9.1 and 5.6 ms). Each is found by bisection on the spectral
     radius of one step (``_step_matrix_radius``).
     """
-    from envs.traverse.terrain import flat
+    from rough_terrain_gym.envs.traverse.terrain import flat
 
     profile = flat(2.0 * params.wheelbase + 10.0)
     ground = profile.polyline()

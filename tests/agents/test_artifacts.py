@@ -18,9 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
-from agents import artifacts
-from agents.artifacts import (
+from rough_terrain_gym.agents import artifacts
+from rough_terrain_gym.agents.artifacts import (
     HASH_CHUNK_BYTES,
     MAX_JSON_DEPTH,
     ModelFileError,
@@ -29,8 +28,8 @@ from agents.artifacts import (
     normalization_arrays,
     sha256_of,
 )
-from agents.cli import main
-from agents.training import load_agent, load_config, train
+from rough_terrain_gym.agents.cli import main
+from rough_terrain_gym.agents.training import load_agent, load_config, train
 
 ENV = "SRRReconfig-v0"
 FAST_S = 2.0
@@ -131,7 +130,8 @@ Path({marker!r}).write_text("imported")
     [
         ("env_id", "evil:Evil-v0"),
         ("env_id", "evil:SRRReconfig-v0"),
-        ("env_id", "envs:SRRReconfig-v0"),  # the package's own, qualified: still not an id of the list
+        ("env_id", "rough_terrain_gym.envs:SRRReconfig-v0"),  # our module, but only the public prefix is taken
+        ("env_id", "rough_terrain_gym:CartPole-v1"),  # our prefix on an id that is not ours
         ("env_id", "CartPole-v1"),  # registered, but not this package's
         ("env_kwargs", {"entry_point": "evil:Evil"}),
         ("env_kwargs", {"max_episode_steps": 5}),  # gym.make's own, never the env's
@@ -240,7 +240,7 @@ def test_a_sparse_40_GB_file_is_refused_by_its_size_at_once(run, capsys, name):
 
 
 def test_a_sparse_40_GB_checkpoint_sidecar_does_not_stall_resuming_a_folder(run):
-    from agents.training import _resume_target
+    from rough_terrain_gym.agents.training import _resume_target
 
     sidecar = run / "checkpoints" / "step_000000064.json"
     with open(sidecar, "r+b") as handle:
@@ -419,8 +419,8 @@ of memory on it before failing."""
 
 MEASURE = """
 import json, resource, sys, time
-from agents.artifacts import ModelFileError
-from agents.training import load_agent, train
+from rough_terrain_gym.agents.artifacts import ModelFileError
+from rough_terrain_gym.agents.training import load_agent, train
 good, bad, how = sys.argv[1:]
 load_agent(good)  # imports and first-call costs out of the measurement
 before, start = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, time.perf_counter()
@@ -656,9 +656,8 @@ def test_normalization_arrays_round_trip(tmp_path):
 
 def test_policy_parameter_count_matches_what_stable_baselines3_builds():
     import gymnasium as gym
+    from rough_terrain_gym.agents.training import policy_parameter_count
     from stable_baselines3.common.policies import ActorCriticPolicy
-
-    from agents.training import policy_parameter_count
 
     env = gym.make(ENV)
     for kwargs in ({}, {"net_arch": [64, 64]}, {"net_arch": {"pi": [32], "vf": [16, 8]}}, {"net_arch": []}):
@@ -688,7 +687,7 @@ def test_the_refusal_messages_name_the_file(run):
 
 
 def test_plain_json_check_does_not_recurse():
-    from agents.artifacts import check_plain_json
+    from rough_terrain_gym.agents.artifacts import check_plain_json
 
     deep = current = {}
     for _ in range(10_000):

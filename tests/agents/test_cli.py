@@ -8,8 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-
-from agents.cli import build_parser, main
+from rough_terrain_gym.agents.cli import build_parser, main
 
 
 def test_every_subcommand_has_help(capsys):
@@ -160,26 +159,26 @@ def no_work(monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("work started before the input was checked")
 
-    import agents.bench
-    import agents.compare
-    import agents.evaluation
-    import agents.reproduce
-    import planners.dfs
-    import planners.point_mass
+    import rough_terrain_gym.agents.bench
+    import rough_terrain_gym.agents.compare
+    import rough_terrain_gym.agents.evaluation
+    import rough_terrain_gym.agents.reproduce
+    import rough_terrain_gym.planners.dfs
+    import rough_terrain_gym.planners.point_mass
 
     for module, name in (
-        (agents.evaluation, "run_episode"),
-        (agents.compare, "evaluate"),
-        (agents.reproduce, "trace"),
-        (agents.bench, "measured_poses"),
-        (agents.bench, "bench_traverse"),
-        (agents.bench, "bench_plan"),
-        (planners.dfs, "take_off_outcome"),
-        (planners.dfs, "plan_both"),
-        (planners.point_mass, "time_optimal_profile"),
+        (rough_terrain_gym.agents.evaluation, "run_episode"),
+        (rough_terrain_gym.agents.compare, "evaluate"),
+        (rough_terrain_gym.agents.reproduce, "trace"),
+        (rough_terrain_gym.agents.bench, "measured_poses"),
+        (rough_terrain_gym.agents.bench, "bench_traverse"),
+        (rough_terrain_gym.agents.bench, "bench_plan"),
+        (rough_terrain_gym.planners.dfs, "take_off_outcome"),
+        (rough_terrain_gym.planners.dfs, "plan_both"),
+        (rough_terrain_gym.planners.point_mass, "time_optimal_profile"),
     ):
         monkeypatch.setattr(module, name, forbidden)
-    monkeypatch.setattr(planners.dfs.DepthFirstPlanner, "plan", forbidden)
+    monkeypatch.setattr(rough_terrain_gym.planners.dfs.DepthFirstPlanner, "plan", forbidden)
 
 
 @pytest.fixture
@@ -233,7 +232,7 @@ def test_plan_plot_reports_the_file_it_wrote(capsys, tmp_path, mode):
 
 
 def test_plot_path_is_what_matplotlib_writes():
-    from agents.plots import plot_path
+    from rough_terrain_gym.agents.plots import plot_path
 
     assert plot_path("a/plan") == "a/plan.png"
     assert plot_path("plan.") == "plan.png"
@@ -242,14 +241,14 @@ def test_plot_path_is_what_matplotlib_writes():
 
 
 def test_compare_refuses_a_bad_plot_dir_before_any_episode(capsys, monkeypatch, tmp_path):
-    import agents.compare
-    import agents.evaluation
+    import rough_terrain_gym.agents.compare
+    import rough_terrain_gym.agents.evaluation
 
     def forbidden(*args, **kwargs):
         raise AssertionError("an episode ran before --plot-dir was checked")
 
-    monkeypatch.setattr(agents.compare, "evaluate", forbidden)
-    monkeypatch.setattr(agents.evaluation, "run_episode", forbidden)
+    monkeypatch.setattr(rough_terrain_gym.agents.compare, "evaluate", forbidden)
+    monkeypatch.setattr(rough_terrain_gym.agents.evaluation, "run_episode", forbidden)
     (tmp_path / "f.txt").write_text("")
     bad = tmp_path / "f.txt" / "plots"
     start = time.perf_counter()
@@ -258,12 +257,12 @@ def test_compare_refuses_a_bad_plot_dir_before_any_episode(capsys, monkeypatch, 
     _assert_one_error_line(capsys.readouterr().err, "--plot-dir")
     # called as a library, the functions refuse it before their work too
     with pytest.raises(NotADirectoryError):
-        agents.compare.compare(1, plot_dir=str(bad))
-    import agents.reproduce
+        rough_terrain_gym.agents.compare.compare(1, plot_dir=str(bad))
+    import rough_terrain_gym.agents.reproduce
 
-    monkeypatch.setattr(agents.reproduce, "trace", forbidden)
+    monkeypatch.setattr(rough_terrain_gym.agents.reproduce, "trace", forbidden)
     with pytest.raises(NotADirectoryError):
-        agents.reproduce.reproduce_srr(1, plot_dir=str(bad))
+        rough_terrain_gym.agents.reproduce.reproduce_srr(1, plot_dir=str(bad))
 
 
 def test_a_missing_plot_dir_is_created_with_its_parents(capsys, tmp_path):
@@ -292,12 +291,12 @@ def test_a_read_only_plot_dir_is_refused(capsys, no_work, tmp_path):
 def test_a_folder_that_refuses_the_probe_file_is_refused(capsys, no_work, monkeypatch, tmp_path):
     """What a read-only folder does to a non-root user (and a read-only mount to root): the
     probe file cannot be created. Simulated, so that it runs as root too."""
-    import agents.cli
+    import rough_terrain_gym.agents.cli
 
     def refuse(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(agents.cli.tempfile, "mkstemp", refuse)
+    monkeypatch.setattr(rough_terrain_gym.agents.cli.tempfile, "mkstemp", refuse)
     assert main(["compare", "--episodes", "1", "--plot-dir", str(tmp_path)]) == 2
     _assert_one_error_line(capsys.readouterr().err, "--plot-dir: cannot write in")
     assert main(["plan", "two_ramps", "--plot", str(tmp_path / "plan.png")]) == 2
@@ -341,13 +340,17 @@ def test_malformed_terrain_csv_is_one_line_and_exit_2(capsys, tmp_path, command,
 
 
 def test_console_script_runs_as_a_process():
-    proc = subprocess.run([sys.executable, "-m", "agents.cli", "evaluate", "Nope-v0"], capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rough_terrain_gym.agents.cli", "evaluate", "Nope-v0"], capture_output=True, text=True
+    )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
 
 def test_train_with_an_unknown_env_exits_2_as_a_process():
     # The console script's path: sys.exit(main()) must carry the 2 out, and nothing may print a traceback.
-    proc = subprocess.run([sys.executable, "-m", "agents.cli", "train", "Nope-v0"], capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rough_terrain_gym.agents.cli", "train", "Nope-v0"], capture_output=True, text=True
+    )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     _assert_one_error_line(proc.stderr, "unknown environment id")
 
@@ -355,7 +358,16 @@ def test_train_with_an_unknown_env_exits_2_as_a_process():
 def test_a_closed_stdout_is_no_traceback():
     """``rtg plan ... --json | head -c 10``: the reader leaves after a few bytes of a big report."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "agents.cli", "plan", "single_hill", "--model", "point-mass", "--json"],
+        [
+            sys.executable,
+            "-m",
+            "rough_terrain_gym.agents.cli",
+            "plan",
+            "single_hill",
+            "--model",
+            "point-mass",
+            "--json",
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )

@@ -6,12 +6,12 @@ import shutil
 import gymnasium as gym
 import numpy as np
 import pytest
+from rough_terrain_gym.agents.artifacts import ModelFileError, bundle_paths, sha256_of
+from rough_terrain_gym.agents.evaluation import make_policy, run_episode
+from rough_terrain_gym.agents.shipped import SHIPPED, load_shipped
+from rough_terrain_gym.agents.training import load_agent
 
-import envs
-from agents.artifacts import ModelFileError, bundle_paths, sha256_of
-from agents.evaluation import make_policy, run_episode
-from agents.shipped import SHIPPED, load_shipped
-from agents.training import load_agent
+from rough_terrain_gym import envs
 
 
 def test_every_env_has_a_shipped_model_whose_files_match_the_listed_checksums():
@@ -62,7 +62,7 @@ def test_shipped_srr_agent_keeps_the_rover_up_and_more_stable_than_the_fixed_pos
 
 
 def test_shipped_traverse_agent_reaches_the_goal_on_held_out_profiles():
-    from agents.compare import TRAVERSE_ENV_KWARGS
+    from rough_terrain_gym.agents.compare import TRAVERSE_ENV_KWARGS
 
     env = gym.make("HighSpeedTraverse-v0", terrain_split="test", **TRAVERSE_ENV_KWARGS)
     ppo = make_policy("ppo", env)
@@ -85,7 +85,7 @@ def _shipped_copy(entry, folder):
     """``entry`` with its files copied to ``folder``, as :func:`load_shipped` would find them."""
     import dataclasses
 
-    from agents.shipped import ShippedModel
+    from rough_terrain_gym.agents.shipped import ShippedModel
 
     class Copied(ShippedModel):
         @property

@@ -15,11 +15,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
-
-import envs
-from agents.artifacts import ModelFileError, bundle_paths, sha256_of
-from agents.cli import main
-from agents.training import (
+from rough_terrain_gym.agents.artifacts import ModelFileError, bundle_paths, sha256_of
+from rough_terrain_gym.agents.cli import main
+from rough_terrain_gym.agents.training import (
     EVAL_SEED_OFFSET,
     LinearSchedule,
     apply_normalization,
@@ -28,6 +26,8 @@ from agents.training import (
     load_config,
     train,
 )
+
+from rough_terrain_gym import envs
 
 ZOO_OWN_KEYS = {"n_envs", "n_timesteps", "normalize", "policy", "policy_kwargs", "env_wrapper", "frame_stack"}
 
@@ -129,10 +129,9 @@ def test_train_writes_the_run_folder(srr_run):
 def test_loaded_agent_acts_as_the_trained_model(srr_run):
     """Weights-only loading with the saved normalization gives the actions that stable-baselines3's
     own loader and VecNormalize give, within 1e-4."""
+    from rough_terrain_gym.agents.artifacts import load_normalization_arrays
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-    from agents.artifacts import load_normalization_arrays
 
     env = gym.make("SRRReconfig-v0", terrain_split="test")
     agent = load_agent(srr_run, env)
@@ -317,7 +316,17 @@ def test_a_run_killed_at_any_moment_leaves_loadable_checkpoints(tmp_path, delay)
         )
     )
     out = tmp_path / "runs"
-    argv = [sys.executable, "-m", "agents.cli", "train", "SRRReconfig-v0", "--config", str(config), "--out", str(out)]
+    argv = [
+        sys.executable,
+        "-m",
+        "rough_terrain_gym.agents.cli",
+        "train",
+        "SRRReconfig-v0",
+        "--config",
+        str(config),
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 120
@@ -352,7 +361,17 @@ def test_ctrl_c_or_sigterm_to_the_command_saves_and_says_how_to_resume(tmp_path,
     import time
 
     out = tmp_path / "runs"
-    argv = [sys.executable, "-m", "agents.cli", "train", "SRRReconfig-v0", "--n-envs", "2", "--out", str(out)]
+    argv = [
+        sys.executable,
+        "-m",
+        "rough_terrain_gym.agents.cli",
+        "train",
+        "SRRReconfig-v0",
+        "--n-envs",
+        "2",
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not list(out.glob("*/progress.csv")) and time.monotonic() < deadline:
@@ -391,7 +410,7 @@ def test_resume_from_a_folder_skips_a_bundle_whose_files_disagree(srr_run, tmp_p
     resumes from the newest bundle that passes its checks instead of stopping."""
     import shutil
 
-    from agents.training import _resume_target
+    from rough_terrain_gym.agents.training import _resume_target
 
     run = tmp_path / srr_run.name
     shutil.copytree(srr_run, run)
@@ -407,7 +426,7 @@ def test_resume_from_a_folder_skips_a_bundle_whose_files_disagree(srr_run, tmp_p
 
 
 def test_run_json_is_not_taken_for_a_bundle(srr_run):
-    from agents.artifacts import complete_bundles
+    from rough_terrain_gym.agents.artifacts import complete_bundles
 
     assert [stem.name for _steps, stem in complete_bundles(srr_run)] == ["model"]
 
@@ -472,10 +491,14 @@ def test_every_vec_env_and_start_method_trains_through_the_cli(tmp_path, monkeyp
 
 def test_ids_given_to_workers_resolve_in_a_fresh_interpreter():
     """What a spawned worker does: gym.make of the id with nothing of ours imported."""
-    from agents.training import qualified_id
+    from rough_terrain_gym.agents.training import qualified_id
 
     ids = [qualified_id(env_id) for env_id in envs.ENV_IDS]
-    code = "import sys, gymnasium as gym\nfor i in sys.argv[1:]: gym.make(i).close()\nassert 'envs' in sys.modules"
+    code = (
+        "import sys, gymnasium as gym\n"
+        "for i in sys.argv[1:]: gym.make(i).close()\n"
+        "assert 'rough_terrain_gym.envs' in sys.modules"
+    )
     proc = subprocess.run([sys.executable, "-c", code, *ids], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     bare = subprocess.run([sys.executable, "-c", code, envs.ENV_IDS[0]], capture_output=True, text=True, timeout=120)
@@ -491,7 +514,7 @@ def test_every_id_training_and_loading_hand_to_gymnasium_is_module_qualified(tmp
     result = train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False)
     train("SRRReconfig-v0", timesteps=192, resume=result.run_dir, progress=False)
     load_agent(result.run_dir)
-    assert made and set(made) == {"envs:SRRReconfig-v0"}
+    assert made and set(made) == {"rough_terrain_gym:SRRReconfig-v0"}
 
 
 # ---------------------------------------------------------------------- arguments and outputs
@@ -615,7 +638,7 @@ def _failing_writes(monkeypatch, fail_at: int, until: int | None = None):
     if None); returns the list of paths it was asked to write."""
     import errno
 
-    from agents import artifacts
+    from rough_terrain_gym.agents import artifacts
 
     real = artifacts.atomic_write_bytes
     calls = []
@@ -668,7 +691,7 @@ def test_a_full_disk_at_any_save_fails_the_run_in_one_line(tmp_path, monkeypatch
 
 @pytest.mark.parametrize("fail_from", [3, 6, 9])
 def test_a_disk_that_stays_full_still_ends_in_one_line(tmp_path, monkeypatch, capsys, fail_from):
-    from agents.training import TrainingStopped
+    from rough_terrain_gym.agents.training import TrainingStopped
 
     config = _tiny_config(tmp_path, {"n_timesteps": 64}, checkpoint_freq=32, eval_freq=32)
     with monkeypatch.context() as m:
@@ -687,7 +710,7 @@ def test_a_disk_that_stays_full_still_ends_in_one_line(tmp_path, monkeypatch, ca
 def test_evaluations_are_never_written_in_place(tmp_path, monkeypatch):
     """stable-baselines3 np.savez-es straight onto eval/evaluations.npz; here every savez goes to
     memory and the file only ever appears whole, through the atomic writer."""
-    from agents import artifacts
+    from rough_terrain_gym.agents import artifacts
 
     targets, written = [], []
     real_savez, real_write = np.savez, artifacts.atomic_write_bytes
@@ -743,7 +766,7 @@ def test_the_best_models_bar_survives_a_torn_history(tmp_path):
     the best model's own recorded mean keeps a worse evaluation from replacing it."""
     import types
 
-    from agents.training import _continue_evaluations
+    from rough_terrain_gym.agents.training import _continue_evaluations
 
     eval_dir = tmp_path / "eval"
     eval_dir.mkdir()
@@ -779,7 +802,7 @@ def slow(self, data):
     time.sleep(0.03)  # every zip write slowed: a kill lands inside a save, not between saves
     return write(self, data)
 zipfile._ZipWriteFile.write = slow
-from agents.cli import main
+from rough_terrain_gym.agents.cli import main
 sys.exit(main(sys.argv[1:]))
 """
 
@@ -873,7 +896,7 @@ def test_a_run_folder_is_locked_while_it_trains(tmp_path, capsys):
 def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path, monkeypatch):
     import threading
 
-    from agents import training
+    from rough_terrain_gym.agents import training
 
     monkeypatch.setattr(training, "run_name", lambda env_id, exp, seed, when=None: "SAME")
     names = [

@@ -2,9 +2,10 @@
 
 import json
 import os
+import sys
 
-from agents import warmup
-from agents.cli import main
+from rough_terrain_gym.agents import warmup
+from rough_terrain_gym.agents.cli import main
 
 
 def test_warmup_leaves_no_kernel_uncompiled(capsys):
@@ -18,6 +19,7 @@ def test_a_cold_cache_is_announced_before_the_work(monkeypatch, capsys):
     real_exists = os.path.exists
     monkeypatch.setattr(os.path, "exists", lambda p: False if str(p).endswith(".nbi") else real_exists(p))
     assert warmup.cold_kernels() == len(list(warmup._dispatchers()))
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)  # said to a person, not to a log
     assert main(["bench", "reconfig", "--poses", "4", "--json"]) == 0
     captured = capsys.readouterr()
     assert "compiling" in captured.err and "rtg warmup" in captured.err

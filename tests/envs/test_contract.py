@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import envs
+from rough_terrain_gym import envs
 
 ROLLOUT_SEEDS = range(20)
 """Even seeds act with ``action_space.sample()``, odd seeds with the box's corners."""

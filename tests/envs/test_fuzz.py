@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from rough_terrain_gym.envs.srr.rover import RoverParams
+from rough_terrain_gym.envs.traverse.terrain import make_profile
+from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
 
-import envs  # noqa: F401
-from envs.srr.rover import RoverParams
-from envs.traverse.terrain import make_profile
-from envs.traverse.vehicle import VehicleParams
+from rough_terrain_gym import envs  # noqa: F401
 
 FUZZ = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
@@ -99,7 +99,7 @@ def test_terrain_points_are_valid_or_refused(xs, ys):
     force=st.lists(floats, min_size=3, max_size=3),
 )
 def test_srr_settings_are_valid_or_refused_by_name(kwarg, value, force):
-    from envs.srr.env import SRRReconfigEnv
+    from rough_terrain_gym.envs.srr.env import SRRReconfigEnv
 
     try:
         env = SRRReconfigEnv(**{kwarg: value}, manipulation_force=force)
@@ -113,7 +113,7 @@ def test_srr_settings_are_valid_or_refused_by_name(kwarg, value, force):
 @FUZZ
 @given(kwarg=st.sampled_from(["difficulty", "control_hz", "dt"]), value=floats)
 def test_traverse_settings_are_valid_or_refused_by_name(kwarg, value):
-    from envs.traverse.env import HighSpeedTraverseEnv
+    from rough_terrain_gym.envs.traverse.env import HighSpeedTraverseEnv
 
     try:
         env = HighSpeedTraverseEnv(**{kwarg: value}, terrain="flat")

@@ -5,8 +5,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-
-from envs.params import checked_number, flag_setting
+from rough_terrain_gym.envs.params import checked_number, flag_setting
 
 
 def test_checked_number_takes_numpy_numbers_and_refuses_bools_nan_and_strings():
@@ -42,8 +41,8 @@ def test_flag_setting_takes_bools_only():
 
 @pytest.mark.parametrize("loader", ["vehicle", "rover"])
 def test_parameter_files_that_are_not_small_yaml_text_are_refused_by_name(tmp_path, loader):
-    from envs.srr.rover import RoverParams
-    from envs.traverse.vehicle import VehicleParams
+    from rough_terrain_gym.envs.srr.rover import RoverParams
+    from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
 
     load = VehicleParams.load if loader == "vehicle" else RoverParams.from_yaml
     huge = tmp_path / "huge.yml"

@@ -13,12 +13,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from envs.srr.env import SRRReconfigEnv
-from envs.srr.rover import MODES
-from envs.srr.terrain import SCENARIOS
-from envs.traverse.env import HighSpeedTraverseEnv
-from envs.traverse.vehicle import SPEED_LIMIT, VehicleParams, max_stable_dt
+from rough_terrain_gym.envs.srr.env import SRRReconfigEnv
+from rough_terrain_gym.envs.srr.rover import MODES
+from rough_terrain_gym.envs.srr.terrain import SCENARIOS
+from rough_terrain_gym.envs.traverse.env import HighSpeedTraverseEnv
+from rough_terrain_gym.envs.traverse.vehicle import SPEED_LIMIT, VehicleParams, max_stable_dt
 
 RANGES = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 PHYSICS_STEPS_PER_EXAMPLE = 30_000

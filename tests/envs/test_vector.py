@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-import envs  # noqa: F401
+from rough_terrain_gym import envs  # noqa: F401
 
 STEPS = 30
 
@@ -62,7 +62,7 @@ def test_every_vectorization_matches_single_envs(env_id):
         check(obs, lambda a, vec=vec: vec.step(a)[:2], mode)
         vec.close()
     for cls in (DummyVecEnv, SubprocVecEnv):
-        vec = cls([lambda: gym.make(f"envs:{env_id}") for _ in seeds])  # a subprocess must import envs
+        vec = cls([lambda: gym.make(f"rough_terrain_gym:{env_id}") for _ in seeds])  # a subprocess must import envs
         vec.seed(seeds[0])  # SB3 seeds env k with seed + k
         obs = vec.reset()
         check(obs, lambda a, vec=vec: vec.step(a)[:2], cls.__name__, resets_at_end=True)
@@ -88,7 +88,7 @@ def test_numerical_endings_autoreset_cleanly_in_every_vectorization():
                     self.env.unwrapped.sim.dt = 0.02  # four times the stable step
                 return self.env.step(action)
 
-        return BlowsUpEverySeventhStep(gym.make("envs:HighSpeedTraverse-v0", terrain="rough"))
+        return BlowsUpEverySeventhStep(gym.make("rough_terrain_gym:HighSpeedTraverse-v0", terrain="rough"))
 
     space = make().observation_space
     action = np.ones((2, 1), np.float32)

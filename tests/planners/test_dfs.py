@@ -5,13 +5,13 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from rough_terrain_gym.agents.cli import main
+from rough_terrain_gym.envs.traverse.terrain import make_profile
+from rough_terrain_gym.envs.traverse.vehicle import VehicleParams, VehicleSim
+from rough_terrain_gym.planners.dfs import CONTROL_STEPS, DepthFirstPlanner
+from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
 
-import envs  # noqa: F401
-from agents.cli import main
-from envs.traverse.terrain import make_profile
-from envs.traverse.vehicle import VehicleParams, VehicleSim
-from planners.dfs import CONTROL_STEPS, DepthFirstPlanner
-from planners.traverse_policies import DFSReplayPolicy
+from rough_terrain_gym import envs  # noqa: F401
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +95,7 @@ def test_rtg_plan_bad_terrain_is_one_line(capsys):
 def test_two_ramps_have_an_island_of_inadmissibility(car):
     """Figs 31–33: slow, the car jumps the first ramp and lands before the second; fast, it leaps
     the second; in between it lands on the second ramp's face and fails."""
-    from planners.dfs import island_scan
+    from rough_terrain_gym.planners.dfs import island_scan
 
     scan = island_scan(car, make_profile("two_ramps"), np.arange(8.0, 22.0, 1.0))
     assert scan["islands"], scan
@@ -140,7 +140,7 @@ def test_single_hill_min_trajectory_needs_a_running_start(car):
 def test_point_mass_profile_lies_above_the_constrained_nine_dof_one(car):
     """Figs 44–45: kept to no slip and constant contact, the nine-DOF vehicle must go slower than
     the point mass: load transfer and the three masses' interaction cost it speed."""
-    from planners.point_mass import time_optimal_profile
+    from rough_terrain_gym.planners.point_mass import time_optimal_profile
 
     hill = make_profile("single_hill")
     constrained = DepthFirstPlanner(car, hill, segments=300, torques=40, no_slip=True, no_flight=True).plan("max")

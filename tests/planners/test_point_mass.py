@@ -5,11 +5,10 @@ import math
 
 import numpy as np
 import pytest
-
-from agents.cli import main
-from envs.traverse.terrain import make_profile
-from envs.traverse.vehicle import VehicleParams
-from planners.point_mass import time_optimal_profile
+from rough_terrain_gym.agents.cli import main
+from rough_terrain_gym.envs.traverse.terrain import make_profile
+from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
+from rough_terrain_gym.planners.point_mass import time_optimal_profile
 
 
 @pytest.fixture(scope="module")

@@ -3,10 +3,9 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-
-from agents.reproduce import reproduce_srr
-from envs.srr.env import joints_to_action
-from planners import CGReconfigPolicy, FixedConfigurationPolicy
+from rough_terrain_gym.agents.reproduce import reproduce_srr
+from rough_terrain_gym.envs.srr.env import joints_to_action
+from rough_terrain_gym.planners import CGReconfigPolicy, FixedConfigurationPolicy
 
 
 def test_predict_interface_single_and_batched():

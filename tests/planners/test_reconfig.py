@@ -5,11 +5,10 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from rough_terrain_gym.agents.bench import measured_poses
+from rough_terrain_gym.envs.srr import RoverParams, scenario, settle_on_terrain
+from rough_terrain_gym.planners.reconfig import PoseOptimizer
 from scipy.optimize import minimize
-
-from agents.bench import measured_poses
-from envs.srr import RoverParams, scenario, settle_on_terrain
-from planners.reconfig import PoseOptimizer
 
 TOL_JOINT = 1e-4
 """rad: CG and scipy's L-BFGS-B agree on every joint of the optimum within this."""
@@ -73,8 +72,8 @@ def test_local_model_predicts_the_settled_pose():
     after = settle_on_terrain(
         params, terrain, 5.0, 0.0, 0.0, moved, initial=(pose.position[2], pose.roll, pose.pitch, pose.delta)
     )
-    from envs.srr.index import nominal_stability_angles, stability_terms
-    from envs.srr.stability import force_angle_stability
+    from rough_terrain_gym.envs.srr.index import nominal_stability_angles, stability_terms
+    from rough_terrain_gym.envs.srr.stability import force_angle_stability
 
     gamma = force_angle_stability(after.contacts, after.com, force)
     dev = moved - params.joint_nominal
@@ -100,7 +99,7 @@ def test_bad_mode_and_step_raise():
 @pytest.mark.parametrize("mode", ["both", "shoulders", "arm"])
 def test_batch_agrees_with_one_pose_at_a_time(setup, mode):
     """More poses than lanes, so lanes are refilled as poses converge and emptied at the end."""
-    from planners.reconfig import LANES
+    from rough_terrain_gym.planners.reconfig import LANES
 
     params, step, _data, force = setup
     data = measured_poses(LANES + 77, seed=5)

@@ -7,9 +7,9 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from rough_terrain_gym.envs.srr.env import SRRReconfigEnv
 
-import envs
-from envs.srr.env import SRRReconfigEnv
+from rough_terrain_gym import envs
 
 ENV_ID = "SRRReconfig-v0"
 
@@ -19,7 +19,7 @@ def make(**kwargs):
 
 
 def test_make_without_prior_import_uses_the_module_prefix():
-    env = gym.make("envs:SRRReconfig-v0")
+    env = gym.make("rough_terrain_gym:SRRReconfig-v0")
     assert env.spec.max_episode_steps == 100
     assert isinstance(env.unwrapped, SRRReconfigEnv)
     env.close()
@@ -27,7 +27,7 @@ def test_make_without_prior_import_uses_the_module_prefix():
 
 @pytest.mark.parametrize("kwargs", envs.VARIANTS[ENV_ID], ids=lambda kw: ",".join(f"{k}={v}" for k, v in kw.items()))
 def test_both_checkers_pass_with_warnings_as_errors(kwargs):
-    from agents.checks import run_checkers
+    from rough_terrain_gym.agents.checks import run_checkers
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -95,7 +95,7 @@ def test_observations_stay_finite_float32_and_inside_the_space():
 def test_time_limit_truncates_and_the_env_itself_never_does():
     env = make(terrain="flat")
     env.reset(seed=0)
-    from planners import FixedConfigurationPolicy
+    from rough_terrain_gym.planners import FixedConfigurationPolicy
 
     policy = FixedConfigurationPolicy.from_env(env)
     obs, _ = env.reset(seed=0)
@@ -107,7 +107,7 @@ def test_time_limit_truncates_and_the_env_itself_never_does():
 
 
 def test_tipover_terminates_with_its_name():
-    from planners import FixedConfigurationPolicy
+    from rough_terrain_gym.planners import FixedConfigurationPolicy
 
     env = make(terrain="forward_descent")
     policy = FixedConfigurationPolicy.from_env(env)
@@ -174,7 +174,7 @@ def test_reset_options_replay_a_terrain():
 
 
 def test_train_and_test_splits_draw_disjoint_seeds():
-    from envs.srr.terrain import TEST_SEEDS
+    from rough_terrain_gym.envs.srr.terrain import TEST_SEEDS
 
     _, info = make(terrain_split="test").reset(seed=0)
     assert int(info["terrain"].split(":")[1]) in TEST_SEEDS
@@ -238,7 +238,7 @@ def test_render_returns_uint8_frames_and_close_twice_is_fine(mode):
 def test_stepping_after_a_tipover_raises_until_reset():
     """The fixed pose tips over on the forward descent (Fig 19); a step after that carried on
     with terminated=False as if nothing had happened."""
-    from envs.srr.env import joints_to_action
+    from rough_terrain_gym.envs.srr.env import joints_to_action
 
     env = make(terrain="forward_descent")
     env.reset(seed=0)

@@ -4,8 +4,7 @@ import math
 
 import numpy as np
 import pytest
-
-from envs.srr.rover import (
+from rough_terrain_gym.envs.srr.rover import (
     RoverParams,
     body_frame_geometry,
     body_geometry_partials,

@@ -4,9 +4,8 @@ import math
 
 import numpy as np
 import pytest
-
-from envs.srr import Heightmap, RoverParams, force_angle_stability, settle_on_terrain
-from envs.srr.terrain import RESOLUTION
+from rough_terrain_gym.envs.srr import Heightmap, RoverParams, force_angle_stability, settle_on_terrain
+from rough_terrain_gym.envs.srr.terrain import RESOLUTION
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,7 @@ import math
 
 import numpy as np
 import pytest
-
-from envs.srr import force_angle_stability
+from rough_terrain_gym.envs.srr import force_angle_stability
 
 HALF_LENGTH, HALF_WIDTH, HEIGHT = 0.3, 0.2, 0.4
 WEIGHT = 100.0
@@ -89,7 +88,7 @@ def test_broadcasts_over_batch_dimensions():
 
 
 def test_compiled_kernel_agrees_with_the_public_function():
-    from envs.srr.stability import stability_angles_kernel
+    from rough_terrain_gym.envs.srr.stability import stability_angles_kernel
 
     rng = np.random.default_rng(0)
     for _ in range(50):

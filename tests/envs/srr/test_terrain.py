@@ -7,8 +7,7 @@ import time
 
 import numpy as np
 import pytest
-
-from envs.srr.terrain import (
+from rough_terrain_gym.envs.srr.terrain import (
     RESOLUTION,
     SCENARIOS,
     TEST_SEEDS,

@@ -8,10 +8,10 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from rough_terrain_gym.envs.traverse.env import HighSpeedTraverseEnv
+from rough_terrain_gym.planners.traverse_policies import FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
 
-import envs
-from envs.traverse.env import HighSpeedTraverseEnv
-from planners.traverse_policies import FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
+from rough_terrain_gym import envs
 
 ENV_ID = "HighSpeedTraverse-v0"
 TERMS = ("progress", "time", "speed", "effort", "failure", "success")
@@ -30,7 +30,7 @@ def run(env, policy, seed=0, steps=2000):
     "kwargs", envs.VARIANTS[ENV_ID], ids=lambda kw: ",".join(f"{k}={v}" for k, v in kw.items()) or "default"
 )
 def test_both_checkers_pass_with_warnings_as_errors(kwargs):
-    from agents.checks import run_checkers
+    from rough_terrain_gym.agents.checks import run_checkers
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -3,9 +3,8 @@ ridges and steepest cliffs the profile represents never end up below the surface
 
 import numpy as np
 import pytest
-
-from envs.traverse.terrain import TerrainProfile
-from envs.traverse.vehicle import RIM_FRACTION, VehicleParams, VehicleSim, nearest_on_profile
+from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
+from rough_terrain_gym.envs.traverse.vehicle import RIM_FRACTION, VehicleParams, VehicleSim, nearest_on_profile
 
 PARAMS = VehicleParams.load("passenger")
 # On flat ground the drive torque is all spent against bearing damping at the top speed:
@@ -68,7 +67,7 @@ def test_nothing_passes_below_the_surface_at_one_and_a_half_times_top_speed(feat
 def test_the_env_ends_a_crash_as_body_contact_with_everything_above_ground():
     import gymnasium as gym
 
-    import envs  # noqa: F401
+    from rough_terrain_gym import envs  # noqa: F401
 
     env = gym.make("HighSpeedTraverse-v0", terrain={"x": list(X[:1200]), "y": list(FEATURES["cliff 3 m"][:1200])})
     env.reset(seed=0)

@@ -4,9 +4,8 @@ import math
 
 import numpy as np
 import pytest
-
-from envs.traverse.terrain import make_profile
-from envs.traverse.vehicle import D_COMPRESSION, D_CONTACT, D_DEF_Y, VehicleParams, VehicleSim
+from rough_terrain_gym.envs.traverse.terrain import make_profile
+from rough_terrain_gym.envs.traverse.vehicle import D_COMPRESSION, D_CONTACT, D_DEF_Y, VehicleParams, VehicleSim
 
 DT = 0.002
 
@@ -166,8 +165,8 @@ def test_a_body_already_touching_is_seen_touching_after_a_jump_back():
     """The planner backtracks with set_state: a body that touches the ground in the restored
     state must be reported, though chipmunk saw the same pair touching just before (its
     "begin" would not fire again if set_state kept the cached contacts)."""
-    from envs.traverse.terrain import make_profile
-    from envs.traverse.vehicle import VehicleSim
+    from rough_terrain_gym.envs.traverse.terrain import make_profile
+    from rough_terrain_gym.envs.traverse.vehicle import VehicleSim
 
     sim = VehicleSim(VehicleParams.load("passenger"), make_profile("flat"))
     sim.place(20.0)
@@ -206,8 +205,8 @@ def test_the_linearized_step_limit_is_where_the_running_car_goes_unstable(vehicl
     (mu = 0) the wheels slide, the regime that bounds the step; mu = 5 keeps them gripping."""
     import dataclasses
 
-    from envs.traverse.terrain import flat
-    from envs.traverse.vehicle import _stable_limit, resting_state
+    from rough_terrain_gym.envs.traverse.terrain import flat
+    from rough_terrain_gym.envs.traverse.vehicle import _stable_limit, resting_state
 
     params = VehicleParams.load(vehicle_set, mu=0.0 if regime == "sliding" else 5.0)
     profile = flat(2.0 * params.wheelbase + 10.0)
@@ -215,13 +214,13 @@ def test_the_linearized_step_limit_is_where_the_running_car_goes_unstable(vehicl
     assert abs(resting_energy_growth(params, 0.97 * limit)) < 0.01 * params.total_mass * params.gravity
     assert resting_energy_growth(params, 1.03 * limit) == math.inf
     # The bound the sims enforce is the tightest regime's.
-    from envs.traverse.vehicle import max_stable_dt
+    from rough_terrain_gym.envs.traverse.vehicle import max_stable_dt
 
     assert max_stable_dt(dataclasses.replace(params, mu=0.6)) <= limit * (1 + 1e-9)
 
 
 def test_a_physics_step_past_the_stable_limit_is_refused_naming_it(car):
-    from envs.traverse.vehicle import DT_SAFETY, max_stable_dt
+    from rough_terrain_gym.envs.traverse.vehicle import DT_SAFETY, max_stable_dt
 
     allowed = max_stable_dt(car) / DT_SAFETY
     assert max_stable_dt(car) == pytest.approx(0.0075, abs=1e-4)
