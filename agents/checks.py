@@ -20,6 +20,35 @@ WARNING_WHITELIST: tuple[tuple[str, str], ...] = (
 """Warnings that the checkers may raise without failing; every other warning is an error."""
 
 
+PARTS = ("envs", "agents", "planners", "configs")
+"""The parts of rough_terrain_gym, each a folder of the repository mapped under it."""
+
+
+def import_locations() -> dict[str, Any]:
+    """Where ``rough_terrain_gym`` and each of its parts were imported from, and the parts that
+    resolve anywhere but beside it: inside the installed package, or (a checkout's editable
+    install) at the top of the clone whose ``src/`` holds the root package."""
+    import importlib
+    from pathlib import Path
+
+    import rough_terrain_gym
+
+    root = Path(rough_terrain_gym.__file__).resolve().parent
+    homes = {root, root.parent.parent}
+    parts, elsewhere = {}, []
+    for part in PARTS:
+        module = importlib.import_module(f"{rough_terrain_gym.__name__}.{part}")
+        folder = Path(module.__file__).resolve().parent
+        parts[part] = str(folder)
+        if folder.name != part or folder.parent not in homes:
+            elsewhere.append(part)
+    for env_id in envs.ENV_IDS:  # the registry's entry points must load our modules too
+        module_name = gym.spec(env_id).entry_point.split(":")[0]
+        if not module_name.startswith(f"{rough_terrain_gym.__name__}."):
+            elsewhere.append(f"{env_id} entry point {module_name}")
+    return {"package": str(root), "parts": parts, "elsewhere": elsewhere}
+
+
 def _whitelisted(message: str) -> bool:
     return any(re.search(pattern, message) for pattern, _why in WARNING_WHITELIST)
 
@@ -31,7 +60,7 @@ def run_checkers(env_id: str, kwargs: dict[str, Any]) -> list[str]:
 
     # The render check opens every render mode, "human" included: keep SDL off any display.
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-    env = gym.make(env_id, **kwargs)
+    env = gym.make(envs.public_id(env_id), **kwargs)
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")

@@ -194,11 +194,18 @@ def _json_default(value: Any) -> Any:
 
 # ---------------------------------------------------------------------- check
 def cmd_check(args: argparse.Namespace) -> int:
-    from rough_terrain_gym.agents.checks import check_all, format_check_table
+    from rough_terrain_gym.agents.checks import check_all, format_check_table, import_locations
 
+    where = import_locations()
+    if where["elsewhere"]:
+        raise CLIError(
+            f"rough_terrain_gym at {where['package']} resolves {', '.join(where['elsewhere'])} elsewhere "
+            f"({where['parts']}): another install or a folder on sys.path shadows it"
+        )
     rows = check_all(progress=lambda total: _progress(total, "check_env", not args.json))
     failed = [r for r in rows if not r["ok"]]
-    _emit(args, {"ok": not failed, "results": rows}, format_check_table(rows))
+    text = f"rough_terrain_gym imported from {where['package']}\n\n" + format_check_table(rows)
+    _emit(args, {"ok": not failed, "imported_from": where, "results": rows}, text)
     return 1 if failed else 0
 
 
