@@ -702,11 +702,25 @@ def _logger(run_dir: Path, session: int) -> Any:
 
     name = "progress.csv" if session <= 1 else f"progress-{session}.csv"
     outputs = [CSVOutputFormat(str(run_dir / name))]
-    try:
+    if tensorboard_available():
         outputs.append(make_output_format("tensorboard", str(run_dir / "tb")))
-    except ImportError:
-        print("rtg: tensorboard is not installed; logging to progress.csv only", file=sys.stderr)
+    else:
+        print(
+            "rtg: tensorboard is not installed (pip install 'rough-terrain-gym[train]'); logging to progress.csv only",
+            file=sys.stderr,
+        )
     return Logger(folder=str(run_dir), output_formats=outputs)
+
+
+def tensorboard_available() -> bool:
+    """Whether TensorBoard logs can be written. Asked first, because stable-baselines3 2.9 says
+    it is missing with an AssertionError, not an ImportError, from inside its logger."""
+    try:
+        import tensorboard  # noqa: F401
+        from torch.utils.tensorboard import SummaryWriter  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def build_model(config: TrainConfig, venv: Any, seed: int) -> Any:
