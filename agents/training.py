@@ -1020,7 +1020,7 @@ def _session(
         session = _write_run_json(run_dir, env_id, seed, total, command, status="running", steps=done_steps)
     except OSError as err:
         raise TrainingStopped(err, run_dir, marked=False) from err
-    venv = model = callbacks = None
+    venv = model = callbacks = logger = None
     interrupted, failure = False, None
     previous_term = _save_on_sigterm()
     try:
@@ -1041,7 +1041,8 @@ def _session(
             model.num_timesteps = done_steps
             if state.normalization is not None:
                 apply_normalization(venv, state.normalization)
-        model.set_logger(_logger(run_dir, session))
+        logger = _logger(run_dir, session)
+        model.set_logger(logger)
         callbacks = _callbacks(run_dir, config, meta, total, seed, progress)
         if learn_hook is not None:
             learn_hook(model)
@@ -1074,9 +1075,9 @@ def _session(
     for callback in callbacks.callbacks if callbacks is not None else ():
         if hasattr(callback, "erase"):
             callback.erase()
-    if model is not None:
+    if logger is not None:  # a failure before it was set must not hide behind its absence
         try:
-            model.logger.close()
+            logger.close()
         except OSError:
             pass
     eval_envs = [c.eval_env for c in callbacks.callbacks if hasattr(c, "eval_env")] if callbacks else []

@@ -658,6 +658,8 @@ class VehicleSim:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self._handles = [b._body for b in (self.body, *self.wheels)]
+        # pymunk before 7.3.1 drops a collision handler's data in a copy: bind ours again.
+        self.space.on_collision(_BODY_TYPE, _TERRAIN_TYPE, begin=_body_touches, data=self.contact_data)
 
     def get_state(self) -> np.ndarray:
         """The 18-vector: body (x, y, phi, vx, vy, omega), front and rear wheels (x, y, theta, vx, vy, omega)."""
