@@ -138,3 +138,29 @@ def test_ids_resolve_in_worker_processes_that_imported_nothing(tmp_path, start_m
         print("ok")
     """
     assert run_python(code, cwd=tmp_path).stdout.strip() == "ok"
+
+
+def test_rllib_env_runners_resolve_the_ids(tmp_path):
+    """Ray RLlib builds its envs in env-runner actors from the id string alone (it pins
+    gymnasium 1.2.2). Runs where ray[rllib] is installed (pip install "ray[rllib]" ".[dev]")."""
+    pytest.importorskip("ray.rllib")
+    code = f"""
+        import ray
+        from ray.rllib.algorithms.ppo import PPOConfig
+
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        for env_id in {IDS!r}:
+            config = (
+                PPOConfig()
+                .environment(env_id)
+                .env_runners(num_env_runners=1, rollout_fragment_length=64)
+                .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
+            )
+            algo = config.build_algo()
+            result = algo.train()
+            assert result["env_runners"]["num_env_steps_sampled_lifetime"] >= 128
+            algo.stop()
+        ray.shutdown()
+        print("ok")
+    """
+    assert run_python(code, cwd=tmp_path, timeout=600).stdout.strip().endswith("ok")
