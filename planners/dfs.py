@@ -36,6 +36,7 @@ import math
 import time
 
 import numpy as np
+
 from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
 from rough_terrain_gym.envs.traverse.vehicle import (
     BODY_PITCH,

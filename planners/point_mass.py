@@ -29,6 +29,7 @@ import dataclasses
 import math
 
 import numpy as np
+
 from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
 from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from rough_terrain_gym.envs.srr.env import (
     OBS_CONTACT_ANGLES,
     OBS_DELTA,

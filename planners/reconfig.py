@@ -43,6 +43,7 @@ import math
 
 import numpy as np
 from numba import literally, njit
+
 from rough_terrain_gym.envs.srr.index import barrier_derivatives, nominal_stability_angles
 from rough_terrain_gym.envs.srr.rover import (
     MODES,

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from rough_terrain_gym.envs.traverse.env import (
     OBS_BODY_VX,
     OBS_CONTACT,

@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from numba import njit
+
 from rough_terrain_gym.envs.common import OwnsRenderer, checked_action, ended_episode_error
 from rough_terrain_gym.envs.params import checked_number
 from rough_terrain_gym.envs.srr.index import nominal_stability_angles, stability_terms
@@ -186,6 +187,9 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
 
     * v0: initial release. Revised without a new version, since no valid run changes: stepping
       an ended episode raises, and out-of-range loads and rates are refused.
+    * The id is ``rough_terrain_gym:SRRReconfig-v0``, formerly ``envs:SRRReconfig-v0``:
+      the package installs one import name, and the id carries it, so that ``gym.make``
+      imports it in any process.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
 from rough_terrain_gym.envs.srr.rover import RoverParams, forward_kinematics
 from rough_terrain_gym.envs.srr.stability import force_angle_stability
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from rough_terrain_gym.envs.common import present_frame
 from rough_terrain_gym.envs.srr.rover import RoverParams, link_points
 from rough_terrain_gym.envs.srr.terrain import Heightmap

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 import yaml
 from numba import njit
+
 from rough_terrain_gym.envs.params import read_parameter_file, strict_fields
 
 N_JOINTS = 5

@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 from numba import njit
+
 from rough_terrain_gym.envs.srr.rover import N_JOINTS, P_R, RoverParams, attitude_partials, body_geometry_partials
 from rough_terrain_gym.envs.srr.terrain import Heightmap, terrain_height, terrain_height_gradient
 

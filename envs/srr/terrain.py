@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import yaml
 from numba import njit
+
 from rough_terrain_gym.envs.params import checked_number
 
 MARGIN = 1.0

@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
 from rough_terrain_gym.envs.common import OwnsRenderer, checked_action, ended_episode_error
 from rough_terrain_gym.envs.params import checked_number, flag_setting
 from rough_terrain_gym.envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, make_profile
@@ -180,6 +181,9 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
       a ``dt`` beyond the vehicle's stable step and vehicle sets that cannot stand are refused,
       blow-ups end as ``"numerical"`` without progress, and stepping an ended episode raises.
       Episodes at valid settings are unchanged, step for step.
+    * The id is ``rough_terrain_gym:HighSpeedTraverse-v0``, formerly ``envs:HighSpeedTraverse-v0``:
+      the package installs one import name, and the id carries it, so that ``gym.make``
+      imports it in any process.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}

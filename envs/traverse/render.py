@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from rough_terrain_gym.envs.common import present_frame
 from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
 from rough_terrain_gym.envs.traverse.vehicle import D_CONTACT, VehicleParams, VehicleSim

@@ -16,8 +16,9 @@ from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
-from rough_terrain_gym.envs.params import checked_number
 from scipy.interpolate import CubicSpline
+
+from rough_terrain_gym.envs.params import checked_number
 
 SEGMENT_LENGTH = 0.05
 """Spacing of the polyline the physics reads the spline through, m: 1/10 of the car's wheel radius."""

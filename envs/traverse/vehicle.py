@@ -38,6 +38,7 @@ from numba import njit
 # pymunk's own cffi layer: the calls its Body properties make, without building a Vec2d for
 # every read; the per-step Python work is what limits the env's speed.
 from pymunk._chipmunk import lib as _lib
+
 from rough_terrain_gym.envs.params import checked_number, is_real, read_parameter_file, shown, strict_fields
 from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
 

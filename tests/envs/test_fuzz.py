@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+from rough_terrain_gym import envs  # noqa: F401
 from rough_terrain_gym.envs.srr.rover import RoverParams
 from rough_terrain_gym.envs.traverse.terrain import make_profile
 from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
-
-from rough_terrain_gym import envs  # noqa: F401
 
 FUZZ = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 floats = st.floats(allow_nan=True, allow_infinity=True, width=64)

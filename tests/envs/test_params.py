@@ -5,6 +5,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+
 from rough_terrain_gym.envs.params import checked_number, flag_setting
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from rough_terrain_gym.envs.srr.env import SRRReconfigEnv
 from rough_terrain_gym.envs.srr.rover import MODES
 from rough_terrain_gym.envs.srr.terrain import SCENARIOS

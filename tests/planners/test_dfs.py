@@ -5,13 +5,13 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+
+from rough_terrain_gym import envs  # noqa: F401
 from rough_terrain_gym.agents.cli import main
 from rough_terrain_gym.envs.traverse.terrain import make_profile
 from rough_terrain_gym.envs.traverse.vehicle import VehicleParams, VehicleSim
 from rough_terrain_gym.planners.dfs import CONTROL_STEPS, DepthFirstPlanner
 from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
-
-from rough_terrain_gym import envs  # noqa: F401
 
 
 @pytest.fixture(scope="module")

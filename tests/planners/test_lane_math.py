@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from numba import njit
+
 from rough_terrain_gym.planners.lane_math import atan2, sincos
 
 

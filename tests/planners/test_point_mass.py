@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+
 from rough_terrain_gym.agents.cli import main
 from rough_terrain_gym.envs.traverse.terrain import make_profile
 from rough_terrain_gym.envs.traverse.vehicle import VehicleParams

@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+
 from rough_terrain_gym.agents.reproduce import reproduce_srr
 from rough_terrain_gym.envs.srr.env import joints_to_action
 from rough_terrain_gym.planners import CGReconfigPolicy, FixedConfigurationPolicy

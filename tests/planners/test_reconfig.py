@@ -5,10 +5,11 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from scipy.optimize import minimize
+
 from rough_terrain_gym.agents.bench import measured_poses
 from rough_terrain_gym.envs.srr import RoverParams, scenario, settle_on_terrain
 from rough_terrain_gym.planners.reconfig import PoseOptimizer
-from scipy.optimize import minimize
 
 TOL_JOINT = 1e-4
 """rad: CG and scipy's L-BFGS-B agree on every joint of the optimum within this."""

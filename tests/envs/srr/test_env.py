@@ -7,9 +7,9 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from rough_terrain_gym.envs.srr.env import SRRReconfigEnv
 
 from rough_terrain_gym import envs
+from rough_terrain_gym.envs.srr.env import SRRReconfigEnv
 
 ENV_ID = "SRRReconfig-v0"
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from rough_terrain_gym.envs.srr.rover import (
     RoverParams,
     body_frame_geometry,

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from rough_terrain_gym.envs.srr import Heightmap, RoverParams, force_angle_stability, settle_on_terrain
 from rough_terrain_gym.envs.srr.terrain import RESOLUTION
 

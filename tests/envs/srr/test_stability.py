@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from rough_terrain_gym.envs.srr import force_angle_stability
 
 HALF_LENGTH, HALF_WIDTH, HEIGHT = 0.3, 0.2, 0.4

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+
 from rough_terrain_gym.envs.srr.terrain import (
     RESOLUTION,
     SCENARIOS,

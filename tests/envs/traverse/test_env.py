@@ -8,10 +8,10 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from rough_terrain_gym.envs.traverse.env import HighSpeedTraverseEnv
-from rough_terrain_gym.planners.traverse_policies import FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
 
 from rough_terrain_gym import envs
+from rough_terrain_gym.envs.traverse.env import HighSpeedTraverseEnv
+from rough_terrain_gym.planners.traverse_policies import FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
 
 ENV_ID = "HighSpeedTraverse-v0"
 TERMS = ("progress", "time", "speed", "effort", "failure", "success")

@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.interpolate import CubicSpline
+
 from rough_terrain_gym.envs.traverse.terrain import (
     LEAD_IN,
     LIBRARY,
@@ -23,7 +25,6 @@ from rough_terrain_gym.envs.traverse.terrain import (
     TerrainProfile,
     make_profile,
 )
-from scipy.interpolate import CubicSpline
 
 QUICK = 0.5
 """s: a refusal must come before any of the work it refuses (which takes seconds to minutes)."""

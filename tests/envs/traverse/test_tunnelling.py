@@ -3,6 +3,7 @@ ridges and steepest cliffs the profile represents never end up below the surface
 
 import numpy as np
 import pytest
+
 from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
 from rough_terrain_gym.envs.traverse.vehicle import RIM_FRACTION, VehicleParams, VehicleSim, nearest_on_profile
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from rough_terrain_gym.envs.traverse.terrain import make_profile
 from rough_terrain_gym.envs.traverse.vehicle import D_COMPRESSION, D_CONTACT, D_DEF_Y, VehicleParams, VehicleSim
 
