@@ -20,12 +20,12 @@ actions32 = st.floats(allow_nan=True, allow_infinity=True, width=32)  # what a f
 
 @pytest.fixture(scope="module")
 def srr():
-    return gym.make("SRRReconfig-v0")
+    return gym.make("rough_terrain_gym:SRRReconfig-v0")
 
 
 @pytest.fixture(scope="module")
 def traverse():
-    return gym.make("HighSpeedTraverse-v0")
+    return gym.make("rough_terrain_gym:HighSpeedTraverse-v0")
 
 
 def _step_through(env, seed, actions):

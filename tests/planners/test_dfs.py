@@ -46,7 +46,7 @@ def test_stored_states_replay_exactly(car):
 
 
 def test_replay_through_the_env_reproduces_the_trajectory(car):
-    env = gym.make("HighSpeedTraverse-v0", control_hz=1.0 / (CONTROL_STEPS * 0.002))
+    env = gym.make("rough_terrain_gym:HighSpeedTraverse-v0", control_hz=1.0 / (CONTROL_STEPS * 0.002))
     env.reset(seed=0)
     planner = DepthFirstPlanner(
         car, env.unwrapped.profile, segments=100, torques=20, initial_state=env.unwrapped.sim.get_state()

@@ -10,7 +10,7 @@ from rough_terrain_gym.planners import CGReconfigPolicy, FixedConfigurationPolic
 
 
 def test_predict_interface_single_and_batched():
-    env = gym.make("SRRReconfig-v0")
+    env = gym.make("rough_terrain_gym:SRRReconfig-v0")
     obs, _ = env.reset(seed=0)
     for policy in (FixedConfigurationPolicy.from_env(env), CGReconfigPolicy.from_env(env)):
         action, state = policy.predict(obs, deterministic=True)
@@ -22,7 +22,7 @@ def test_predict_interface_single_and_batched():
 
 
 def test_fixed_policy_holds_the_nominal_joints():
-    env = gym.make("SRRReconfig-v0", terrain="hillside")
+    env = gym.make("rough_terrain_gym:SRRReconfig-v0", terrain="hillside")
     policy = FixedConfigurationPolicy.from_env(env)
     obs, _ = env.reset(seed=0)
     for _ in range(20):

@@ -20,7 +20,7 @@ TOL_PHI = 1e-9
 @pytest.fixture(scope="module")
 def setup():
     params = RoverParams.from_yaml()
-    step = gym.make("SRRReconfig-v0").unwrapped.max_step
+    step = gym.make("rough_terrain_gym:SRRReconfig-v0").unwrapped.max_step
     return params, step, measured_poses(60, seed=3), np.array([0.0, 0.0, -params.weight])
 
 

@@ -257,7 +257,9 @@ def test_render_frames_and_close_twice(mode):
 
 
 def test_numpy_numbers_are_accepted_as_settings():
-    env = gym.make("HighSpeedTraverse-v0", time_weight=np.float32(2.0), start_suspension_noise=np.int64(0))
+    env = gym.make(
+        "rough_terrain_gym:HighSpeedTraverse-v0", time_weight=np.float32(2.0), start_suspension_noise=np.int64(0)
+    )
     env.reset(seed=0)
     assert env.unwrapped.time_weight == 2.0 and env.unwrapped.start_suspension_noise == 0.0
 
@@ -266,7 +268,7 @@ def test_the_start_perturbation_scales_with_start_suspension_noise():
     """The same seed draws the same unit noise: 5 cm of it is five times 1 cm of it."""
     offsets = []
     for noise in (0.0, 0.01, 0.05):
-        env = gym.make("HighSpeedTraverse-v0", start_suspension_noise=noise)
+        env = gym.make("rough_terrain_gym:HighSpeedTraverse-v0", start_suspension_noise=noise)
         env.reset(seed=3)
         offsets.append(env.unwrapped.sim.get_state()[[6, 7, 12, 13]])
     # compare before the settling step moved anything much: the wheels' offsets from the unperturbed start

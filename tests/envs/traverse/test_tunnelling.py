@@ -70,7 +70,8 @@ def test_the_env_ends_a_crash_as_body_contact_with_everything_above_ground():
 
     from rough_terrain_gym import envs  # noqa: F401
 
-    env = gym.make("HighSpeedTraverse-v0", terrain={"x": list(X[:1200]), "y": list(FEATURES["cliff 3 m"][:1200])})
+    cliff = {"x": list(X[:1200]), "y": list(FEATURES["cliff 3 m"][:1200])}
+    env = gym.make("rough_terrain_gym:HighSpeedTraverse-v0", terrain=cliff)
     env.reset(seed=0)
     sim = env.unwrapped.sim
     state = sim.get_state()
