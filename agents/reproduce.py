@@ -102,42 +102,10 @@ def reproduce_srr(episodes: int = 20, plot_dir: str | None = None, progress: Any
 
 
 def _plots(kept: dict[str, dict[str, list[dict[str, Any]]]], out: Path) -> list[str]:
-    from rough_terrain_gym.agents.plots import _pyplot
+    from rough_terrain_gym.agents.plots import plot_srr_stability
 
-    plt = _pyplot()
     out.mkdir(parents=True, exist_ok=True)
-    written = []
-    panels = [
-        ("hillside, shoulders+arm", "Fig 17: shoulders and arm, hillside"),
-        ("hillside, arm only", "Fig 18: arm only, hillside"),
-        ("forward descent, shoulders+arm", "Fig 19: steepening forward descent"),
-    ]
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4), sharey=True)
-    for ax, (label, title) in zip(axes, panels):
-        for policy, style, name in (("cg", "-", "reconfiguring (CG)"), ("fixed", ":", "fixed configuration")):
-            run = kept[label][policy][0]
-            ax.plot(run["x"], run["min_stability_deg"], style, lw=2, label=name)
-            if run["failure"]:
-                ax.plot(run["x"][-1], run["min_stability_deg"][-1], "rx", ms=10, mew=2)
-                ax.annotate(
-                    run["failure"],
-                    (run["x"][-1], run["min_stability_deg"][-1]),
-                    textcoords="offset points",
-                    xytext=(5, 8),
-                    color="r",
-                )
-        ax.axhline(0.0, color="k", lw=0.8)
-        ax.set_title(title)
-        ax.set_xlabel("distance along path (m)")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("stability margin: min force-angle (deg)")
-    axes[0].legend(loc="lower left")
-    fig.tight_layout()
-    path = out / "srr_stability.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    written.append(str(path))
-    return written
+    return [plot_srr_stability(kept, str(out / "srr_stability.png"))]
 
 
 def format_reproduction(result: dict[str, Any]) -> str:
