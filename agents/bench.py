@@ -7,9 +7,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from rough_terrain_gym.envs.srr.env import OBS_CONTACT_ANGLES, OBS_DELTA, OBS_JOINTS, OBS_PITCH, OBS_ROLL
 
 from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
+from rough_terrain_gym.envs.srr.env import OBS_CONTACT_ANGLES, OBS_DELTA, OBS_JOINTS, OBS_PITCH, OBS_ROLL
 
 
 def env_steps_per_second(env_id: str, steps: int, **kwargs: Any) -> float:

@@ -5,11 +5,11 @@ exactly one JSON object on stdout. Bad input ends with a one-line error ``rtg: e
 stderr and exit status 2, never a traceback, and every value and output location is checked
 before any work starts: a run does not die at its end because its plot cannot be written.
 
-Output locations: a ``--plot-dir`` that does not exist is created with its parents; one that is
-a file, lies under a file, or cannot be written in is refused. A ``--plot`` file's folder is
-treated the same; the file must be a ``.png``, ``.pdf`` or ``.svg`` name (a name without an
-extension gets ``.png``, as matplotlib does) and the path reported is the one written. Seeds are
-ints in [0, 2**32 - 1].
+Output locations: a ``--plot-dir`` or ``--video`` folder that does not exist is created with its
+parents; one that is a file, lies under a file, or cannot be written in is refused. A ``--plot``
+file's folder is treated the same; the file must be a ``.png``, ``.pdf`` or ``.svg`` name (a name
+without an extension gets ``.png``, as matplotlib does) and the path reported is the one
+written. Seeds are ints in [0, 2**32 - 1].
 """
 
 from __future__ import annotations
@@ -34,6 +34,27 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # type: ignore[override]
         raise CLIError(f"{message} (see {self.prog} --help)")
+
+
+class _ListFormatter(argparse.HelpFormatter):
+    """argparse's help, but text laid out in lines by hand (an epilog's list) is kept as written;
+    a one-line description is wrapped to the terminal as usual."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" in text:
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+
+class _Subcommands(argparse._SubParsersAction):
+    """Subcommands whose own ``--help`` opens with the line that ``rtg --help`` lists them by
+    (argparse leaves a subcommand's description empty unless it is given)."""
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        summary = kwargs.get("help")
+        if summary and kwargs.get("description") is None:
+            kwargs["description"] = summary[0].upper() + summary[1:] + "."
+        return super().add_parser(name, **kwargs)
 
 
 SEED_MAX = 2**32 - 1
@@ -214,6 +235,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from rough_terrain_gym.agents.evaluation import (
         POLICIES_BY_ENV,
         check_policy_name,
+        check_video_support,
         evaluate,
         markdown_table,
         stats_table,
@@ -234,18 +256,40 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     _check_int("--episodes", args.episodes, 1)
     _check_seed("--seed", args.seed)
     _check_int("--plot-traces", args.plot_traces, 0, MAX_TRACE_EPISODES)
+    _check_int("--video-episodes", args.video_episodes, 1)
     kwargs = _parse_env_kwargs(args.env_kwargs)
-    if args.plot_dir is not None:  # last: it creates the folder
+    if args.video is not None:
+        if kwargs.get("render_mode", "rgb_array") != "rgb_array":
+            raise CLIError(
+                f"--video records rgb_array frames: drop render_mode {kwargs['render_mode']!r} from --env-kwargs"
+            )
+        try:
+            check_video_support("--video")
+        except ImportError as err:
+            raise CLIError(str(err)) from None
+    if args.plot_dir is not None:  # last: they create the folders
         _needs_matplotlib("--plot-dir")
         _output_dir("--plot-dir", args.plot_dir)
+    if args.video is not None:
+        _output_dir("--video", args.video)
     traces = args.plot_traces if args.plot_dir is not None else 0
     with _progress(args.episodes * len(policies), "episodes", not args.json) as bar:
         try:
             report = evaluate(
-                args.env_id, policies, args.episodes, args.seed, kwargs, progress=bar.update, traces=traces
+                args.env_id,
+                policies,
+                args.episodes,
+                args.seed,
+                kwargs,
+                progress=bar.update,
+                traces=traces,
+                video_dir=args.video,
+                video_episodes=args.video_episodes,
             )
         except (TypeError, ValueError) as err:
             raise CLIError(str(err).splitlines()[0]) from None
+        except OSError as err:  # a video that could not be written (a full disk, ffmpeg failing)
+            raise CLIError(_first_line(err)) from None
     if args.plot_dir is not None:
         from rough_terrain_gym.agents.plots import plot_evaluation
 
@@ -254,6 +298,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     text = markdown_table(report) + "\n\n" + stats_table(report)
     if report.get("plots"):
         text += "\n\nplots: " + ", ".join(report["plots"])
+    if report.get("videos"):
+        text += "\n\nvideos: " + ", ".join(v for paths in report["videos"].values() for v in paths)
     _emit(args, report, text)
     return 0
 
@@ -373,6 +419,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     import numpy as np
     import yaml
+
     from rough_terrain_gym.envs.traverse.terrain import make_profile
     from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
     from rough_terrain_gym.planners.dfs import plan_both
@@ -487,7 +534,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
         from rough_terrain_gym.agents.plots import plot_trajectories
 
         payload["plot"] = plot_trajectories(profile, result["max"], result["min"], plot)
-    lines = [f"{args.terrain}: n = {args.segments}, m = {args.torques}, {payload['wall_time_s']:.2f} s"]
+    lines = [
+        f"{args.terrain}: n = {args.segments} segments, m = {args.torques} torque levels "
+        f"(planned in {payload['wall_time_s']:.2f} s)"
+    ]
     for kind in ("max", "min"):
         tr = result[kind]
         where = "" if tr.ok else f" — stopped at segment {tr.failed_segment}, x = {tr.failed_x:.2f} m: {tr.failure}"
@@ -569,122 +619,251 @@ def _say_if_compiling() -> None:
         )
 
 
+# ---------------------------------------------------------------------- export
+def cmd_export(args: argparse.Namespace) -> int:
+    from rough_terrain_gym.agents.artifacts import ModelFileError
+    from rough_terrain_gym.agents.export import describe, export_model
+
+    if args.env is not None:
+        args.env = _check_env_id(args.env)
+    try:  # the model is checked as loading checks it, and OUT, before anything is written
+        result = export_model(args.model, args.out, args.env)
+    except (ModelFileError, ValueError) as err:
+        raise CLIError(_first_line(err)) from None
+    except OSError as err:  # a write that failed midway (a full disk); what was written is removed
+        raise CLIError(f"could not write the export: {err.strerror or _first_line(err)} ({err.filename})") from None
+    _emit(args, result.as_json(), describe(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="rtg", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    from rough_terrain_gym.agents.evaluation import POLICIES_BY_ENV
+
+    parser = _Parser(
+        prog="rtg",
+        description="rtg: the one command line of rough-terrain-gym. Start with 'rtg compare', the main job. "
+        "Every subcommand has --help; --json prints one JSON object on stdout; bad input ends with one line "
+        "'rtg: error: ...' and exit status 2.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, action=_Subcommands)
 
     p = sub.add_parser("check", help="run Gymnasium's and stable-baselines3's check_env on every id and variant")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("evaluate", help="evaluate policies on held-out terrain")
-    p.add_argument("env_id", help="e.g. SRRReconfig-v0")
-    p.add_argument("--policy", action="append", help="policy name (repeat); default: all references of the env")
+    policy_lines = "\n".join(f"  {env_id}: {', '.join(names)}" for env_id, names in POLICIES_BY_ENV.items())
+    p = sub.add_parser(
+        "evaluate",
+        help="score policies on held-out terrains: the references, the shipped PPO agent or a model of rtg train",
+        formatter_class=_ListFormatter,
+        epilog=f"policies (--policy NAME, repeat for several; default: every policy of the env):\n{policy_lines}\n"
+        "  ppo is the env's shipped PPO agent; ppo:PATH loads a model that rtg train\n"
+        "  wrote for the env (a model zip, a checkpoint's zip or a run folder).",
+    )
+    p.add_argument("env_id", help="SRRReconfig-v0 or HighSpeedTraverse-v0 (a rough_terrain_gym: prefix may be given)")
+    p.add_argument(
+        "--policy", action="append", metavar="NAME", help="a policy (repeat for several; the names are listed below)"
+    )
     p.add_argument("--episodes", type=int, default=10, help="episodes per policy (default 10)")
     p.add_argument("--seed", type=int, default=0, help="first episode seed, in [0, 2**32 - 1] (default 0)")
-    p.add_argument("--env-kwargs", help="JSON object of keyword arguments for gymnasium.make")
+    p.add_argument(
+        "--env-kwargs",
+        metavar="JSON",
+        help='keyword arguments for gymnasium.make, as a JSON object, e.g. \'{"terrain": "hillside"}\'',
+    )
     p.add_argument(
         "--plot-dir",
+        metavar="DIR",
         help="write a bar chart with the intervals and per-step traces in this folder (made if missing)",
     )
     p.add_argument(
         "--plot-traces",
         type=int,
         default=3,
+        metavar="N",
         help=f"episodes per policy drawn in the trace plot, 0 to {MAX_TRACE_EPISODES} (default 3)",
+    )
+    p.add_argument(
+        "--video",
+        metavar="DIR",
+        help="record episodes as mp4 videos, DIR/POLICY/POLICY-episode-K.mp4 for episode K (seed --seed + K); "
+        "DIR is made if missing; needs pygame and moviepy",
+    )
+    p.add_argument(
+        "--video-episodes",
+        type=int,
+        default=1,
+        metavar="N",
+        help="with --video: record the first N episodes of each policy, one video each (default 1)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_evaluate)
 
-    p = sub.add_parser("train", help="train PPO with the hyperparameters of configs/ppo.yml")
-    p.add_argument("env_id", help="e.g. SRRReconfig-v0")
-    p.add_argument("--timesteps", type=int, help="total steps (default: the config's n_timesteps)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
-    p.add_argument("--config", help="PPO config in rl-baselines3-zoo's format (default: configs/ppo.yml)")
-    p.add_argument("--n-envs", type=int, help="parallel envs (default: the config's n_envs)")
-    p.add_argument("--out", default="runs", help="folder of run folders (default runs/)")
-    p.add_argument("--resume", help="a checkpoint (zip) or run folder to continue, with its step count")
-    p.add_argument("--exp", default="ppo", help="experiment name in the run folder's name (default ppo)")
-    p.add_argument("--vec-env", default="dummy", choices=["dummy", "subproc"], help="vector env class")
+    p = sub.add_parser(
+        "train",
+        help="train PPO with the hyperparameters of configs/ppo.yml",
+        description="Train PPO with the hyperparameters of configs/ppo.yml. The progress bar on stderr shows, "
+        "as they come, the latest held-out evaluation (eval MEAN @ STEP: its mean return and the step it was made "
+        "at) and the mean return of the latest training episodes (train MEAN, over the last 100 by default: "
+        "stable-baselines3's rollout/ep_rew_mean). Evaluations "
+        "and checkpoints fall on multiples of the config's eval_freq and checkpoint_freq, counted from the run's "
+        "start, also after --resume.",
+    )
+    p.add_argument("env_id", help="SRRReconfig-v0 or HighSpeedTraverse-v0 (a rough_terrain_gym: prefix may be given)")
+    p.add_argument("--timesteps", type=int, metavar="N", help="total steps (default: the config's n_timesteps)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the run, in [0, 2**32 - 1] (default 0)")
+    p.add_argument(
+        "--config", metavar="FILE", help="PPO config in rl-baselines3-zoo's format (default: configs/ppo.yml)"
+    )
+    p.add_argument("--n-envs", type=int, metavar="N", help="parallel envs (default: the config's n_envs)")
+    p.add_argument("--out", default="runs", metavar="DIR", help="folder of run folders (default runs/)")
+    p.add_argument("--resume", metavar="PATH", help="a checkpoint (zip) or run folder to continue, with its step count")
+    p.add_argument(
+        "--exp", default="ppo", metavar="NAME", help="experiment name in the run folder's name (default ppo)"
+    )
+    p.add_argument(
+        "--vec-env",
+        default="dummy",
+        choices=["dummy", "subproc"],
+        help="dummy: the envs step in this process; subproc: one worker process each (default dummy)",
+    )
     p.add_argument(
         "--start-method",
         choices=["fork", "forkserver", "spawn"],
         help="how --vec-env subproc starts its workers (default: stable-baselines3's, forkserver where available)",
     )
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: fastest for small nets)")
+    p.add_argument(
+        "--threads", type=int, default=1, metavar="N", help="torch threads (default 1: fastest for small nets)"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_train)
 
-    p = sub.add_parser("bench", help="speed benchmarks")
-    p.add_argument("target", choices=["reconfig", "traverse", "plan"], help="what to time")
-    p.add_argument("--mode", default="both", choices=["shoulders", "arm", "both"], help="CG reconfiguration mode")
+    p = sub.add_parser("bench", help="time the CG reconfiguration, the traverse's physics and env, or the DFS planner")
     p.add_argument(
-        "--poses", type=int, default=1024, help=f"measured poses to optimize, 1 to {MAX_POSES} (default 1024)"
+        "target",
+        choices=["reconfig", "traverse", "plan"],
+        help="reconfig: the SRR's CG pose optimizer and env; traverse: the vehicle's physics step and env; "
+        "plan: both DFS trajectories of single_hill (n = 600, m = 80)",
+    )
+    p.add_argument(
+        "--mode", default="both", choices=["shoulders", "arm", "both"], help="with reconfig: the joints it moves"
+    )
+    p.add_argument(
+        "--poses",
+        type=int,
+        default=1024,
+        help=f"with reconfig: measured poses to optimize, 1 to {MAX_POSES} (default 1024)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("plan", help="maximum- and minimum-velocity trajectories by depth-first search")
+    p = sub.add_parser(
+        "plan",
+        help="plan the traverse's maximum- and minimum-velocity trajectories by depth-first search (thesis Ch. 3), "
+        "or a point-mass profile, or scan take-off speeds for islands of inadmissibility",
+    )
     p.add_argument("terrain", help="a library name (e.g. single_hill) or a CSV path with columns x,y")
     p.add_argument("--segments", type=int, default=600, help=f"terrain segments n, 1 to {MAX_SEGMENTS} (default 600)")
     p.add_argument("--torques", type=int, default=80, help=f"torque levels m, 2 to {MAX_TORQUES} (default 80)")
-    p.add_argument("--vehicle-set", default="passenger", help="passenger, mars_rover or a YAML path")
+    p.add_argument(
+        "--vehicle-set", default="passenger", help="passenger, mars_rover or a YAML path (default passenger)"
+    )
     p.add_argument(
         "--model",
         default="nine-dof",
         choices=["nine-dof", "point-mass"],
-        help="nine-dof: the depth-first search; point-mass: Shiller and Gwo's time-optimal profile",
+        help="nine-dof: the depth-first search (default); point-mass: Shiller and Gwo's time-optimal profile",
     )
     p.add_argument(
         "--plot",
+        metavar="FILE",
         help="write the plot to this .png (or .pdf, .svg) file, its folder made if missing; "
         "a name without an extension gets .png",
     )
     p.add_argument(
         "--compare-constrained",
         action="store_true",
-        help="with --model point-mass: also plan the nine-DOF maximum with and without no-slip/contact (Fig 45)",
+        help="with --model point-mass: also plan the nine-DOF maximum with and without no-slip/contact "
+        "(thesis Fig. 45)",
     )
     p.add_argument(
         "--suspension-states",
         type=int,
         default=0,
         help=f"plot this many (at most {MAX_SUSPENSION_STATES}) maximum trajectories from different initial "
-        "suspension states (Fig 28; needs --plot)",
+        "suspension states (thesis Fig. 28; needs --plot; default 0: none)",
     )
     p.add_argument(
         "--island-scan",
         action="store_true",
         help="scan take-off speeds for islands of inadmissibility instead of planning",
     )
-    p.add_argument("--scan-from", type=float, default=4.0, help="lowest take-off speed of the scan, m/s (>= 0)")
-    p.add_argument("--scan-to", type=float, default=25.0, help="highest take-off speed of the scan, m/s")
+    p.add_argument(
+        "--scan-from", type=float, default=4.0, help="lowest take-off speed of the scan, m/s, >= 0 (default 4)"
+    )
+    p.add_argument("--scan-to", type=float, default=25.0, help="highest take-off speed of the scan, m/s (default 25)")
     p.add_argument(
         "--scan-step",
         type=float,
         default=0.5,
-        help=f"speed step of the scan, m/s (> 0; at most {MAX_SCAN_SPEEDS} speeds a scan)",
+        help=f"speed step of the scan, m/s, > 0 (default 0.5; at most {MAX_SCAN_SPEEDS} speeds a scan)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("compare", help="the main job: shipped PPO agents against the reference policies")
+    p = sub.add_parser(
+        "compare",
+        help="the main job: score the shipped PPO agents against the reference policies on held-out terrains "
+        "and check the targets",
+    )
     p.add_argument("--episodes", type=int, default=20, help="held-out terrains per env (default 20)")
     p.add_argument("--seed", type=int, default=0, help="first episode seed, in [0, 2**32 - 1] (default 0)")
-    p.add_argument("--robustness-episodes", type=int, help="episodes per robustness case (default --episodes)")
     p.add_argument(
-        "--plot-dir", help="write the bar charts, traces and robustness plot in this folder (made if missing)"
+        "--robustness-episodes", type=int, metavar="N", help="episodes per robustness case (default: --episodes)"
+    )
+    p.add_argument(
+        "--plot-dir",
+        metavar="DIR",
+        help="write the bar charts, traces and robustness plot in this folder (made if missing)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("reproduce", help="the main job: the thesis's SRR results on our terrain suite")
+    p = sub.add_parser(
+        "reproduce",
+        help="reproduce the thesis's section 2.7 results (the SRR's kinematic reconfiguration against its fixed "
+        "configuration) on our terrain suite",
+    )
     p.add_argument("--episodes", type=int, default=20, help="held-out random terrains (default 20)")
     p.add_argument(
-        "--plot-dir", help="write stability-against-distance plots in this folder (made if missing; needs matplotlib)"
+        "--plot-dir",
+        metavar="DIR",
+        help="write stability-against-distance plots in this folder (made if missing; needs matplotlib)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser(
+        "export",
+        help="write a model in rl-baselines3-zoo's layout, for the zoo's enjoy and plain stable-baselines3",
+        description="Check a model as loading does, then write it under OUT/ppo/ENV_N/ as rl-baselines3-zoo "
+        "lays out a run: ENV.zip (stable-baselines3's model file, copied byte for byte), ENV/vecnormalize.pkl "
+        "(a VecNormalize with the model's statistics), ENV/config.yml and ENV/args.yml (what rl_zoo3.enjoy "
+        "reads, env kwargs included). N is the next free experiment id, 1 in a new folder. In plain "
+        "stable-baselines3, PPO.load the zip with custom_objects for learning_rate and lr_schedule, as the "
+        "zoo's enjoy does (see the README). These are "
+        "stable-baselines3's and the zoo's pickle-based formats: loading them executes code, so load them only "
+        "where you trust the model. rtg itself never loads them.",
+    )
+    p.add_argument(
+        "model",
+        metavar="MODEL",
+        help="ppo (the shipped model of --env), or ppo:PATH or PATH: a bundle's zip or sidecar, or a run folder",
+    )
+    p.add_argument("out", metavar="OUT", help="the zoo's log folder to write ppo/ENV_N/ in (made if missing)")
+    p.add_argument("--env", help="the env id: which shipped model; for a PATH, the env the model must be of")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("warmup", help="compile every numba kernel now, once after an install (about a minute)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

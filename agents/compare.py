@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-from rough_terrain_gym.agents.evaluation import evaluate, markdown_table, stats_table
 
 from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
+from rough_terrain_gym.agents.evaluation import evaluate, markdown_table, stats_table
 
 SRR_ENV_KWARGS: dict[str, Any] = {"reconfigure": "both"}
 """Random rough terrain (difficulty 0.7) from the held-out seeds."""

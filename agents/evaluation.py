@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import re
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -49,6 +52,60 @@ POLICIES_BY_ENV = {
 }
 """The policies that each environment offers: its references and ``ppo`` (the shipped model;
 ``ppo:PATH`` loads a model bundle or run folder of ``rtg train``)."""
+
+
+VIDEO_INSTALL_HINT = "pip install 'rough-terrain-gym[video]'"
+"""How to get what :func:`check_video_support` finds missing."""
+
+
+def check_video_support(what: str = "video_dir") -> None:
+    """Raise ImportError, in one line that names what to install, unless videos can be made:
+    the envs draw their ``rgb_array`` frames with pygame, and gymnasium's ``RecordVideo`` writes
+    them with moviepy (it checks for moviepy only once it is built, after episodes have run)."""
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # pygame prints a greeting on stdout otherwise
+    try:
+        import moviepy  # noqa: F401
+    except ImportError:
+        raise ImportError(
+            f"{what} needs moviepy (gymnasium's RecordVideo writes the videos with it): {VIDEO_INSTALL_HINT}"
+        ) from None
+    try:
+        import pygame  # noqa: F401
+    except ImportError:
+        raise ImportError(
+            f"{what} needs pygame (the envs draw their frames with it): pip install 'rough-terrain-gym[render]'"
+        ) from None
+
+
+def video_folder_names(policies: list[str]) -> dict[str, str]:
+    """Per policy the name of its video folder: the name itself, or for ``ppo:PATH`` the name with
+    every run of characters outside ``[A-Za-z0-9._-]`` made one ``_`` (``ppo_runs_RUN``);
+    ``-2``, ``-3``, ... make names that would coincide distinct."""
+    names: dict[str, str] = {}
+    for name in policies:
+        base = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "policy"
+        folder, n = base, 1
+        while folder in names.values():
+            n += 1
+            folder = f"{base}-{n}"
+        names[name] = folder
+    return names
+
+
+def _recording(env: gym.Env, folder: str, episodes: int) -> gym.Env:
+    """``env`` in gymnasium's RecordVideo: its first ``episodes`` episodes, one mp4 each, as
+    ``folder/NAME-episode-K.mp4`` (NAME the folder's own name)."""
+    from gymnasium.wrappers import RecordVideo
+
+    with warnings.catch_warnings():  # a second run into the same folder replaces its videos
+        warnings.filterwarnings("ignore", message=".*Overwriting existing videos")
+        return RecordVideo(
+            env,
+            folder,
+            episode_trigger=lambda k: k < episodes,
+            name_prefix=os.path.basename(folder),
+            disable_logger=True,
+        )
 
 
 def check_policy_name(name: str, env_id: str | None) -> None:
@@ -208,12 +265,19 @@ def evaluate(
     progress: Callable[[int], None] | None = None,
     traces: int = 0,
     policy_factories: dict[str, PolicyFactory] | None = None,
+    video_dir: str | os.PathLike[str] | None = None,
+    video_episodes: int = 1,
 ) -> dict[str, Any]:
     """Evaluate each policy on the same ``episodes`` held-out episodes (seeds ``seed + k``).
 
     :param traces: keep the per-step traces of this many first episodes (for plots) under
         ``report["traces"][name]``.
     :param policy_factories: policies by name that are built by these instead of by name.
+    :param video_dir: record the first ``video_episodes`` episodes of each policy with
+        gymnasium's ``RecordVideo`` on an ``rgb_array`` env, one mp4 an episode, as
+        ``video_dir/FOLDER/FOLDER-episode-K.mp4`` (FOLDER from :func:`video_folder_names`;
+        episode K is the one of seed ``seed + K``); their paths go under ``report["videos"][name]``.
+        Rendering changes no episode: the scores are those of a run without videos.
     :return: ``{"env", "episodes", "seed", "env_kwargs", "policies": {name: {"mean_return",
         "metrics", "stats"}}}``; ``stats`` holds per metric the mean, IQM and 95 % interval.
     """
@@ -221,18 +285,33 @@ def evaluate(
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     kwargs = dict(env_kwargs or {})
     kwargs.setdefault("terrain_split", "test")  # held-out seeds wherever terrain is random
+    if video_dir is not None:
+        if video_episodes < 1:
+            raise ValueError(f"video_episodes must be at least 1, got {video_episodes}")
+        if kwargs.get("render_mode", "rgb_array") != "rgb_array":
+            raise ValueError(f"videos are recorded from rgb_array frames, not render_mode {kwargs['render_mode']!r}")
+        check_video_support("video_dir")
+        folders = video_folder_names(policies)
     out: dict[str, Any] = {"env": env_id, "episodes": episodes, "seed": seed, "env_kwargs": kwargs, "policies": {}}
     factories = policy_factories or {}
     for name in policies:
-        env = gym.make(env_id, **kwargs)
+        env = gym.make(env_id, **({**kwargs, "render_mode": "rgb_array"} if video_dir is not None else kwargs))
         policy = factories[name](env) if name in factories else make_policy(name, env)
+        if video_dir is not None:
+            folder = os.path.join(os.fspath(video_dir), folders[name])
+            env = _recording(env, folder, video_episodes)
         results = []
         for k in range(episodes):
             results.append(run_episode(env, policy, seed + k))
             if progress is not None:
                 progress(1)
-        env.close()
+        env.close()  # RecordVideo writes an episode's video at the next reset, the last one here
         out["policies"][name] = summarize(results)
+        if video_dir is not None:
+            videos = [
+                os.path.join(folder, f"{folders[name]}-episode-{k}.mp4") for k in range(min(video_episodes, episodes))
+            ]
+            out.setdefault("videos", {})[name] = [v for v in videos if os.path.isfile(v)]
         if traces:
             out.setdefault("traces", {})[name] = [dataclasses.asdict(r) for r in results[:traces]]
     return out

@@ -14,9 +14,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from rough_terrain_gym.agents.evaluation import make_policy
 
 from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
+from rough_terrain_gym.agents.evaluation import make_policy
 
 SUITE_DIFFICULTY = 0.8
 """Difficulty of the held-out random terrains of the suite: the fixed rover comes within a few

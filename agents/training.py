@@ -39,6 +39,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import yaml
+
+from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 from rough_terrain_gym.agents import artifacts
 from rough_terrain_gym.agents.artifacts import (
     MAX_SIDECAR_BYTES,
@@ -52,8 +54,6 @@ from rough_terrain_gym.agents.artifacts import (
     read_torch_member,
     save_bundle,
 )
-
-from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 
 ZOO_KEYS = {"policy", "n_envs", "n_timesteps", "normalize", "policy_kwargs"}
 """rl-baselines3-zoo keys that are not PPO constructor arguments."""
@@ -516,27 +516,41 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
             return True
 
     class Checkpoints(BaseCallback):
+        """A checkpoint at the first step at or past each multiple of ``every`` (steps over all
+        envs, counted from the run's start, so a resumed run keeps the schedule)."""
+
         def __init__(self, every: int) -> None:
             super().__init__()
             self.every = every
-            self.next_at = 0
+            self.next_at = every
 
         def _on_training_start(self) -> None:
-            self.next_at = (self.model.num_timesteps // self.every + 1) * self.every
+            self.next_at = next_multiple(self.model.num_timesteps, self.every)
 
         def _on_step(self) -> bool:
             if self.model.num_timesteps >= self.next_at:
                 stem = run_dir / "checkpoints" / f"step_{self.model.num_timesteps:09d}"
                 save_bundle(stem, self.model, meta, self.model.get_vec_normalize_env())
-                self.next_at += self.every
+                self.next_at = next_multiple(self.model.num_timesteps, self.every)
             return True
 
     class Progress(BaseCallback):
-        def __init__(self) -> None:
+        """The step counter on stderr, its postfix the latest held-out evaluation (mean return
+        and the step it was made at, ``eval 123.4 @ 50k``; a resumed run's from its history)
+        and the mean return of the latest training episodes (``train 98.7``: the Monitor's
+        returns over the last ``stats_window_size`` episodes, stable-baselines3's
+        ``rollout/ep_rew_mean``), each shown once it exists."""
+
+        def __init__(self, evaluation: Any) -> None:
             super().__init__()
             self.bar = None
+            self.evaluation = evaluation
+            self.returns: Any = None
+            self.evaluated = 0  # evaluations shown so far
 
         def _on_training_start(self) -> None:
+            from collections import deque
+
             from tqdm import tqdm
 
             self.bar = tqdm(
@@ -544,12 +558,37 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
                 initial=self.model.num_timesteps,
                 desc="timesteps",
                 unit="step",
+                unit_scale=True,  # 450k/1.00M
+                # No rate: the postfix fits an 80-column terminal beside the counts and times.
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}{postfix}]",
                 file=sys.stderr,
                 leave=False,  # as the CLI's other bars: what stays is the result, or one error line
             )
+            self.returns = deque(maxlen=getattr(self.model, "_stats_window_size", 100))
+            self._show(refresh=True)
+
+        def postfix(self) -> str:
+            parts = []
+            steps, results = self.evaluation.evaluations_timesteps, self.evaluation.evaluations_results
+            if steps:
+                parts.append(f"eval {float(np.mean(results[-1])):.1f} @ {short_steps(int(steps[-1]))}")
+            if self.returns:
+                parts.append(f"train {float(np.mean(self.returns)):.1f}")
+            return ", ".join(parts)
+
+        def _show(self, refresh: bool) -> None:
+            self.evaluated = len(self.evaluation.evaluations_timesteps)
+            self.bar.set_postfix_str(self.postfix(), refresh=refresh)
 
         def _on_step(self) -> bool:
+            ended = [info["episode"]["r"] for info in self.locals.get("infos", ()) if "episode" in info]
+            self.returns.extend(float(r) for r in ended)
+            evaluated = len(self.evaluation.evaluations_timesteps) != self.evaluated
+            if evaluated or ended:
+                self._show(refresh=False)  # drawn with the count, at tqdm's next redraw...
             self.bar.update(self.model.num_timesteps - self.bar.n)
+            if evaluated:
+                self.bar.refresh()  # ...but an evaluation is news: drawn now
             return True
 
         def _on_training_end(self) -> None:
@@ -562,14 +601,28 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
                 self.bar.close()
 
     class AtomicEvalCallback(EvalCallback):
-        """EvalCallback whose ``evaluations.npz`` is always whole. stable-baselines3 (2.9.2)
-        ``np.savez``-es the whole history straight onto the path at each evaluation, so a kill
-        mid-write leaves a torn file; here it writes into memory (``np.savez`` takes a file
-        object as it takes a path) and the bytes go through the atomic writer."""
+        """EvalCallback whose ``evaluations.npz`` is always whole, evaluating on the run's own
+        step count.
 
-        def __init__(self, *args: Any, evaluations_path: Path, **kwargs: Any) -> None:
-            super().__init__(*args, log_path=None, **kwargs)
+        stable-baselines3 (2.9.2) ``np.savez``-es the whole history straight onto the path at
+        each evaluation, so a kill mid-write leaves a torn file; here it writes into memory
+        (``np.savez`` takes a file object as it takes a path) and the bytes go through the
+        atomic writer.
+
+        It evaluates every ``n_calls % eval_freq`` calls of its own, which restart at 0 in each
+        session: a run evaluated every 100k steps and resumed at 87k would evaluate at 187k.
+        Here an evaluation falls at the first step at or past each multiple of ``every`` (steps
+        over all envs, counted from the run's start), whatever step a session starts from. A
+        multiple that a resumed run starts past unevaluated (Ctrl-C or a kill during that
+        evaluation, after the model was saved) is evaluated before the session's first step."""
+
+        def __init__(self, *args: Any, evaluations_path: Path, every: int, **kwargs: Any) -> None:
+            # eval_freq=1: stable-baselines3's own test (n_calls % eval_freq == 0) always passes;
+            # _on_step decides.
+            super().__init__(*args, log_path=None, eval_freq=1, **kwargs)
             self.evaluations_path = evaluations_path
+            self.every = every
+            self.next_at = every
 
         def _init_callback(self) -> None:
             import warnings
@@ -579,7 +632,21 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
                 warnings.filterwarnings("ignore", message="Training and eval env are not of the same type")
                 super()._init_callback()
 
+        def _on_training_start(self) -> None:
+            super()._on_training_start()
+            steps = self.model.num_timesteps
+            self.next_at = next_multiple(steps, self.every)
+            due = steps // self.every * self.every
+            if due > 0 and self.evaluations_timesteps and self.evaluations_timesteps[-1] < due:
+                self._evaluate()
+
         def _on_step(self) -> bool:
+            if self.num_timesteps < self.next_at:
+                return True
+            self.next_at = next_multiple(self.num_timesteps, self.every)
+            return self._evaluate()
+
+        def _evaluate(self) -> bool:
             sink = io.BytesIO()
             self.log_path = sink
             try:
@@ -590,7 +657,6 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
                 artifacts.atomic_write_bytes(self.evaluations_path, sink.getvalue())
             return keep_going
 
-    n_envs = config.n_envs
     evaluation = AtomicEvalCallback(
         _wrap_normalize(
             make_vec_env(config.env_id, 1, seed + EVAL_SEED_OFFSET, config.eval_env_kwargs), config, training=False
@@ -598,15 +664,29 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
         evaluations_path=run_dir / "eval" / "evaluations.npz",
         callback_on_new_best=SaveBundle(run_dir / "best"),
         n_eval_episodes=int(config.rtg.get("eval_episodes", 10)),
-        eval_freq=max(int(config.rtg.get("eval_freq", 50_000)) // n_envs, 1),
+        every=int(config.rtg.get("eval_freq", 50_000)),
         deterministic=True,
         verbose=0,
     )
     _continue_evaluations(evaluation, run_dir / "eval" / "evaluations.npz", run_dir / "best.json")
     callbacks = [Checkpoints(int(config.rtg.get("checkpoint_freq", 50_000))), evaluation]
     if show:
-        callbacks.append(Progress())
+        callbacks.append(Progress(evaluation))
     return CallbackList(callbacks)
+
+
+def short_steps(steps: int) -> str:
+    """A step count in three significant digits: ``64``, ``50k``, ``1.05M``."""
+    for unit, size in (("M", 10**6), ("k", 10**3)):
+        if steps >= size - size // 2000:  # 999,500 rounds to 1M, not 1e+03k
+            return f"{steps / size:.3g}{unit}"
+    return str(steps)
+
+
+def next_multiple(steps: int, every: int) -> int:
+    """The first multiple of ``every`` above ``steps``: where the next evaluation or checkpoint
+    of a run at ``steps`` falls."""
+    return (steps // every + 1) * every
 
 
 def _warn(message: str) -> None:

@@ -56,10 +56,10 @@ def warm_up() -> dict[str, Any]:
     """Compile (or load) every kernel by running what uses them once; returns what it did."""
     import gymnasium as gym
     import numpy as np
-    from rough_terrain_gym.planners.dfs import DepthFirstPlanner
-    from rough_terrain_gym.planners.policies import CGReconfigPolicy
 
     from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
+    from rough_terrain_gym.planners.dfs import DepthFirstPlanner
+    from rough_terrain_gym.planners.policies import CGReconfigPolicy
 
     start = time.perf_counter()
     cold = cold_kernels()

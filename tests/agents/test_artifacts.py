@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+
 from rough_terrain_gym.agents import artifacts
 from rough_terrain_gym.agents.artifacts import (
     HASH_CHUNK_BYTES,
@@ -656,8 +657,9 @@ def test_normalization_arrays_round_trip(tmp_path):
 
 def test_policy_parameter_count_matches_what_stable_baselines3_builds():
     import gymnasium as gym
-    from rough_terrain_gym.agents.training import policy_parameter_count
     from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from rough_terrain_gym.agents.training import policy_parameter_count
 
     env = gym.make(ENV)
     for kwargs in ({}, {"net_arch": [64, 64]}, {"net_arch": {"pi": [32], "vf": [16, 8]}}, {"net_arch": []}):

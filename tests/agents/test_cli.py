@@ -2,12 +2,14 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+
 from rough_terrain_gym.agents.cli import build_parser, main
 
 
@@ -19,6 +21,37 @@ def test_every_subcommand_has_help(capsys):
             main([name, "--help"])
         assert exit_info.value.code == 0
     assert {"check", "evaluate", "bench", "reproduce"} <= set(commands)
+
+
+def _help(capsys, *argv) -> str:
+    with pytest.raises(SystemExit) as exit_info:
+        main([*argv, "--help"])
+    assert exit_info.value.code == 0
+    return capsys.readouterr().out
+
+
+def test_help_is_plain_text_and_names_one_main_job(capsys):
+    """No reST literals (the module docstring's double backticks) in any help, and one command,
+    compare, is the main job; reproduce says what it reproduces."""
+    commands = build_parser()._subparsers._group_actions[0].choices
+    for argv in [(), *((name,) for name in commands)]:
+        text = _help(capsys, *argv)
+        assert "`" not in text, (argv, text)
+        if argv:  # each subcommand's help opens with what it does, as rtg --help lists it
+            assert text.split("\n\n")[1].strip()[0].isupper(), (argv, text)
+    top = " ".join(_help(capsys).split())
+    assert top.count("main job") == 2  # the description's pointer and compare's line
+    assert "compare the main job:" in top and "'rtg compare', the main job" in top
+    assert "reproduce reproduce the thesis's section 2.7 results" in top
+
+
+def test_evaluate_help_lists_the_policies_of_each_env(capsys):
+    from rough_terrain_gym.agents.evaluation import POLICIES_BY_ENV
+
+    text = _help(capsys, "evaluate")
+    for env_id, names in POLICIES_BY_ENV.items():
+        assert f"  {env_id}: {', '.join(names)}\n" in text
+    assert "ppo:PATH" in text and "ppo is the env's shipped PPO agent" in text
 
 
 def test_evaluate_json_is_one_object_with_the_documented_keys(capsys):
@@ -137,6 +170,14 @@ BAD_INPUT = [
     (["compare", "--episodes", "1", "--plot-dir", "{tmp}/f.txt/plots"], "--plot-dir"),
     (["reproduce", "--episodes", "1", "--plot-dir", "{tmp}/f.txt"], "--plot-dir"),
     (["reproduce", "--episodes", "1", "--plot-dir", "{tmp}/f.txt/plots"], "--plot-dir"),
+    (["evaluate", "SRRReconfig-v0", "--policy", "fixed", "--video", "{tmp}/f.txt"], "--video"),
+    (["evaluate", "SRRReconfig-v0", "--policy", "fixed", "--video", "{tmp}/f.txt/videos"], "--video"),
+    (["evaluate", "SRRReconfig-v0", "--policy", "fixed", "--video", ""], "--video"),
+    (["evaluate", "SRRReconfig-v0", "--video", "{tmp}/v", "--video-episodes", "0"], "--video-episodes"),
+    (
+        ["evaluate", "SRRReconfig-v0", "--video", "{tmp}/v", "--env-kwargs", '{"render_mode": "human"}'],
+        "--video records rgb_array frames",
+    ),
     # plan: every option in every mode, and modes that do not go together
     *[
         (["plan", "two_ramps", *PLAN_MODES[mode], *option], flag)
@@ -376,3 +417,75 @@ def test_a_closed_stdout_is_no_traceback():
     err = proc.stderr.read().decode()
     proc.stderr.close()
     assert proc.wait(timeout=60) == 141 and "Traceback" not in err and "Exception ignored" not in err
+
+
+def test_plan_labels_its_wall_time_and_keeps_its_json_keys(capsys):
+    argv = ["plan", "two_ramps", "--segments", "3", "--torques", "2"]
+    assert main(argv) in (0, 1)  # 1: a trajectory failed
+    first = capsys.readouterr().out.splitlines()[0]
+    assert re.fullmatch(r"two_ramps: n = 3 segments, m = 2 torque levels \(planned in \d+\.\d\d s\)", first), first
+    assert main([*argv, "--json"]) in (0, 1)
+    payload = json.loads(capsys.readouterr().out)
+    keys = {"terrain", "segments", "torques", "wall_time_s", "segment_sims", "physics_steps", "max", "min"}
+    assert set(payload) == keys
+
+
+FLAT_TRAVERSE = ["evaluate", "HighSpeedTraverse-v0", "--env-kwargs", '{"terrain": "flat"}']
+"""Short episodes: full throttle crosses the flat profile in 156 steps (8 s of video)."""
+
+
+def test_evaluate_records_the_first_episode_of_each_policy(capsys, tmp_path):
+    pytest.importorskip("moviepy")
+    pytest.importorskip("pygame")
+    videos = tmp_path / "new" / "videos"
+    argv = [*FLAT_TRAVERSE, "--policy", "full_throttle", "--policy", "ppo", "--episodes", "2"]
+    assert main([*argv, "--video", str(videos), "--json"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1  # pygame's greeting and moviepy stay off stdout
+    report = json.loads(out)
+    assert report["videos"] == {
+        name: [str(videos / name / f"{name}-episode-0.mp4")] for name in ("full_throttle", "ppo")
+    }  # --video-episodes 1: the first of the two episodes
+    for (path,) in report["videos"].values():
+        assert Path(path).read_bytes()[4:8] == b"ftyp"  # an mp4
+    assert sorted(p.name for p in videos.iterdir()) == ["full_throttle", "ppo"]  # no probe file left
+    # the scores are those of a run without videos; two episodes of one policy, and a rerun replaces them
+    assert main([*argv[:-4], "--policy", "full_throttle", "--episodes", "2", "--json"]) == 0
+    plain = json.loads(capsys.readouterr().out)
+    assert plain["policies"]["full_throttle"] == report["policies"]["full_throttle"]
+    argv = [*FLAT_TRAVERSE, "--policy", "full_throttle", "--episodes", "2", "--video", str(videos)]
+    assert main([*argv, "--video-episodes", "2"]) == 0
+    captured = capsys.readouterr()
+    assert "videos: " in captured.out and "Overwriting" not in captured.err
+    assert sorted(p.name for p in (videos / "full_throttle").iterdir()) == [
+        "full_throttle-episode-0.mp4",
+        "full_throttle-episode-1.mp4",
+    ]
+
+
+def test_video_folder_names_are_one_path_component_each():
+    from rough_terrain_gym.agents.evaluation import video_folder_names
+
+    names = video_folder_names(["cg", "ppo:runs/A/model.zip", "ppo:runs:A/model.zip", "ppo:../x"])
+    assert names == {
+        "cg": "cg",
+        "ppo:runs/A/model.zip": "ppo_runs_A_model.zip",
+        "ppo:runs:A/model.zip": "ppo_runs_A_model.zip-2",
+        "ppo:../x": "ppo_.._x",
+    }
+
+
+@pytest.mark.parametrize("module", ["moviepy", "pygame"])
+def test_video_without_moviepy_or_pygame_is_refused_up_front(capsys, no_work, monkeypatch, tmp_path, module):
+    monkeypatch.setitem(sys.modules, module, None)  # import MODULE raises ImportError
+    argv = [*FLAT_TRAVERSE, "--policy", "full_throttle", "--video", str(tmp_path / "videos")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    _assert_one_error_line(err, f"--video needs {module}")
+    assert ("rough-terrain-gym[video]" if module == "moviepy" else "rough-terrain-gym[render]") in err
+    assert not (tmp_path / "videos").exists()
+    # called as a library, evaluate refuses before any episode too
+    from rough_terrain_gym.agents.evaluation import evaluate
+
+    with pytest.raises(ImportError, match=f"video_dir needs {module}"):
+        evaluate("HighSpeedTraverse-v0", ["full_throttle"], 1, video_dir=tmp_path / "videos")

@@ -3,10 +3,10 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from rough_terrain_gym.agents.evaluation import interval_stats, make_policy, run_episode
-from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
 
 from rough_terrain_gym import envs  # noqa: F401
+from rough_terrain_gym.agents.evaluation import interval_stats, make_policy, run_episode
+from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
 
 
 def test_interquartile_mean_is_the_mean_of_the_middle_half():

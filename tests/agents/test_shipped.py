@@ -6,12 +6,12 @@ import shutil
 import gymnasium as gym
 import numpy as np
 import pytest
+
+from rough_terrain_gym import envs
 from rough_terrain_gym.agents.artifacts import ModelFileError, bundle_paths, sha256_of
 from rough_terrain_gym.agents.evaluation import make_policy, run_episode
 from rough_terrain_gym.agents.shipped import SHIPPED, load_shipped
 from rough_terrain_gym.agents.training import load_agent
-
-from rough_terrain_gym import envs
 
 
 def test_every_env_has_a_shipped_model_whose_files_match_the_listed_checksums():

@@ -15,6 +15,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+
+from rough_terrain_gym import envs
 from rough_terrain_gym.agents.artifacts import ModelFileError, bundle_paths, sha256_of
 from rough_terrain_gym.agents.cli import main
 from rough_terrain_gym.agents.training import (
@@ -26,8 +28,6 @@ from rough_terrain_gym.agents.training import (
     load_config,
     train,
 )
-
-from rough_terrain_gym import envs
 
 ZOO_OWN_KEYS = {"n_envs", "n_timesteps", "normalize", "policy", "policy_kwargs", "env_wrapper", "frame_stack"}
 
@@ -129,9 +129,10 @@ def test_train_writes_the_run_folder(srr_run):
 def test_loaded_agent_acts_as_the_trained_model(srr_run):
     """Weights-only loading with the saved normalization gives the actions that stable-baselines3's
     own loader and VecNormalize give, within 1e-4."""
-    from rough_terrain_gym.agents.artifacts import load_normalization_arrays
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from rough_terrain_gym.agents.artifacts import load_normalization_arrays
 
     env = gym.make("SRRReconfig-v0", terrain_split="test")
     agent = load_agent(srr_run, env)
@@ -914,3 +915,93 @@ def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path, monkeyp
     for thread in threads:
         thread.join()
     assert len(set(made)) == 16 and all(p.is_dir() for p in made)
+
+
+# ---------------------------------------------------------------------- schedules and the progress bar
+def _checkpoint_steps(run_dir: Path) -> list[int]:
+    return sorted({int(p.name.split(".")[0][len("step_") :]) for p in (run_dir / "checkpoints").iterdir()})
+
+
+def test_a_run_resumed_mid_interval_evaluates_and_checkpoints_on_the_runs_own_multiples(tmp_path):
+    """Every 64 steps over both envs, from the run's start: a run stopped at 96 and resumed
+    evaluates at 128, 192 and 256 (stable-baselines3's own count of its calls would say 160 and
+    224), and checkpoints there too."""
+    entry = {"n_envs": 2, "n_steps": 16, "batch_size": 32}
+    config = _tiny_config(tmp_path, entry, eval_freq=64, checkpoint_freq=64)
+    first = train("SRRReconfig-v0", timesteps=96, config_path=config, out=tmp_path / "runs", progress=False)
+    assert first.num_timesteps == 96
+    assert list(np.load(first.run_dir / "eval" / "evaluations.npz")["timesteps"]) == [64]
+    assert train("SRRReconfig-v0", timesteps=256, resume=first.run_dir, progress=False).num_timesteps == 256
+    assert list(np.load(first.run_dir / "eval" / "evaluations.npz")["timesteps"]) == [64, 128, 192, 256]
+    assert _checkpoint_steps(first.run_dir) == [64, 128, 192, 256]
+
+
+def test_an_evaluation_a_stop_cut_short_is_made_before_the_resumed_runs_first_step(tmp_path):
+    """The model was saved at 128 but its evaluation there never reached evaluations.npz (Ctrl-C
+    or a kill inside it): the resumed session evaluates at 128 first, then goes on at 192."""
+    first = train("SRRReconfig-v0", config_path=_tiny_config(tmp_path), out=tmp_path / "runs", progress=False)
+    path = first.run_dir / "eval" / "evaluations.npz"
+    with np.load(path) as data:
+        assert list(data["timesteps"]) == [64, 128]
+        path.write_bytes(_valid_npz(**{key: data[key][:1] for key in data.files}))  # as before the one at 128
+    train("SRRReconfig-v0", timesteps=192, resume=first.run_dir, progress=False)
+    assert list(np.load(path)["timesteps"]) == [64, 128, 192]
+
+
+def _record_postfixes(monkeypatch) -> list[str]:
+    import tqdm
+
+    shown: list[str] = []
+
+    class Recording(tqdm.tqdm):
+        def set_postfix_str(self, s="", refresh=True):
+            shown.append(s)
+            super().set_postfix_str(s, refresh=refresh)
+
+    monkeypatch.setattr(tqdm, "tqdm", Recording)
+    return shown
+
+
+def _monitor_returns(run_dir: Path, session: int) -> list[float]:
+    import csv
+
+    with open(run_dir / "monitor" / f"session-{session}" / "0.monitor.csv") as file:
+        next(file)  # Monitor's JSON header line
+        return [float(row["r"]) for row in csv.DictReader(file)]
+
+
+def test_the_progress_bar_shows_the_latest_evaluation_and_training_return(tmp_path, monkeypatch, capsys):
+    """The bar's postfix: the latest held-out evaluation's mean return and its step, and the
+    mean return of the training episodes so far, each as it comes; a resumed run's bar starts
+    from the history's last evaluation."""
+    import itertools
+
+    shown = _record_postfixes(monkeypatch)
+    config = _tiny_config(tmp_path, {"n_timesteps": 256})
+    run = train("SRRReconfig-v0", config_path=config, out=tmp_path / "runs").run_dir
+    with np.load(run / "eval" / "evaluations.npz") as data:
+        steps, means = list(data["timesteps"]), [float(np.mean(r)) for r in data["results"]]
+    assert steps == [64, 128, 192, 256]
+    returns = _monitor_returns(run, 1)
+    assert len(returns) >= 2  # SRR episodes are 100 steps at most
+    assert shown[0] == ""  # nothing known yet
+    assert f"eval {means[0]:.1f} @ 64" in shown
+    trained = [key for key, _ in itertools.groupby(s.split("train ")[1] for s in shown if "train " in s)]
+    expected = [key for key, _ in itertools.groupby(f"{np.mean(returns[: k + 1]):.1f}" for k in range(len(returns)))]
+    assert trained == expected  # each episode's end, as it came
+    assert shown[-1] == f"eval {means[-1]:.1f} @ 256, train {np.mean(returns):.1f}"
+    err = capsys.readouterr().err
+    assert f"eval {means[-1]:.1f} @ 256" in err and "timesteps" in err  # drawn on stderr
+    shown.clear()
+    train("SRRReconfig-v0", timesteps=320, resume=run)
+    assert shown[0] == f"eval {means[-1]:.1f} @ 256"
+    assert shown[-1].startswith(
+        f"eval {float(np.mean(np.load(run / 'eval' / 'evaluations.npz')['results'][-1])):.1f} @ 320"
+    )
+
+
+def test_the_bars_step_counts_are_short():
+    from rough_terrain_gym.agents.training import short_steps
+
+    cases = {64: "64", 999: "999", 1000: "1k", 50_000: "50k", 999_499: "999k", 999_500: "1M", 1_050_000: "1.05M"}
+    assert {n: short_steps(n) for n in cases} == cases

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import pytest
 import yaml
-from rough_terrain_gym.agents.export import zoo_train_args, zoo_train_command
-from rough_terrain_gym.agents.training import default_config_path, load_config
 
 from rough_terrain_gym import envs
+from rough_terrain_gym.agents.export import zoo_train_args, zoo_train_command
+from rough_terrain_gym.agents.training import default_config_path, load_config
 
 REPO = Path(__file__).resolve().parents[2]
 TINY = ["-n", "64", "--hyperparams", "n_envs:2", "n_steps:32", "batch_size:32", "n_epochs:1"]
