@@ -496,9 +496,3 @@ def complete_bundles(folder: Path) -> list[tuple[int, Path]]:
         if sidecar.get("format") == FORMAT_VERSION and bundle_paths(stem)[0].is_file():
             found.append((steps, stem))
     return sorted(found, key=lambda item: item[0], reverse=True)
-
-
-def latest_bundle(folder: Path) -> Path | None:
-    """The stem of the complete bundle with the most steps in ``folder``."""
-    bundles = complete_bundles(folder)
-    return bundles[0][1] if bundles else None
