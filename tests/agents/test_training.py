@@ -32,6 +32,25 @@ from rough_terrain_gym.agents.training import (
 ZOO_OWN_KEYS = {"n_envs", "n_timesteps", "normalize", "policy", "policy_kwargs", "env_wrapper", "frame_stack"}
 
 
+def _kill_once_there(argv, out, pattern, delay, poll):
+    """Start ``argv``, wait for a file matching ``pattern`` under ``out``, then ``delay`` s more,
+    and SIGKILL it: a run killed at a moment its own files choose."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob(pattern)) and time.monotonic() < deadline:
+            time.sleep(poll)
+        time.sleep(delay)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait()
+
+
 @pytest.fixture(scope="module")
 def srr_run(tmp_path_factory):
     """One short SRR run through the command line: 2,048 steps on two envs."""
@@ -301,11 +320,7 @@ def test_checkpoints_are_written_whole(tmp_path):
 def test_a_run_killed_at_any_moment_leaves_loadable_checkpoints(tmp_path, delay):
     """SIGKILL (no chance to clean up) while checkpoints are being written every few steps:
     every bundle the folder shows as complete loads, and the run resumes from the folder."""
-    import os
-    import signal
-    import subprocess
     import sys
-    import time
 
     config = tmp_path / "ppo.yml"
     config.write_text(
@@ -328,15 +343,7 @@ def test_a_run_killed_at_any_moment_leaves_loadable_checkpoints(tmp_path, delay)
         "--out",
         str(out),
     ]
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 120
-        while not list(out.glob("*/checkpoints/*.json")) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(delay)
-        os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        proc.wait()
+    _kill_once_there(argv, out, "*/checkpoints/*.json", delay, poll=0.05)
     (run,) = out.iterdir()
     complete = list((run / "checkpoints").glob("*.json"))
     assert complete
@@ -813,22 +820,11 @@ sys.exit(main(sys.argv[1:]))
 def test_a_run_killed_while_it_evaluates_resumes(tmp_path, capsys, delay):
     """SIGKILL while evaluations.npz is being saved (zip writes slowed so that the kill lands
     inside the save): the file on disk is whole or absent, and the run resumes."""
-    import os
-    import signal
-    import time
 
     config = _tiny_config(tmp_path, {"n_timesteps": 10**6}, eval_freq=32, eval_episodes=2, checkpoint_freq=10**6)
     out = tmp_path / "runs"
     argv = [sys.executable, "-c", SLOW_ZIP_WRITES, "train", "SRRReconfig-v0", "--config", str(config)]
-    proc = subprocess.Popen([*argv, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 120
-        while not list(out.glob("*/eval/evaluations.npz")) and time.monotonic() < deadline:
-            time.sleep(0.005)
-        time.sleep(delay)
-        os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        proc.wait()
+    _kill_once_there([*argv, "--out", str(out)], out, "*/eval/evaluations.npz", delay, poll=0.005)
     (run,) = out.iterdir()
     with np.load(run / "eval" / "evaluations.npz") as whole:  # stable-baselines3's own write tears here
         assert len(whole["timesteps"]) == len(whole["results"]) == len(whole["ep_lengths"]) >= 1
