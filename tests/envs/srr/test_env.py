@@ -69,7 +69,8 @@ def test_reset_with_seed_after_steps_equals_a_fresh_reset():
     fresh, _ = make().reset(seed=11)
     env.reset(seed=5)
     for _ in range(20):
-        env.step(env.action_space.sample())
+        if env.step(env.action_space.sample())[2]:  # a random pose may tip the rover: then reset
+            break
     again, _ = env.reset(seed=11)
     np.testing.assert_array_equal(fresh, again)
 
