@@ -477,6 +477,8 @@ def test_video_folder_names_are_one_path_component_each():
 
 @pytest.mark.parametrize("module", ["moviepy", "pygame"])
 def test_video_without_moviepy_or_pygame_is_refused_up_front(capsys, no_work, monkeypatch, tmp_path, module):
+    if module == "pygame":
+        pytest.importorskip("moviepy")  # moviepy is asked for first
     monkeypatch.setitem(sys.modules, module, None)  # import MODULE raises ImportError
     argv = [*FLAT_TRAVERSE, "--policy", "full_throttle", "--video", str(tmp_path / "videos")]
     assert main(argv) == 2

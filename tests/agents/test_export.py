@@ -81,6 +81,10 @@ def shipped_exports(tmp_path_factory):
 
 @pytest.mark.parametrize("env_id", envs.ENV_IDS)
 def test_plain_sb3_acts_as_the_shipped_agent(shipped_exports, env_id):
+    if np.lib.NumpyVersion(np.__version__) < "2.0.0":
+        # stable-baselines3's PPO.load unpickles the zip's data, which the shipped models pickled
+        # under numpy 2 (numpy._core); rtg's own weights-only loading is not affected.
+        pytest.skip("PPO.load of the shipped zips needs numpy >= 2")
     entry = SHIPPED[env_id]
     agent = load_shipped(env_id)
     files = _files(env_id, shipped_exports)
