@@ -468,10 +468,11 @@ def max_stable_dt(params: VehicleParams) -> float:
 
     The whole linearized system, not one spring, in each contact regime: tires gripping (their
     traction holds the contact points), tires sliding (friction at its cap, a constant force)
-    and wheels in the air. The stiffest is the sliding one, where both wheels swing along the
-    body's x against the body on the suspension's 1.87e6 N/m: 7.5 ms for the Table 1 car, 4.7 ms
-    for the Mars rover (gripping: 9.1 and 5.6 ms). Each is found by bisection on the spectral
-    radius of one step (``_step_matrix_radius``).
+    and wheels in the air. The stiffest are the two where the ground does not hold the wheels,
+    which swing along the body's x against the body on the suspension's 1.87e6 N/m: 7.49 ms in
+    the air and 7.51 ms sliding for the Table 1 car, 4.71 ms for the Mars rover (gripping: 9.1
+    and 5.6 ms). Each is found by bisection on the spectral radius of one step
+    (``_step_matrix_radius``).
     """
     from rough_terrain_gym.envs.traverse.terrain import flat
 
