@@ -73,6 +73,17 @@ class ModelFileError(ValueError):
     """A model bundle that is missing, incomplete, truncated, altered or not one rtg accepts."""
 
 
+def _process_umask() -> int:
+    # Read once, at import: setting it to read it is a process-wide change that another
+    # thread (TensorBoard's writer) could create a file under.
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+_UMASK = _process_umask()
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
     path = Path(path)
@@ -81,10 +92,8 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as err:
         raise _naming(err, path) from err
-    umask = os.umask(0)
-    os.umask(umask)
     try:
-        os.chmod(tmp, 0o666 & ~umask)  # as an ordinary file would be, not mkstemp's 0600
+        os.chmod(tmp, 0o666 & ~_UMASK)  # as an ordinary file would be, not mkstemp's 0600
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
@@ -398,6 +407,23 @@ def read_bundle(path: Path, expected_sha256: dict[str, str] | None = None) -> tu
     return sidecar, zip_path, norm_path
 
 
+def _check_npy_header(path: Path, name: str, member: Any, size: int) -> None:
+    """A member's .npy header must describe what rtg writes (a little-endian float64 or bool
+    vector or scalar, C order) and no more data than the member holds: numpy allocates the
+    claimed array before it reads a byte of it."""
+    fmt = np.lib.format
+    try:
+        version = fmt.read_magic(member)
+        header = fmt.read_array_header_1_0(member) if version == (1, 0) else fmt.read_array_header_2_0(member)
+    except ValueError as err:
+        raise ModelFileError(f"normalization file {path}: {name} has no valid header ({err})") from None
+    shape, fortran_order, dtype = header
+    if dtype not in (np.dtype("<f8"), np.dtype("|b1")) or fortran_order or len(shape) > 1:
+        raise ModelFileError(f"normalization file {path}: {name} is not a float64 or bool vector")
+    if int(np.prod(shape, dtype=np.int64)) * dtype.itemsize > size:
+        raise ModelFileError(f"normalization file {path}: {name} claims {shape}, more than the file holds")
+
+
 def load_normalization_arrays(path: Path, obs_shape: tuple[int, ...] | None = None) -> dict[str, np.ndarray]:
     """The arrays of a normalization file, read without unpickling and checked: exactly the
     keys rtg writes, float64 statistics of the observation's shape (when ``obs_shape`` is
@@ -413,11 +439,14 @@ def load_normalization_arrays(path: Path, obs_shape: tuple[int, ...] | None = No
             # a compressed member could inflate to far more than the file's size
             if sum(info.file_size for info in infos.values()) > MAX_NORMALIZATION_BYTES:
                 raise _too_large(path, MAX_NORMALIZATION_BYTES, "normalization file (uncompressed)")
+            for name, info in infos.items():  # numpy allocates what a header claims before it reads
+                with archive.open(info) as member:
+                    _check_npy_header(path, name, member, info.file_size)
         with np.load(path, allow_pickle=False) as data:
             arrays = {key: data[key] for key in NORMALIZATION_KEYS}
     except ModelFileError:
         raise
-    except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error, NotImplementedError) as err:
+    except (OSError, EOFError, ValueError, MemoryError, zipfile.BadZipFile, zlib.error, NotImplementedError) as err:
         raise ModelFileError(f"normalization file {path} could not be read ({str(err).splitlines()[0]})") from None
     for key, kind in NORMALIZATION_KEYS.items():
         array = arrays[key]

@@ -296,16 +296,18 @@ def evaluate(
     factories = policy_factories or {}
     for name in policies:
         env = gym.make(env_id, **({**kwargs, "render_mode": "rgb_array"} if video_dir is not None else kwargs))
-        policy = factories[name](env) if name in factories else make_policy(name, env)
-        if video_dir is not None:
-            folder = os.path.join(os.fspath(video_dir), folders[name])
-            env = _recording(env, folder, video_episodes)
         results = []
-        for k in range(episodes):
-            results.append(run_episode(env, policy, seed + k))
-            if progress is not None:
-                progress(1)
-        env.close()  # RecordVideo writes an episode's video at the next reset, the last one here
+        try:
+            policy = factories[name](env) if name in factories else make_policy(name, env)
+            if video_dir is not None:
+                folder = os.path.join(os.fspath(video_dir), folders[name])
+                env = _recording(env, folder, video_episodes)
+            for k in range(episodes):
+                results.append(run_episode(env, policy, seed + k))
+                if progress is not None:
+                    progress(1)
+        finally:
+            env.close()  # RecordVideo writes an episode's video at the next reset, the last one here
         out["policies"][name] = summarize(results)
         if video_dir is not None:
             videos = [

@@ -359,6 +359,12 @@ def check_sidecar(sidecar: dict[str, Any], path: Path) -> None:
         _check_entry(env_id, sidecar["hyperparams"])
         _check_rtg(env_id, sidecar["rtg"])
         check_env_kwargs(env_id, sidecar["env_kwargs"], f"{env_id}: env_kwargs")
+        for where, kwargs in (
+            ("env_kwargs", sidecar["env_kwargs"]),
+            ("rtg.env_kwargs", sidecar["rtg"].get("env_kwargs", {})),
+            ("rtg.eval_env_kwargs", sidecar["rtg"].get("eval_env_kwargs", {})),
+        ):
+            _names_no_local_file(kwargs, f"{env_id}: {where}")
     except ValueError as err:
         raise ModelFileError(f"sidecar {path}: {err}") from None
     # Weights trained on normalized observations act wrongly on raw ones, and the other way round.
@@ -399,6 +405,19 @@ def check_env_kwargs(env_id: str, kwargs: Any, where: str) -> None:
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
         raise ValueError(f"{where}: {unknown[0]!r} is not an argument of {env_id}; choose from {sorted(allowed)}")
+
+
+def _names_no_local_file(kwargs: dict[str, Any], where: str) -> None:
+    """A model file may not make rtg read the loading machine's files: a vehicle set must be a
+    shipped one and a terrain inline or from the library, never a path."""
+    from rough_terrain_gym.envs.traverse.vehicle import VEHICLES
+
+    vehicle_set = kwargs.get("vehicle_set")
+    if vehicle_set is not None and vehicle_set not in VEHICLES:
+        raise ValueError(f"{where}: vehicle_set {vehicle_set!r:.80} is not a shipped set {sorted(VEHICLES)}")
+    terrain = kwargs.get("terrain")
+    if isinstance(terrain, str) and (terrain.lower().endswith(".csv") or "/" in terrain or os.sep in terrain):
+        raise ValueError(f"{where}: terrain {terrain!r:.80} names a file; a model file may name library terrains only")
 
 
 def make_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:

@@ -596,7 +596,7 @@ NORMALIZATION_DAMAGE = {
     "missing key": (lambda a: a.pop("obs_var"), "has or lacks the array 'obs_var.npy'"),
     "extra key": (lambda a: a.update(extra=np.zeros(1)), "has or lacks the array 'extra.npy'"),
     "wrong shape": (lambda a: a.update(obs_mean=np.zeros(7)), "obs_mean has shape (7,)"),
-    "wrong dtype": (lambda a: a.update(obs_var=a["obs_var"].astype(np.float32)), "obs_var is float32"),
+    "wrong dtype": (lambda a: a.update(obs_var=a["obs_var"].astype(np.float32)), "obs_var.npy is not a float64"),
     "flag not bool": (lambda a: a.update(norm_obs=np.asarray(1.0)), "norm_obs is float64"),
     "negative variance": (lambda a: a.update(obs_var=-a["obs_var"]), "obs_var is negative"),
     "not finite": (lambda a: a.update(clip_obs=np.asarray(np.inf)), "clip_obs is not finite"),
@@ -636,7 +636,53 @@ def test_a_pickled_normalization_file_is_refused(run, capsys):
     np.savez(buffer, **arrays)
     path.write_bytes(buffer.getvalue())
     _vouch(run)
-    _refused_everywhere(run, "could not be read", capsys)
+    _refused_everywhere(run, "not a float64 or bool vector", capsys)
+
+
+def test_a_normalization_header_claiming_a_huge_array_is_refused_before_numpy_allocates(run, capsys):
+    """numpy allocates the array a .npy header claims before it reads a byte: a 3 kB file whose
+    header says 10^12 float64 was a 7.3 TiB MemoryError traceback."""
+    from numpy.lib import format as npy
+
+    path = run / "model.vecnormalize.npz"
+    arrays = load_normalization_arrays(path)
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        for key, value in arrays.items():
+            member = io.BytesIO()
+            if key == "obs_mean":
+                npy.write_array_header_1_0(member, {"descr": "<f8", "fortran_order": False, "shape": (10**12,)})
+                member.write(b"\0" * 8)
+            else:
+                np.save(member, value)
+            archive.writestr(key + ".npy", member.getvalue())
+    path.write_bytes(buffer.getvalue())
+    _vouch(run)
+    _refused_everywhere(run, "more than the file holds", capsys)
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("vehicle_set", "/etc/hosts"),
+        ("vehicle_set", "my_car.yml"),
+        ("terrain", "/tmp/profile.csv"),
+        ("terrain", "a.CSV"),
+    ],
+)
+def test_a_model_file_may_not_make_rtg_read_local_files(key, value):
+    import json
+
+    from rough_terrain_gym.agents.artifacts import check_sidecar_fields
+    from rough_terrain_gym.agents.shipped import SHIPPED
+    from rough_terrain_gym.agents.training import check_sidecar
+
+    path = SHIPPED["HighSpeedTraverse-v0"].folder / "best.json"
+    sidecar = json.loads(path.read_text())
+    sidecar["env_kwargs"] = {**sidecar["env_kwargs"], key: value}
+    check_sidecar_fields(sidecar, path)
+    with pytest.raises(ModelFileError, match=f"{key} .*(shipped set|names a file)"):
+        check_sidecar(sidecar, path)
 
 
 def test_normalization_arrays_round_trip(tmp_path):
