@@ -289,8 +289,9 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.steps = 0
         self._failure = None
         self._ended = None
-        obs = self._observation()
-        info = self._info(None, dict.fromkeys(("progress", "time", "speed", "effort", "failure", "success"), 0.0))
+        obs = self._observation(self._last_physical)
+        no_reward = dict.fromkeys(("progress", "time", "speed", "effort", "failure", "success"), 0.0)
+        info = self._info(self._last_physical, None, no_reward)
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -310,20 +311,21 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             blow_up = self.sim.blow_up(before, energy_before, torque)
         else:  # set from outside (the state is public): nothing to integrate from
             blow_up, mean_slip = "a non-finite state before the step", 0.0
-        progress = float(self.sim.get_state()[BODY_X]) - float(before[BODY_X])
+        after = self.sim.get_state()
+        progress = float(after[BODY_X]) - float(before[BODY_X])
         if not blow_up and abs(progress) > SPEED_LIMIT * self.control_dt:
             blow_up = f"{progress:.4g} m in one step, faster than {SPEED_LIMIT:g} m/s"
         if blow_up:
             # Not motion: it pays no progress, and what the agent sees and renders is the last
             # physical state, not numbers that mean nothing.
-            self.sim.set_state(self._last_physical)
+            state = self._last_physical
+            self.sim.set_state(state)
             self.sim.refresh_diagnostics()
             progress = 0.0
             failure = Failure.NUMERICAL.value
         else:
-            failure = self._check_failure(self.sim.get_state(), mean_slip)
-        state = self.sim.get_state()
-        self._last_physical = state
+            state = self._last_physical = after
+            failure = self._check_failure(state, mean_slip)
         success = failure is None and float(state[BODY_X]) >= self.profile.goal_x
         terms = {
             "progress": progress,
@@ -340,8 +342,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         terminated = failure is not None or success
         if terminated:
             self._ended = f"failure {failure!r}" if failure else "success"
-        obs = self._observation()
-        info = self._info(failure, terms)
+        obs = self._observation(state)
+        info = self._info(state, failure, terms)
         info["success"] = success
         if blow_up:
             info["numerical"] = blow_up
@@ -366,8 +368,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
                 return Failure.STALL.value
         return None
 
-    def _observation(self) -> np.ndarray:
-        s = self.sim.get_state()
+    def _observation(self, s: np.ndarray) -> np.ndarray:
+        """The observation of the sim's state ``s`` (passed in: a step has it at hand)."""
         d = self.sim.diag
         c, sn = math.cos(s[BODY_PITCH]), math.sin(s[BODY_PITCH])
         vx, vy = s[BODY_VX], s[BODY_VY]
@@ -385,8 +387,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(obs, self.observation_space.low, self.observation_space.high).astype(np.float32)
 
-    def _info(self, failure: str | None, terms: dict[str, float]) -> dict[str, Any]:
-        s = np.nan_to_num(self.sim.get_state())
+    def _info(self, s: np.ndarray, failure: str | None, terms: dict[str, float]) -> dict[str, Any]:
         info = {
             "x": float(s[BODY_X]),
             "y": float(s[BODY_Y]),
