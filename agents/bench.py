@@ -131,6 +131,60 @@ def bench_traverse(env_steps: int = 2000, physics_steps: int = 20000) -> dict[st
     }
 
 
+TRAIN_BENCH_ENVS = ("Pendulum-v1", "SRRReconfig-v0", "HighSpeedTraverse-v0")
+"""What ``rtg bench train`` times: Gymnasium's Pendulum as the yardstick, then ours."""
+
+
+def bench_train(
+    env_ids: tuple[str, ...] = TRAIN_BENCH_ENVS, n_envs: int = 8, n_steps: int = 256, rollouts: int = 4
+) -> dict[str, Any]:
+    """PPO's training rate and the env's own rate through the same ``DummyVecEnv``.
+
+    stable-baselines3 PPO (``MlpPolicy``, ``n_envs`` envs, ``n_steps`` per env, 5 epochs, one
+    torch thread) learns ``rollouts`` rollouts after one untimed rollout; the env alone is then
+    stepped as many times with a fixed action (half of each action bound). The env's share of
+    training time is ``training rate / env rate``: what faster physics can buy.
+
+    :return: ``{"envs": {id: {"ppo_steps_per_s", "env_steps_per_s", "env_share"}}, ...settings}``
+    """
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from rough_terrain_gym.agents.training import qualified_id
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    rows: dict[str, Any] = {}
+    try:
+        for env_id in env_ids:
+            name = env_id if env_id.startswith("Pendulum") else qualified_id(env_id)
+            venv = make_vec_env(name, n_envs=n_envs, seed=0)
+            model = PPO("MlpPolicy", venv, n_steps=n_steps, n_epochs=5, seed=0, device="cpu")
+            per_rollout = n_envs * n_steps
+            model.learn(per_rollout)  # untimed: first-call set-up and numba compiles
+            start = time.perf_counter()
+            model.learn(rollouts * per_rollout, reset_num_timesteps=False)
+            ppo_rate = rollouts * per_rollout / (time.perf_counter() - start)
+            space = venv.action_space
+            action = np.clip(0.5 * space.high, space.low, space.high).astype(space.dtype)
+            actions = np.repeat(action[None], n_envs, axis=0)
+            venv.reset()
+            start = time.perf_counter()
+            for _ in range(rollouts * n_steps):
+                venv.step(actions)
+            env_rate = rollouts * per_rollout / (time.perf_counter() - start)
+            venv.close()
+            rows[env_id] = {
+                "ppo_steps_per_s": round(ppo_rate, 1),
+                "env_steps_per_s": round(env_rate, 1),
+                "env_share": round(ppo_rate / env_rate, 3),
+            }
+    finally:
+        torch.set_num_threads(threads)
+    return {"envs": rows, "n_envs": n_envs, "n_steps": n_steps, "n_epochs": 5, "timed_steps": rollouts * n_envs * n_steps}
+
+
 def bench_plan(segments: int = 600, torques: int = 80) -> dict[str, Any]:
     """Both trajectories of the default single-hill scenario (§3.4: n = 600, m = 80)."""
     from rough_terrain_gym.envs.traverse.terrain import make_profile

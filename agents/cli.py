@@ -360,6 +360,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         result = bench.bench_traverse()
     elif args.target == "plan":
         result = bench.bench_plan()
+    elif args.target == "train":
+        result = bench.bench_train()
     else:  # argparse restricts the choices
         raise CLIError(f"unknown benchmark {args.target!r}")
     text = "\n".join(f"{k}: {v}" for k, v in result.items())
@@ -741,9 +743,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="time the CG reconfiguration, the traverse's physics and env, or the DFS planner")
     p.add_argument(
         "target",
-        choices=["reconfig", "traverse", "plan"],
+        choices=["reconfig", "traverse", "plan", "train"],
         help="reconfig: the SRR's CG pose optimizer and env; traverse: the vehicle's physics step and env; "
-        "plan: both DFS trajectories of single_hill (n = 600, m = 80)",
+        "plan: both DFS trajectories of single_hill (n = 600, m = 80); train: PPO's training rate on "
+        "Pendulum-v1 and both envs beside each env's own rate (8 envs, n_steps 256, 5 epochs, one torch thread)",
     )
     p.add_argument(
         "--mode", default="both", choices=["shoulders", "arm", "both"], help="with reconfig: the joints it moves"
