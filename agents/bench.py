@@ -182,7 +182,13 @@ def bench_train(
             }
     finally:
         torch.set_num_threads(threads)
-    return {"envs": rows, "n_envs": n_envs, "n_steps": n_steps, "n_epochs": 5, "timed_steps": rollouts * n_envs * n_steps}
+    return {
+        "envs": rows,
+        "n_envs": n_envs,
+        "n_steps": n_steps,
+        "n_epochs": 5,
+        "timed_steps": rollouts * n_envs * n_steps,
+    }
 
 
 def bench_plan(segments: int = 600, torques: int = 80) -> dict[str, Any]:
