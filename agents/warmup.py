@@ -19,7 +19,9 @@ KERNEL_MODULES = (
     "rough_terrain_gym.envs.srr.index",
     "rough_terrain_gym.envs.srr.settle",
     "rough_terrain_gym.envs.srr.env",
+    "rough_terrain_gym.envs.traverse.terrain",
     "rough_terrain_gym.envs.traverse.vehicle",
+    "rough_terrain_gym.envs.traverse.env",
     "rough_terrain_gym.planners.lane_math",
     "rough_terrain_gym.planners.reconfig",
 )

@@ -8,10 +8,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from numba import njit
 
 from rough_terrain_gym.envs.common import OwnsRenderer, checked_action, ended_episode_error
 from rough_terrain_gym.envs.params import checked_number, flag_setting
-from rough_terrain_gym.envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, make_profile
+from rough_terrain_gym.envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, heights_at, make_profile
 from rough_terrain_gym.envs.traverse.vehicle import (
     BODY_PITCH,
     BODY_PITCH_RATE,
@@ -29,7 +30,6 @@ from rough_terrain_gym.envs.traverse.vehicle import (
     REAR_WHEEL,
     REARWARD_SPEED,
     SPEED_LIMIT,
-    WHEEL_SPIN,
     Failure,
     VehicleParams,
     VehicleSim,
@@ -50,6 +50,8 @@ OBS_SLIP = slice(14, 16)
 OBS_CONTACT = slice(16, 18)
 OBS_GOAL_DISTANCE = 18
 OBS_LOOKAHEAD = slice(19, OBS_SIZE)
+OBS_DEFLECTION_START, OBS_DEFLECTION_RATE_START, OBS_WHEEL_SPIN_START = 4, 8, 12
+OBS_SLIP_START, OBS_CONTACT_START, OBS_LOOKAHEAD_START = 14, 16, 19
 OBS_LIMITS = np.array(
     [100.0, 100.0, math.pi, 50.0]  # body velocity (body frame), pitch, pitch rate
     + [2.0] * 4
@@ -61,6 +63,44 @@ OBS_LIMITS = np.array(
     + [50.0] * len(LOOKAHEAD),
     dtype=np.float32,
 )
+
+
+_LOOKAHEAD_X = np.array(LOOKAHEAD)
+
+
+@njit(cache=True)
+def _observe(s, diag, goal_x, breaks, coefficients, low, high, out):  # pragma: no cover  (compiled)
+    """The observation of state ``s`` and the force kernel's ``diag`` into ``out`` (float32):
+    the layout of the class docstring, a non-finite entry as 0, each clipped to its bound."""
+    c = math.cos(s[BODY_PITCH])
+    sn = math.sin(s[BODY_PITCH])
+    vx = s[BODY_VX]
+    vy = s[BODY_VY]
+    obs = np.empty(OBS_SIZE)
+    obs[OBS_BODY_VX] = c * vx + sn * vy
+    obs[OBS_BODY_VX + 1] = -sn * vx + c * vy
+    obs[OBS_PITCH] = s[BODY_PITCH]
+    obs[OBS_PITCH_RATE] = s[BODY_PITCH_RATE]
+    for i in range(2):
+        obs[OBS_DEFLECTION_START + 2 * i] = diag[i, D_DEF_X]
+        obs[OBS_DEFLECTION_START + 2 * i + 1] = diag[i, D_DEF_Y]
+        obs[OBS_DEFLECTION_RATE_START + 2 * i] = diag[i, D_RATE_X]
+        obs[OBS_DEFLECTION_RATE_START + 2 * i + 1] = diag[i, D_RATE_Y]
+        obs[OBS_WHEEL_SPIN_START + i] = s[FRONT_WHEEL + 5 + (REAR_WHEEL - FRONT_WHEEL) * i]
+        obs[OBS_SLIP_START + i] = diag[i, D_SLIP]
+        obs[OBS_CONTACT_START + i] = diag[i, D_CONTACT]
+    obs[OBS_GOAL_DISTANCE] = goal_x - s[BODY_X]
+    ahead = heights_at(breaks, coefficients, s[BODY_X] + _LOOKAHEAD_X, np.empty(_LOOKAHEAD_X.shape[0]))
+    for k in range(ahead.shape[0]):
+        obs[OBS_LOOKAHEAD_START + k] = ahead[k] - s[BODY_Y]
+    for k in range(OBS_SIZE):
+        value = obs[k] if math.isfinite(obs[k]) else 0.0
+        out[k] = np.float32(min(max(value, np.float64(low[k])), np.float64(high[k])))
+    return out
+
+
+def _finite(value: float) -> float:
+    return value if math.isfinite(value) else 0.0
 
 
 def _is_random(spec: Any) -> bool:
@@ -276,6 +316,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         profile = self._fixed_profile if spec is self.terrain_spec else _startable(make_profile(spec))
         if self.sim is None or self.sim.terrain is not profile:
             self.sim = VehicleSim(self.params, profile, self.dt)
+        if getattr(self, "profile", None) is not profile:
+            self._pieces = profile.pieces()
         self.profile = profile
         self.sim.place(0.0, speed=float(self.np_random.uniform(0.0, 0.5)))
         state = self.sim.get_state()
@@ -305,13 +347,14 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         torque = (a if self.per_wheel_torque else np.repeat(a, 2)) * self.params.max_torque
         before = self.sim.get_state()
         self.steps += 1
-        if np.all(np.isfinite(before)):
-            energy_before = self.sim.energy_parts()
+        if np.isfinite(before).all():
+            energy_before = self.sim.energy_parts(before)
             mean_slip = self.sim.advance(torque, self.substeps)
-            blow_up = self.sim.blow_up(before, energy_before, torque)
+            after = self.sim.get_state()
+            blow_up = self.sim.blow_up(before, energy_before, torque, after)
         else:  # set from outside (the state is public): nothing to integrate from
             blow_up, mean_slip = "a non-finite state before the step", 0.0
-        after = self.sim.get_state()
+            after = self.sim.get_state()
         progress = float(after[BODY_X]) - float(before[BODY_X])
         if not blow_up and abs(progress) > SPEED_LIMIT * self.control_dt:
             blow_up = f"{progress:.4g} m in one step, faster than {SPEED_LIMIT:g} m/s"
@@ -370,24 +413,13 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
 
     def _observation(self, s: np.ndarray) -> np.ndarray:
         """The observation of the sim's state ``s`` (passed in: a step has it at hand)."""
-        d = self.sim.diag
-        c, sn = math.cos(s[BODY_PITCH]), math.sin(s[BODY_PITCH])
-        vx, vy = s[BODY_VX], s[BODY_VY]
-        obs = np.empty(OBS_SIZE)
-        obs[OBS_BODY_VELOCITY] = (c * vx + sn * vy, -sn * vx + c * vy)
-        obs[OBS_PITCH] = s[BODY_PITCH]
-        obs[OBS_PITCH_RATE] = s[BODY_PITCH_RATE]
-        obs[OBS_DEFLECTION] = (d[0, D_DEF_X], d[0, D_DEF_Y], d[1, D_DEF_X], d[1, D_DEF_Y])
-        obs[OBS_DEFLECTION_RATE] = (d[0, D_RATE_X], d[0, D_RATE_Y], d[1, D_RATE_X], d[1, D_RATE_Y])
-        obs[OBS_WHEEL_SPIN] = s[list(WHEEL_SPIN)]
-        obs[OBS_SLIP] = d[:, D_SLIP]
-        obs[OBS_CONTACT] = d[:, D_CONTACT]
-        obs[OBS_GOAL_DISTANCE] = self.profile.goal_x - s[BODY_X]
-        obs[OBS_LOOKAHEAD] = np.asarray(self.profile.height(s[BODY_X] + np.asarray(LOOKAHEAD))) - s[BODY_Y]
-        obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
-        return np.clip(obs, self.observation_space.low, self.observation_space.high).astype(np.float32)
+        breaks, coefficients = self._pieces
+        space = self.observation_space
+        out = np.empty(OBS_SIZE, dtype=np.float32)
+        return _observe(s, self.sim.diag, self.profile.goal_x, breaks, coefficients, space.low, space.high, out)
 
     def _info(self, s: np.ndarray, failure: str | None, terms: dict[str, float]) -> dict[str, Any]:
+        d = self.sim.diag
         info = {
             "x": float(s[BODY_X]),
             "y": float(s[BODY_Y]),
@@ -395,8 +427,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             "vy": float(s[BODY_VY]),
             "pitch": float(s[BODY_PITCH]),
             "t": self.steps * self.control_dt,
-            "airborne": tuple(bool(self.sim.diag[i, D_CONTACT] == 0.0) for i in range(2)),
-            "slip": tuple(float(v) for v in np.nan_to_num(self.sim.diag[:, D_SLIP])),
+            "airborne": (bool(d[0, D_CONTACT] == 0.0), bool(d[1, D_CONTACT] == 0.0)),
+            "slip": (_finite(float(d[0, D_SLIP])), _finite(float(d[1, D_SLIP]))),
             "failure": failure,
             "terrain": self.profile.name,
         }

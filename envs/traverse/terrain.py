@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
+from numba import njit
 from scipy.interpolate import CubicSpline
 
 from rough_terrain_gym.envs.params import checked_number
@@ -183,6 +184,18 @@ class TerrainProfile:
             return np.interp(x, xs, ys)
         return self._spline(np.clip(x, xs[0], xs[-1]))
 
+    def pieces(self) -> tuple[np.ndarray, np.ndarray]:
+        """``height`` as cubic pieces, for compiled code (:func:`heights_at`): ``(breaks, c)``
+        with ``y = sum_k c[k, i] (x - breaks[i])^(3 - k)`` on ``[breaks[i], breaks[i + 1]]``
+        (scipy's PPoly layout), x clipped to the ends."""
+        xs, ys = self._ext
+        if self._spline is None:
+            coefficients = np.zeros((4, xs.size - 1))
+            coefficients[2] = np.diff(ys) / np.diff(xs)
+            coefficients[3] = ys[:-1]
+            return np.array(xs, dtype=np.float64), coefficients
+        return np.array(self._spline.x, dtype=np.float64), np.ascontiguousarray(self._spline.c, dtype=np.float64)
+
     def slope(self, x: float | np.ndarray) -> np.ndarray | float:
         """dy/dx."""
         xs, _ys = self._ext
@@ -196,6 +209,25 @@ class TerrainProfile:
         n = int(math.ceil((xs[-1] - xs[0]) / SEGMENT_LENGTH)) + 1
         grid = xs[0] + SEGMENT_LENGTH * np.arange(n)
         return float(xs[0]), SEGMENT_LENGTH, np.asarray(self.height(grid), dtype=np.float64)
+
+
+@njit(cache=True)
+def heights_at(breaks, coefficients, xs, out):  # pragma: no cover  (compiled)
+    """The heights at ``xs`` of the pieces of :meth:`TerrainProfile.pieces`, into ``out``: as
+    scipy evaluates them (the interval holding x, then the powers of x - break summed from the
+    constant up), so the numbers are the same as ``height``'s."""
+    n = breaks.shape[0]
+    for j in range(xs.shape[0]):
+        x = min(max(xs[j], breaks[0]), breaks[n - 1])
+        i = min(max(np.searchsorted(breaks, x, side="right") - 1, 0), n - 2)
+        s = x - breaks[i]
+        value = 0.0
+        power = 1.0
+        for k in range(4):
+            value += coefficients[3 - k, i] * power
+            power *= s
+        out[j] = value
+    return out
 
 
 def _hill(x: np.ndarray, centre: float, height: float, width: float) -> np.ndarray:

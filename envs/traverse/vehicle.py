@@ -40,6 +40,21 @@ from numba import njit
 from pymunk._chipmunk import lib as _lib
 
 from rough_terrain_gym.envs.params import checked_number, is_real, read_parameter_file, shown, strict_fields
+from rough_terrain_gym.envs.traverse import chipmunk
+from rough_terrain_gym.envs.traverse.chipmunk import (
+    LAYOUT_ANGLE,
+    LAYOUT_FX,
+    LAYOUT_FY,
+    LAYOUT_PX,
+    LAYOUT_PY,
+    LAYOUT_SPIN,
+    LAYOUT_TORQUE,
+    LAYOUT_VX,
+    LAYOUT_VY,
+    load_word,
+    space_step,
+    store_word,
+)
 from rough_terrain_gym.envs.traverse.terrain import TerrainProfile
 
 PARAMETER_RANGES: dict[str, tuple[float, float, str]] = {
@@ -223,6 +238,7 @@ PART_X, PART_Y, PART_ANGLE, PART_VX, PART_VY, PART_SPIN = range(6)
 BODY_X, BODY_Y, BODY_PITCH, BODY_VX, BODY_VY, BODY_PITCH_RATE = range(BODY, BODY + 6)
 WHEEL_Y = (FRONT_WHEEL + PART_Y, REAR_WHEEL + PART_Y)
 WHEEL_VY = (FRONT_WHEEL + PART_VY, REAR_WHEEL + PART_VY)
+WHEEL_ANGLE = (FRONT_WHEEL + PART_ANGLE, REAR_WHEEL + PART_ANGLE)
 WHEEL_SPIN = (FRONT_WHEEL + PART_SPIN, REAR_WHEEL + PART_SPIN)
 
 
@@ -383,6 +399,94 @@ def vehicle_forces(v, s, torque, xs0, dx, ys, dt, out, diag):
         if normal > 0.0:
             worst_slip = max(worst_slip, abs(slip))
     return worst_slip
+
+
+@njit(cache=True)
+def advance_compiled(
+    v, bodies, layout, step_function, space, torque, xs0, dx, ys, dt, steps, s, forces, diag
+):  # pragma: no cover  (compiled; tested against the cffi loop it replaces, bit for bit)
+    """``steps`` physics steps inside compiled code: ``VehicleSim.advance``'s loop, reading and
+    writing chipmunk's bodies at ``bodies`` (addresses) through ``layout`` (word offsets, see
+    :func:`chipmunk.body_layout`) and stepping the space at ``space`` with ``cpSpaceStep`` at
+    ``step_function``. Returns the sum over the steps of the largest slip speed in contact."""
+    slip_total = 0.0
+    for _ in range(steps):
+        for k in range(3):
+            b = bodies[k]
+            o = 6 * k
+            vx = load_word(b, layout[LAYOUT_VX])
+            vy = load_word(b, layout[LAYOUT_VY])
+            w = load_word(b, layout[LAYOUT_SPIN])
+            s[o] = load_word(b, layout[LAYOUT_PX]) + vx * dt
+            s[o + 1] = load_word(b, layout[LAYOUT_PY]) + vy * dt
+            s[o + 2] = load_word(b, layout[LAYOUT_ANGLE]) + w * dt
+            s[o + 3] = vx
+            s[o + 4] = vy
+            s[o + 5] = w
+        slip_total += vehicle_forces(v, s, torque, xs0, dx, ys, dt, forces, diag)
+        for k in range(3):
+            b = bodies[k]
+            store_word(b, layout[LAYOUT_FX], forces[3 * k])
+            store_word(b, layout[LAYOUT_FY], forces[3 * k + 1])
+            store_word(b, layout[LAYOUT_TORQUE], forces[3 * k + 2])
+        space_step(step_function, space, dt)
+    return slip_total
+
+
+@njit(cache=True)
+def read_state(bodies, layout, out):  # pragma: no cover  (compiled)
+    """The 18-vector of the bodies at ``bodies`` into ``out``."""
+    for k in range(3):
+        b = bodies[k]
+        o = 6 * k
+        out[o] = load_word(b, layout[LAYOUT_PX])
+        out[o + 1] = load_word(b, layout[LAYOUT_PY])
+        out[o + 2] = load_word(b, layout[LAYOUT_ANGLE])
+        out[o + 3] = load_word(b, layout[LAYOUT_VX])
+        out[o + 4] = load_word(b, layout[LAYOUT_VY])
+        out[o + 5] = load_word(b, layout[LAYOUT_SPIN])
+    return out
+
+
+@njit(cache=True)
+def energy_of(v, s, xs0, dx, ys, dt, forces, diag):  # pragma: no cover  (compiled)
+    """``(kinetic, gravitational, spring)`` energy of state ``s``, J; ``forces`` and ``diag``
+    are scratch."""
+    kinetic = 0.5 * v[V_MB] * (s[3] ** 2 + s[4] ** 2) + 0.5 * v[V_IB] * s[5] ** 2
+    potential = v[V_MB] * v[V_G] * s[1]
+    for i in range(2):
+        o = 6 + 6 * i
+        kinetic += 0.5 * v[V_MW] * (s[o + 3] ** 2 + s[o + 4] ** 2) + 0.5 * v[V_IW] * s[o + 5] ** 2
+        potential += v[V_MW] * v[V_G] * s[o + 1]
+    vehicle_forces(v, s, np.zeros(2), xs0, dx, ys, dt, forces, diag)
+    spring = 0.0
+    for i in range(2):
+        spring += 0.5 * (v[V_KX] * diag[i, D_DEF_X] ** 2 + v[V_KY] * diag[i, D_DEF_Y] ** 2)
+        spring += 0.5 * v[V_KT] * diag[i, D_COMPRESSION] ** 2
+    return kinetic, potential, spring
+
+
+NON_FINITE, TOO_FAST, OFF_GROUND = 1, 2, 3
+"""What :func:`unphysical` finds wrong with a state (0: nothing)."""
+
+
+@njit(cache=True)
+def unphysical(s, x_start, x_end, floor, speed_limit):  # pragma: no cover  (compiled)
+    """``(problem, fastest)``: 0 or what is wrong with the 18-vector ``s`` (``NON_FINITE``, then
+    ``TOO_FAST``: a part faster than ``speed_limit``, then ``OFF_GROUND``: a part outside
+    ``[x_start, x_end]`` or under ``floor``), and the fastest part's speed, m/s."""
+    for k in range(s.shape[0]):
+        if not math.isfinite(s[k]):
+            return NON_FINITE, math.inf
+    fastest = 0.0
+    for o in range(0, s.shape[0], 6):
+        fastest = max(fastest, math.hypot(s[o + 3], s[o + 4]))
+    if fastest > speed_limit:
+        return TOO_FAST, fastest
+    for o in range(0, s.shape[0], 6):
+        if s[o] < x_start or s[o] > x_end or s[o + 1] < floor:
+            return OFF_GROUND, fastest
+    return 0, fastest
 
 
 DT_SAFETY = 1.5
@@ -583,9 +687,15 @@ class VehicleSim:
     """The vehicle on a terrain profile in its own pymunk Space, stepped at a fixed dt.
 
     :param params: the vehicle. :param terrain: the ground profile. :param dt: physics step, s.
+    :param compiled: run the physics steps in compiled code that reads and writes chipmunk's
+        bodies directly (the default, where :func:`chipmunk.body_layout` can place their fields);
+        False keeps the loop in Python through pymunk's cffi calls. Both compute the same numbers
+        bit for bit; the compiled loop is about ten times faster.
     """
 
-    def __init__(self, params: VehicleParams, terrain: TerrainProfile, dt: float = 0.002) -> None:
+    def __init__(
+        self, params: VehicleParams, terrain: TerrainProfile, dt: float = 0.002, compiled: bool = True
+    ) -> None:
         self.params = params
         self.terrain = terrain
         self.dt = check_time_step(params, dt, "physics dt")
@@ -634,7 +744,10 @@ class VehicleSim:
         self.contact_data = {"body_contact": False}
         self.space.on_collision(_BODY_TYPE, _TERRAIN_TYPE, begin=_body_touches, data=self.contact_data)
         self._forces = np.zeros(9)
-        self._handles = [b._body for b in (self.body, *self.wheels)]
+        self._scratch_forces = np.zeros(9)
+        self._scratch_diag = np.zeros((2, DIAG_SIZE))
+        self.compiled = bool(compiled)
+        self._bind_chipmunk()
         self.diag = np.zeros((2, DIAG_SIZE))
         self._state = np.zeros(STATE_SIZE)
         self._energy: tuple[float, float, float] | None = None
@@ -652,20 +765,39 @@ class VehicleSim:
                 self.step(np.zeros(2))
             self.time = 0.0
 
+    def _bind_chipmunk(self) -> None:
+        """The raw chipmunk pointers and addresses of this sim's bodies and space."""
+        self._handles = [b._body for b in (self.body, *self.wheels)]
+        layout = chipmunk.body_layout() if self.compiled else None
+        self._layout = None if layout is None else np.array(layout, dtype=np.int64)
+        self._body_addresses = np.array([chipmunk.address(h) for h in self._handles], dtype=np.uint64)
+        self._space_address = chipmunk.address(self.space._space)
+        self._step_function = chipmunk.step_function_address()
+
+    @property
+    def runs_compiled(self) -> bool:
+        """Whether :meth:`advance` runs compiled (asked for, and chipmunk's layout was found)."""
+        return self._layout is not None
+
+    _UNPICKLED = ("_handles", "_layout", "_body_addresses", "_space_address", "_step_function")
+
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        del state["_handles"]  # raw chipmunk pointers: rebuilt from the unpickled bodies
+        for name in self._UNPICKLED:  # raw chipmunk pointers: rebuilt from the unpickled bodies
+            del state[name]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._handles = [b._body for b in (self.body, *self.wheels)]
+        self._bind_chipmunk()
         # pymunk before 7.3.1 drops a collision handler's data in a copy: bind ours again.
         self.space.on_collision(_BODY_TYPE, _TERRAIN_TYPE, begin=_body_touches, data=self.contact_data)
 
     def get_state(self) -> np.ndarray:
         """The 18-vector: body (x, y, phi, vx, vy, omega), front and rear wheels (x, y, theta, vx, vy, omega)."""
         out = np.empty(STATE_SIZE)
+        if self._layout is not None:
+            return read_state(self._body_addresses, self._layout, out)
         for k, b in enumerate((self.body, *self.wheels)):
             px, py = b.position
             vx, vy = b.velocity
@@ -700,6 +832,31 @@ class VehicleSim:
     def advance(self, torque: np.ndarray, steps: int) -> float:
         """``steps`` physics steps at constant torque; returns the mean over them of the largest
         slip speed of a wheel in contact, m/s (for the stall criterion)."""
+        if self._layout is not None:
+            self.space._locked = True  # as pymunk's own step: a callback may not change the space
+            try:
+                slip_total = advance_compiled(
+                    self._v,
+                    self._body_addresses,
+                    self._layout,
+                    self._step_function,
+                    self._space_address,
+                    torque,
+                    self._xs0,
+                    self._dx,
+                    self._ys,
+                    self.dt,
+                    steps,
+                    self._state,
+                    self._forces,
+                    self.diag,
+                )
+            finally:
+                self.space._locked = False
+            self.space._removed_shapes.clear()  # pymunk's step keeps removed shapes alive until now
+            self.time += steps * self.dt
+            self._energy = None
+            return slip_total / steps
         s = self._state
         dt = self.dt
         handles = self._handles
@@ -737,58 +894,55 @@ class VehicleSim:
             self._v, self.get_state(), np.zeros(2), self._xs0, self._dx, self._ys, self.dt, self._forces, self.diag
         )
 
-    def energy_parts(self) -> tuple[float, float, float]:
+    def energy_parts(self, state: np.ndarray | None = None) -> tuple[float, float, float]:
         """``(kinetic, gravitational, spring)`` energy of the current state, J (kept until the
-        state changes: an env step asks for it before and after)."""
+        state changes: an env step asks for it before and after). ``state``: the current state,
+        where the caller has just read it."""
         if self._energy is None:
-            self._energy = self._compute_energy_parts()
+            self._energy = self._compute_energy_parts(self.get_state() if state is None else state)
         return self._energy
 
-    def _compute_energy_parts(self) -> tuple[float, float, float]:
-        p = self.params
-        s = self.get_state()
-        kinetic = 0.5 * p.body_mass * (s[3] ** 2 + s[4] ** 2) + 0.5 * p.body_inertia * s[5] ** 2
-        potential = p.body_mass * p.gravity * s[1]
-        for i in range(2):
-            o = 6 + 6 * i
-            kinetic += 0.5 * p.wheel_mass * (s[o + 3] ** 2 + s[o + 4] ** 2) + 0.5 * p.wheel_inertia * s[o + 5] ** 2
-            potential += p.wheel_mass * p.gravity * s[o + 1]
-        forces = np.zeros(9)
-        diag = np.zeros((2, DIAG_SIZE))
-        vehicle_forces(self._v, s, np.zeros(2), self._xs0, self._dx, self._ys, self.dt, forces, diag)
-        spring = 0.0
-        for i in range(2):
-            spring += 0.5 * (p.suspension_k_x * diag[i, D_DEF_X] ** 2 + p.suspension_k_y * diag[i, D_DEF_Y] ** 2)
-            spring += 0.5 * p.tire_k * diag[i, D_COMPRESSION] ** 2
-        return float(kinetic), float(potential), float(spring)
+    def _compute_energy_parts(self, state: np.ndarray) -> tuple[float, float, float]:
+        return energy_of(
+            self._v, state, self._xs0, self._dx, self._ys, self.dt, self._scratch_forces, self._scratch_diag
+        )
 
     def energy(self) -> float:
         """Kinetic plus gravitational plus spring energy, J (for conservation checks)."""
         return sum(self.energy_parts())
 
-    def blow_up(self, before: np.ndarray, energy_before: tuple[float, float, float], torque: np.ndarray) -> str | None:
+    def blow_up(
+        self,
+        before: np.ndarray,
+        energy_before: tuple[float, float, float],
+        torque: np.ndarray,
+        after: np.ndarray | None = None,
+    ) -> str | None:
         """Why the motion from state ``before`` (whose ``energy_parts()`` were ``energy_before``),
-        at constant drive ``torque``, to now is not physics, or None.
+        at constant drive ``torque``, to now (``after``, where the caller has just read it) is not
+        physics, or None.
 
         Not physics: a non-finite state, a part faster than ``SPEED_LIMIT``, a part off the mapped
         ground, or more energy gained than the drive put in (plus ``ENERGY_SLACK_*``). Explicit
         integration past its step limit fails this way with finite numbers, which must not be
         taken for motion.
         """
-        after = self.get_state()
-        if not np.all(np.isfinite(after)):
-            return "non-finite state"
-        speeds = np.hypot(after[3::6], after[4::6])
-        if speeds.max() > SPEED_LIMIT:
-            return f"a part moving at {speeds.max():.4g} m/s, over the {SPEED_LIMIT:g} m/s limit"
+        if after is None:
+            after = self.get_state()
         x_end = self._xs0 + self._dx * (self._ys.size - 1)
-        xs, ys = after[0::6], after[1::6]
-        if xs.min() < self._xs0 or xs.max() > x_end or ys.min() < self._floor:
+        problem, fastest = unphysical(after, self._xs0, x_end, self._floor, SPEED_LIMIT)
+        if problem == NON_FINITE:
+            return "non-finite state"
+        if problem == TOO_FAST:
+            return f"a part moving at {fastest:.4g} m/s, over the {SPEED_LIMIT:g} m/s limit"
+        if problem == OFF_GROUND:
             return "a part off the mapped ground"
         # The drive's work: each wheel's torque on the wheel and its reaction on the body.
-        turned = (after[8::6] - before[8::6]) - (after[2] - before[2])
-        work = float(-np.dot(torque, turned))
-        energy_after = self.energy_parts()
+        body_turned = after[BODY_PITCH] - before[BODY_PITCH]
+        work = 0.0
+        for wheel, angle in enumerate(WHEEL_ANGLE):
+            work -= float(torque[wheel]) * ((after[angle] - before[angle]) - body_turned)
+        energy_after = self.energy_parts(after)
         gained = sum(energy_after) - sum(energy_before)
         kinetic, _potential, spring = energy_before
         slack = ENERGY_SLACK_FRACTION * (kinetic + spring) + self.params.total_mass * self.params.gravity * (

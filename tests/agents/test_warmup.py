@@ -24,3 +24,24 @@ def test_a_cold_cache_is_announced_before_the_work(monkeypatch, capsys):
     captured = capsys.readouterr()
     assert "compiling" in captured.err and "rtg warmup" in captured.err
     json.loads(captured.out)  # stdout still holds exactly the one JSON object
+
+
+def test_every_module_with_cached_kernels_is_warmed():
+    """A module that defines cached numba kernels but is missing from ``KERNEL_MODULES`` would
+    compile inside a user's first episode, unannounced."""
+    import importlib
+    import pkgutil
+
+    from numba.core.dispatcher import Dispatcher
+
+    found = set()
+    for package in ("envs", "planners", "agents"):
+        root = importlib.import_module(f"rough_terrain_gym.{package}")
+        for info in pkgutil.walk_packages(root.__path__, f"{root.__name__}."):
+            if info.name.endswith("__main__"):
+                continue
+            module = importlib.import_module(info.name)
+            for value in vars(module).values():
+                if isinstance(value, Dispatcher) and value.__module__ == info.name and value._cache is not None:
+                    found.add(info.name)
+    assert found and found <= set(warmup.KERNEL_MODULES), sorted(found - set(warmup.KERNEL_MODULES))

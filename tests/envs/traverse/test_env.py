@@ -291,3 +291,51 @@ def test_a_profile_without_the_start_or_with_its_goal_behind_it_is_refused(terra
     env = HighSpeedTraverseEnv()
     with pytest.raises(ValueError, match="must contain the start x = 0"):
         env.reset(seed=0, options={"terrain": terrain})
+
+
+def reference_observation(env, s):
+    """The observation as the class docstring's table defines it, in numpy (the compiled one
+    must agree bit for bit)."""
+    from rough_terrain_gym.envs.traverse import env as module
+    from rough_terrain_gym.envs.traverse import vehicle as v
+
+    d = env.sim.diag
+    c, sn = math.cos(s[v.BODY_PITCH]), math.sin(s[v.BODY_PITCH])
+    vx, vy = s[v.BODY_VX], s[v.BODY_VY]
+    obs = np.empty(module.OBS_SIZE)
+    obs[module.OBS_BODY_VELOCITY] = (c * vx + sn * vy, -sn * vx + c * vy)
+    obs[module.OBS_PITCH] = s[v.BODY_PITCH]
+    obs[module.OBS_PITCH_RATE] = s[v.BODY_PITCH_RATE]
+    obs[module.OBS_DEFLECTION] = (d[0, v.D_DEF_X], d[0, v.D_DEF_Y], d[1, v.D_DEF_X], d[1, v.D_DEF_Y])
+    obs[module.OBS_DEFLECTION_RATE] = (d[0, v.D_RATE_X], d[0, v.D_RATE_Y], d[1, v.D_RATE_X], d[1, v.D_RATE_Y])
+    obs[module.OBS_WHEEL_SPIN] = s[list(v.WHEEL_SPIN)]
+    obs[module.OBS_SLIP] = d[:, v.D_SLIP]
+    obs[module.OBS_CONTACT] = d[:, v.D_CONTACT]
+    obs[module.OBS_GOAL_DISTANCE] = env.profile.goal_x - s[v.BODY_X]
+    obs[module.OBS_LOOKAHEAD] = np.asarray(env.profile.height(s[v.BODY_X] + np.asarray(module.LOOKAHEAD))) - s[v.BODY_Y]
+    obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+    return np.clip(obs, env.observation_space.low, env.observation_space.high).astype(np.float32)
+
+
+@pytest.mark.parametrize("terrain", ["rough", "two_ramps", "hill_ditch", "flat"])
+def test_the_compiled_observation_is_the_documented_one_bit_for_bit(terrain):
+    env = HighSpeedTraverseEnv(terrain=terrain)
+    rng = np.random.default_rng(11)
+    seen = 0
+    for episode in range(3):
+        obs, _ = env.reset(seed=episode)
+        assert np.array_equal(obs, reference_observation(env, env.sim.get_state()))
+        for _ in range(150):
+            obs, _r, terminated, _t, _info = env.step(rng.uniform(-0.2, 1.0, size=1).astype(np.float32))
+            assert np.array_equal(obs, reference_observation(env, env.sim.get_state()))
+            seen += 1
+            if terminated:
+                break
+    # Far outside every bound, and non-finite: clipped and zeroed the same way.
+    state = env.sim.get_state()
+    env.sim.diag[0, :] = [np.nan, np.inf, -np.inf, 5.0, 1.0, 9.0, -9.0, 1e9, -1e9]
+    wild = state.copy()
+    wild[[3, 5, 11]] = (1e6, -1e6, 1e4)
+    expected = reference_observation(env, wild)
+    assert np.array_equal(env._observation(wild), expected)
+    assert seen > 150

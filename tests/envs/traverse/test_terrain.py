@@ -407,3 +407,18 @@ def test_a_csv_is_read_only_up_to_max_points(tmp_path):
     path.write_text("x,y\n0,0\n" + "\n" * (2 * MAX_POINTS) + "oops\n")  # blank lines count too
     with pytest.raises(ValueError, match="lines"):
         make_profile(path)
+
+
+@pytest.mark.parametrize("spec", ["flat", "incline:25", "single_hill", "two_ramps", "hill_ditch", "rough:3:0.8"])
+def test_the_compiled_heights_are_height_bit_for_bit(spec):
+    """The observation's look-ahead reads the pieces in compiled code: the same numbers as
+    scipy's spline (or numpy's interp for two points), at random x, at every break and at
+    both ends and beyond."""
+    from rough_terrain_gym.envs.traverse.terrain import heights_at
+
+    profile = make_profile(spec)
+    breaks, coefficients = profile.pieces()
+    rng = np.random.default_rng(5)
+    xs = np.concatenate([rng.uniform(profile.x[0] - 60, profile.x[-1] + 60, 3000), breaks, profile.x, [-1e9, 1e9]])
+    expected = np.asarray(profile.height(xs))
+    assert np.array_equal(heights_at(breaks, coefficients, xs, np.empty_like(xs)), expected)

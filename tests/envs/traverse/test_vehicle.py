@@ -111,9 +111,10 @@ def first_landing(dt, speed=14.0):
 
 
 def test_dt_convergence_of_a_jumps_landing_point():
-    """dt = 2 ms against 1 ms: the landing point of the first ramp's jump (7.4 m past its lip)
-    moves under 1 cm (0.4 mm measured; 4 ms moves it 2 cm)."""
-    coarse, fine = first_landing(0.002), first_landing(0.001)
+    """dt = 2 ms against a 0.5 ms reference: the landing point of the first ramp's jump (7.4 m
+    past its lip) moves under 1 cm (4.4 mm measured, near the 7 mm that 0.5 ms of flight at
+    14 m/s resolves; 4 ms moves it 1.7 cm)."""
+    coarse, fine = first_landing(0.002), first_landing(0.0005)
     assert fine > 30.0  # it did jump the ramp, which ends at x = 28 m
     assert abs(coarse - fine) < 0.01
     # The stiffest spring, the suspension's 1.87e6 N/m on a 36.6 kg wheel: sqrt(k/m) dt = 0.45,
