@@ -160,8 +160,9 @@ def bench_train(
         for env_id in env_ids:
             name = env_id if env_id.startswith("Pendulum") else qualified_id(env_id)
             venv = make_vec_env(name, n_envs=n_envs, seed=0)
-            model = PPO("MlpPolicy", venv, n_steps=n_steps, n_epochs=5, seed=0, device="cpu")
             per_rollout = n_envs * n_steps
+            batch = min(64, per_rollout)  # stable-baselines3's default, or one batch of a small rollout
+            model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=batch, n_epochs=5, seed=0, device="cpu")
             model.learn(per_rollout)  # untimed: first-call set-up and numba compiles
             start = time.perf_counter()
             model.learn(rollouts * per_rollout, reset_num_timesteps=False)

@@ -90,6 +90,20 @@ def test_bench_json_keys(capsys):
     assert all(result[k] > 0 for k in ("cg_single_us", "cg_batched_us_per_pose", "env_steps_per_s"))
 
 
+def test_bench_train_times_ppo_and_the_env_alone_and_restores_torch_threads():
+    import torch
+
+    from rough_terrain_gym.agents.bench import bench_train
+
+    threads = torch.get_num_threads()
+    result = bench_train(("Pendulum-v1", "HighSpeedTraverse-v0"), n_envs=2, n_steps=16, rollouts=1)
+    assert torch.get_num_threads() == threads
+    assert result["timed_steps"] == 32
+    for row in result["envs"].values():
+        assert row["ppo_steps_per_s"] > 0 and row["env_steps_per_s"] > 0
+        assert row["env_share"] == round(row["ppo_steps_per_s"] / row["env_steps_per_s"], 3)
+
+
 PLAN_MODES = {
     "nine-dof": [],
     "point-mass": ["--model", "point-mass"],
