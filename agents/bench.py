@@ -192,6 +192,29 @@ def bench_train(
     }
 
 
+def bench_sweep(jobs: int = 20) -> dict[str, Any]:
+    """A sweep of ``jobs`` no-op jobs on a local Ray: the scheduling overhead beyond Ray's start
+    (each job still goes through a task, a worker, the results file and its atomic rewrite)."""
+    import tempfile
+
+    import yaml
+
+    from rough_terrain_gym.agents.sweep import noop_job, run_sweep
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = f"{folder}/noop.yml"
+        sweep = {"name": "noop", "seeds": list(range(jobs)), "envs": {"SRRReconfig-v0": {"suites": ["srr-test-v0"]}}}
+        with open(path, "w") as f:
+            yaml.safe_dump(sweep, f)
+        summary = run_sweep(path, f"{folder}/out", runner=noop_job)
+    return {
+        "jobs": summary.done,
+        "ray_start_s": summary.ray_start_s,
+        "dispatch_s": summary.dispatch_s,
+        "wall_time_s": summary.wall_time_s,
+    }
+
+
 def bench_plan(segments: int = 600, torques: int = 80) -> dict[str, Any]:
     """Both trajectories of the default single-hill scenario (§3.4: n = 600, m = 80)."""
     from rough_terrain_gym.envs.traverse.terrain import make_profile

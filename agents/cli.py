@@ -231,21 +231,19 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- evaluate
-def cmd_evaluate(args: argparse.Namespace) -> int:
-    from rough_terrain_gym.agents.evaluation import (
-        POLICIES_BY_ENV,
-        check_policy_name,
-        check_video_support,
-        evaluate,
-        markdown_table,
-        stats_table,
-    )
+EVALUATE_EPISODES = 10
+"""``rtg evaluate --episodes`` by default."""
 
-    args.env_id = _check_env_id(args.env_id)
-    policies = args.policy or list(POLICIES_BY_ENV.get(args.env_id, ()))
+
+def _evaluate_policies(args: argparse.Namespace, env_id: str) -> list[str]:
+    """``--policy`` (default: every policy of ``env_id``), each name checked and each ppo:PATH
+    model read as loading reads it, before any work starts."""
+    from rough_terrain_gym.agents.evaluation import POLICIES_BY_ENV, check_policy_name
+
+    policies = args.policy or list(POLICIES_BY_ENV.get(env_id, ()))
     for name in policies:
         try:
-            check_policy_name(name, args.env_id)
+            check_policy_name(name, env_id)
             if name.startswith("ppo:"):  # a bad model file is refused before any work starts
                 from rough_terrain_gym.agents.artifacts import read_bundle
 
@@ -253,6 +251,50 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 read_bundle(path / "model.zip" if path.is_dir() else path)
         except ValueError as err:
             raise CLIError(str(err)) from None
+    return policies
+
+
+def _evaluate_suite(args: argparse.Namespace) -> int:
+    """``rtg evaluate --suite NAME``: the suite's frozen episodes instead of seeds."""
+    from rough_terrain_gym.agents.suites import evaluate_suite, load_suite, suite_tables
+
+    try:
+        suite = load_suite(args.suite)
+    except ValueError as err:
+        raise CLIError(_first_line(err)) from None
+    if args.env_id is not None and _check_env_id(args.env_id) != suite.env:
+        raise CLIError(f"--suite {suite.name} is a suite of {suite.env}, not of {args.env_id}; leave ENV_ID out")
+    fixed = {
+        "--episodes": args.episodes,
+        "--seed": args.seed,
+        "--env-kwargs": args.env_kwargs,
+        "--plot-dir": args.plot_dir,
+        "--video": args.video,
+    }
+    for flag, value in fixed.items():
+        if value is not None:
+            raise CLIError(f"--suite fixes the episodes and the env kwargs, and draws no plots or videos: drop {flag}")
+    policies = _evaluate_policies(args, suite.env)
+    with _progress(len(suite.episodes) * len(policies), "episodes", not args.json) as bar:
+        try:
+            report = evaluate_suite(suite, policies, progress=bar.update)
+        except (TypeError, ValueError) as err:
+            raise CLIError(_first_line(err)) from None
+    _emit(args, report, suite_tables(report))
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from rough_terrain_gym.agents.evaluation import check_video_support, evaluate, markdown_table, stats_table
+
+    if args.suite is not None:
+        return _evaluate_suite(args)
+    if args.env_id is None:
+        raise CLIError("evaluate needs an ENV_ID or --suite NAME")
+    args.env_id = _check_env_id(args.env_id)
+    policies = _evaluate_policies(args, args.env_id)
+    args.episodes = EVALUATE_EPISODES if args.episodes is None else args.episodes
+    args.seed = 0 if args.seed is None else args.seed
     _check_int("--episodes", args.episodes, 1)
     _check_seed("--seed", args.seed)
     _check_int("--plot-traces", args.plot_traces, 0, MAX_TRACE_EPISODES)
@@ -362,6 +404,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         result = bench.bench_plan()
     elif args.target == "train":
         result = bench.bench_train()
+    elif args.target == "sweep":
+        result = bench.bench_sweep()
     else:  # argparse restricts the choices
         raise CLIError(f"unknown benchmark {args.target!r}")
     text = "\n".join(f"{k}: {v}" for k, v in result.items())
@@ -604,6 +648,54 @@ def cmd_warmup(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- sweep and report
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from rough_terrain_gym.agents.sweep import SweepError, run_sweep
+
+    if args.max_parallel is not None:
+        _check_int("--max-parallel", args.max_parallel, 1)
+    say = (lambda line: print(f"rtg sweep: {line}", file=sys.stderr, flush=True)) if not args.json else None
+    try:
+        summary = run_sweep(
+            args.sweep, args.out, address=args.address, max_parallel=args.max_parallel, say=say, progress=not args.json
+        )
+    except SweepError as err:
+        raise CLIError(str(err)) from None
+    payload = {
+        "sweep": summary.name,
+        "out": str(summary.out),
+        "jobs": {"done": summary.done, "failed": summary.failed, "skipped": summary.skipped, "ran": summary.ran},
+        "wall_time_s": summary.wall_time_s,
+        "ray_start_s": summary.ray_start_s,
+    }
+    text = (
+        f"sweep {summary.name}: {summary.done} jobs done, {summary.failed} failed "
+        f"({summary.ran} run now, {summary.skipped} done before) in {summary.wall_time_s:.1f} s; "
+        f"results in {summary.out / 'results.jsonl'}"
+    )
+    _emit(args, payload, text)
+    return 1 if summary.failed else 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from rough_terrain_gym.agents.report import build_report, markdown, plot_report
+    from rough_terrain_gym.agents.sweep import SweepError
+
+    if not Path(args.out).is_dir():
+        raise CLIError(f"{args.out} is not a sweep's output folder")
+    if args.plot_dir is not None:
+        _needs_matplotlib("--plot-dir")
+        _output_dir("--plot-dir", args.plot_dir)
+    try:
+        report = build_report(args.out)
+    except SweepError as err:
+        raise CLIError(str(err)) from None
+    if args.plot_dir is not None:
+        report["plots"] = plot_report(args.out, report, args.plot_dir)
+    _emit(args, report, markdown(report))
+    return 0
+
+
 def _say_if_compiling() -> None:
     """A fresh install compiles its kernels inside the first episode, for about a minute on two
     cores: say so to a person watching, or the first progress bar looks frozen (a log or a
@@ -640,6 +732,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from rough_terrain_gym.agents.evaluation import POLICIES_BY_ENV
+    from rough_terrain_gym.agents.suites import suite_names
 
     parser = _Parser(
         prog="rtg",
@@ -654,20 +747,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_check)
 
     policy_lines = "\n".join(f"  {env_id}: {', '.join(names)}" for env_id, names in POLICIES_BY_ENV.items())
+    suite_lines = "\n".join(
+        f"  {env_id}: {', '.join(suite_names(env_id))}" for env_id in POLICIES_BY_ENV if suite_names(env_id)
+    )
     p = sub.add_parser(
         "evaluate",
         help="score policies on held-out terrains: the references, the shipped PPO agent or a model of rtg train",
         formatter_class=_ListFormatter,
         epilog=f"policies (--policy NAME, repeat for several; default: every policy of the env):\n{policy_lines}\n"
         "  ppo is the env's shipped PPO agent; ppo:PATH loads a model that rtg train\n"
-        "  wrote for the env (a model zip, a checkpoint's zip or a run folder).",
+        "  wrote for the env (a model zip, a checkpoint's zip or a run folder).\n"
+        f"suites (--suite NAME; frozen held-out episodes, hash-checked):\n{suite_lines}",
     )
-    p.add_argument("env_id", help="SRRReconfig-v0 or HighSpeedTraverse-v0 (a rough_terrain_gym: prefix may be given)")
+    p.add_argument(
+        "env_id",
+        nargs="?",
+        help="SRRReconfig-v0 or HighSpeedTraverse-v0 (a rough_terrain_gym: prefix may be given); "
+        "optional with --suite, which names its env",
+    )
     p.add_argument(
         "--policy", action="append", metavar="NAME", help="a policy (repeat for several; the names are listed below)"
     )
-    p.add_argument("--episodes", type=int, default=10, help="episodes per policy (default 10)")
-    p.add_argument("--seed", type=int, default=0, help="first episode seed, in [0, 2**32 - 1] (default 0)")
+    p.add_argument(
+        "--suite",
+        metavar="NAME",
+        help="score on this frozen evaluation suite's episodes instead of --episodes seeds (the suites are listed "
+        "below); per policy a success, time and DFS table (traverse) or a stability table (SRR)",
+    )
+    p.add_argument("--episodes", type=int, help=f"episodes per policy (default {EVALUATE_EPISODES})")
+    p.add_argument("--seed", type=int, help="first episode seed, in [0, 2**32 - 1] (default 0)")
     p.add_argument(
         "--env-kwargs",
         metavar="JSON",
@@ -743,10 +851,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="time the CG reconfiguration, the traverse's physics and env, or the DFS planner")
     p.add_argument(
         "target",
-        choices=["reconfig", "traverse", "plan", "train"],
+        choices=["reconfig", "traverse", "plan", "train", "sweep"],
         help="reconfig: the SRR's CG pose optimizer and env; traverse: the vehicle's physics step and env; "
         "plan: both DFS trajectories of single_hill (n = 600, m = 80); train: PPO's training rate on "
-        "Pendulum-v1 and both envs beside each env's own rate (8 envs, n_steps 256, 5 epochs, one torch thread)",
+        "Pendulum-v1 and both envs beside each env's own rate (8 envs, n_steps 256, 5 epochs, one torch thread); "
+        "sweep: 20 no-op jobs of rtg sweep on a local Ray (the scheduling beyond Ray's start)",
     )
     p.add_argument(
         "--mode", default="both", choices=["shoulders", "arm", "both"], help="with reconfig: the joints it moves"
@@ -867,6 +976,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--env", help="the env id: which shipped model; for a PATH, the env the model must be of")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser(
+        "sweep",
+        help="train seeds × algorithms × variants and score them on frozen suites, on a local Ray or a cluster",
+    )
+    p.add_argument("sweep", help="the sweep file (YAML; e.g. configs/sweeps/baselines.yml)")
+    p.add_argument("--out", default="sweeps/out", help="results.jsonl and the run folders go here (default sweeps/out)")
+    p.add_argument("--address", help="an existing Ray cluster's address; default: start a local Ray on this machine")
+    p.add_argument("--max-parallel", type=int, metavar="N", help="most jobs at once (default: as many as the CPUs fit)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (no progress lines)")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("report", help="aggregate a sweep's results across seeds: IQM, 95 %% intervals, P(improvement)")
+    p.add_argument("out", help="a sweep's output folder (it holds results.jsonl)")
+    p.add_argument("--plot-dir", help="write performance profiles and IQM plots here (needs the 'plot' extra)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_report, compiles=False)
 
     p = sub.add_parser("warmup", help="compile every numba kernel now, once after an install (about a minute)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -148,10 +148,13 @@ class EpisodeResult:
     vx: list[float] = dataclasses.field(default_factory=list)
 
 
-def run_episode(env: gym.Env, policy: Any, seed: int) -> EpisodeResult:
-    """Roll out one deterministic episode from ``reset(seed=seed)``; a policy with an
-    ``on_reset(env, seed)`` method (the planners) is told of the new episode first."""
-    obs, info = env.reset(seed=seed)
+def run_episode(env: gym.Env, policy: Any, seed: int, *, options: dict[str, Any] | None = None) -> EpisodeResult:
+    """Roll out one deterministic episode from ``reset(seed=seed, options=options)``; a policy
+    with an ``on_reset(env, seed)`` method (the planners) is told of the new episode first.
+
+    :param options: the reset's options, e.g. ``{"terrain": ...}`` (an evaluation suite's episode).
+    """
+    obs, info = env.reset(seed=seed, options=options)
     if hasattr(policy, "on_reset"):
         policy.on_reset(env, seed)
     total = 0.0
