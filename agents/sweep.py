@@ -410,7 +410,8 @@ def run_sweep(
 
     :param address: a Ray cluster's address (``ray://...`` or ``HOST:PORT``); None starts a
         local Ray here (or uses the one this process already started).
-    :param max_parallel: most jobs in flight at once (default: as many as the CPUs allow).
+    :param max_parallel: most jobs in flight at once (default: as many as the cluster's CPUs
+        hold, ``cpus_per_job`` each, counted when the sweep starts).
     :param say: called with each job's start and end line.
     :param progress: an overall tqdm bar on stderr.
     """
@@ -479,7 +480,10 @@ def _dispatch(ray, todo, out, sweep, max_parallel, say, progress, runner, record
     task = ray.remote(_remote_entry).options(
         num_cpus=sweep["cpus_per_job"], max_retries=sweep["retries"], retry_exceptions=False
     )
-    limit = max_parallel or len(todo)
+    # In flight: what the cluster's CPUs hold at once, so that a job's "start" line is when it
+    # starts, not when it queues.
+    fits = int(ray.cluster_resources().get("CPU", 1)) // sweep["cpus_per_job"]
+    limit = max_parallel or max(fits, 1)
     pending = list(todo)
     running: dict[Any, Job] = {}
     failed = 0

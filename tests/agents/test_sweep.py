@@ -98,6 +98,25 @@ def test_a_failed_job_is_recorded_with_its_reason_and_runs_again(local_ray, tmp_
     assert [r["status"] for r in read_results(out)] == ["failed", "done"]  # the history stays
 
 
+def test_jobs_start_as_the_cpus_free_up_and_the_start_lines_say_so(local_ray, tmp_path):
+    lines = []
+    run_sweep(write_sweep(tmp_path, seeds=range(6)), tmp_path / "out", say=lines.append, runner=sweep_module.noop_job)
+    in_flight, most = 0, 0
+    for line in lines:
+        in_flight += 1 if line.startswith("start ") else -1
+        most = max(most, in_flight)
+    assert len(lines) == 12 and most == 2  # the fixture's Ray has 2 CPUs, a job takes 1
+    one = []
+    run_sweep(
+        write_sweep(tmp_path, seeds=range(6, 9)),
+        tmp_path / "out",
+        say=one.append,
+        max_parallel=1,
+        runner=sweep_module.noop_job,
+    )
+    assert [line.split()[0] for line in one] == ["start", "done"] * 3
+
+
 def test_a_changed_job_is_a_new_job(local_ray, tmp_path):
     out = tmp_path / "out"
     first = run_sweep(write_sweep(tmp_path, seeds=(0, 1)), out, runner=sweep_module.noop_job)
