@@ -11,8 +11,10 @@ Per-episode metrics: ``return`` everywhere; for the SRR ``mean_stability_deg``,
 traverse ``success_rate`` (1 for a success), ``time_to_goal_s`` and ``time_ratio_to_dfs`` (time
 over the DFS plan's, paired per profile). The two times exist only where the episode was
 crossed, so their interval is over runs, of each run's mean over the episodes it crossed.
-``return_normalized`` maps each suite's returns to 0 at the weak reference's mean (``fixed`` on
+``return_normalized`` maps each suite's returns to 0 at the weak reference's IQM (``fixed`` on
 the SRR, ``zero`` on the traverse) and 1 at the planner's (``cg``, ``dfs``), where both ran.
+The rates (``success_rate``, ``tipovers``: 0 or 1 per episode) are aggregated by their mean,
+and their interval is the mean's; every other metric's is the IQM's (``statistic`` says which).
 """
 
 from __future__ import annotations
@@ -64,11 +66,25 @@ def _matrix(runs: Sequence[list[float | None]]) -> np.ndarray | None:
     return np.array(means, dtype=np.float64) if means else None
 
 
-def _summary(matrix: np.ndarray | None, reps: int, seed: int) -> dict[str, Any] | None:
+RATES = ("tipovers", "success_rate")
+"""Metrics that are 0 or 1 per episode: their statistic is the mean (a rate); the IQM of 0/1
+values says only whether the middle half succeeded."""
+
+
+def _summary(matrix: np.ndarray | None, reps: int, seed: int, statistic: str = "iqm") -> dict[str, Any] | None:
+    """``{"iqm", "mean", "ci95", "statistic", "n"}``: ``ci95`` is the stratified-bootstrap
+    interval of ``statistic`` (the IQM, or the mean for a rate)."""
     if matrix is None:
         return None
-    result = stats.aggregate(matrix, reps=reps, seed=seed)
-    return {"iqm": result["iqm"], "ci95": list(result["ci95"]), "mean": result["mean"], "n": int(matrix.size)}
+    function = stats.iqm if statistic == "iqm" else stats.mean
+    low, high = stats.stratified_bootstrap_ci(matrix, function, reps=reps, seed=seed)
+    return {
+        "iqm": stats.iqm(matrix),
+        "ci95": [low, high],
+        "mean": stats.mean(matrix),
+        "statistic": statistic,
+        "n": int(matrix.size),
+    }
 
 
 def build_report(out: str | os.PathLike[str], reps: int = 2000, seed: int = 0) -> dict[str, Any]:
@@ -112,15 +128,16 @@ def _group(env, algo, variant, suite, by_seed, references, reps, seed, learned) 
             raise SweepError(f"{env} {algo}/{variant} seed {s}: its {suite} episodes differ from seed {seeds[0]}'s")
     metrics: dict[str, Any] = {}
     for metric in METRICS.get(env, ("return",)):
-        metrics[metric] = _summary(_matrix([_values(r, metric) for r in runs]), reps, seed)
+        statistic = "mean" if metric in RATES else "iqm"
+        metrics[metric] = _summary(_matrix([_values(r, metric) for r in runs]), reps, seed, statistic)
     returns = np.array([_values(r, "return") for r in runs], dtype=np.float64)
     low_name, high_name = NORMALIZERS.get(env, (None, None))
     low, high = references.get((env, suite, low_name)), references.get((env, suite, high_name))
     if low is not None and high is not None:
-        low_mean = float(np.mean(_values(low, "return")))
-        high_mean = float(np.mean(_values(high, "return")))
-        if high_mean != low_mean:
-            metrics["return_normalized"] = _summary(stats.normalized(returns, low_mean, high_mean), reps, seed)
+        # By the references' IQMs: the IQM is affine, so theirs come out as exactly 0 and 1.
+        low_iqm, high_iqm = stats.iqm(_values(low, "return")), stats.iqm(_values(high, "return"))
+        if high_iqm != low_iqm:
+            metrics["return_normalized"] = _summary(stats.normalized(returns, low_iqm, high_iqm), reps, seed)
     group: dict[str, Any] = {
         "env": env,
         "algo": algo,
@@ -145,12 +162,14 @@ def _cell(summary: Mapping[str, Any] | None) -> str:
     if summary is None:
         return "–"
     low, high = summary["ci95"]
-    return f"{_number(summary['iqm'])} [{_number(low)}, {_number(high)}]"
+    return f"{_number(summary[summary.get('statistic', 'iqm')])} [{_number(low)}, {_number(high)}]"
 
 
 def _number(value: float) -> str:
     if not math.isfinite(value):
         return str(value)
+    if abs(value) < 1e-9:  # a reference normalized to 0 by a subtraction
+        return "0"
     return f"{value:.3g}" if abs(value) < 1000 else f"{value:,.0f}"
 
 
@@ -166,7 +185,7 @@ def markdown(report: Mapping[str, Any]) -> str:
         metric_names = [m for m in metric_names if any(m in g["metrics"] for g in groups)]
         refs = sorted({name for g in groups for name in g["p_improvement"]})
         header = ["policy", "seeds", *metric_names, *(f"P(better than {r})" for r in refs)]
-        lines += ["", f"{env} on {suite} (IQM [95 % stratified-bootstrap interval])", ""]
+        lines += ["", f"{env} on {suite}: IQM [95 % stratified-bootstrap interval]; rates: mean [interval]", ""]
         lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for g in groups:
             name = g["variant"] if g["algo"] == "reference" else f"{g['algo']} ({g['variant']})"
@@ -198,11 +217,11 @@ def plot_report(out: str | os.PathLike[str], report: Mapping[str, Any], plot_dir
         scores = _scores_by_group(latest, env, suite)
         low_name, high_name = NORMALIZERS.get(env, (None, None))
         low, high = scores.get(("reference", low_name)), scores.get(("reference", high_name))
-        normalize = low is not None and high is not None and float(np.mean(high)) != float(np.mean(low))
+        normalize = low is not None and high is not None and stats.iqm(high) != stats.iqm(low)
         fig, (profile_ax, iqm_ax) = plt.subplots(1, 2, figsize=(12, 4.5))
         every = np.concatenate([m.ravel() for m in scores.values()])
         if normalize:
-            lo_mean, hi_mean = float(np.mean(low)), float(np.mean(high))
+            lo_mean, hi_mean = stats.iqm(low), stats.iqm(high)
             every = (every - lo_mean) / (hi_mean - lo_mean)
         taus = np.linspace(float(every.min()), float(every.max()), 101)
         labels = []

@@ -103,22 +103,32 @@ def test_the_report_has_the_hand_computed_statistics(sweep_dir):
     assert ret["ci95"][0] < 8.5 < ret["ci95"][1]
     # Normalized: 0 at fixed's mean (0), 1 at cg's (10).
     assert ppo["metrics"]["return_normalized"]["iqm"] == pytest.approx(0.85)
-    # One tipover in 16 episodes: the IQM of 0/1 values drops it, the mean keeps it.
-    assert ppo["metrics"]["tipovers"]["mean"] == pytest.approx(1 / 16) and ppo["metrics"]["tipovers"]["iqm"] == 0.0
+    # One tipover in 16 episodes: a rate, so its statistic and interval are the mean's (the IQM of
+    # 0/1 values would drop it).
+    tipovers = ppo["metrics"]["tipovers"]
+    assert tipovers["statistic"] == "mean" and tipovers["mean"] == pytest.approx(1 / 16) and tipovers["iqm"] == 0.0
+    assert tipovers["ci95"] == pytest.approx(
+        list(stats.stratified_bootstrap_ci(np.array([[0, 0, 0, 0]] * 3 + [[1, 0, 0, 0]], dtype=float), stats.mean))
+    )
+    assert ret["statistic"] == "iqm"
     assert ppo["metrics"]["mean_stability_deg"]["iqm"] == pytest.approx(21.5)
     # P(PPO > fixed) = 1 everywhere; P(PPO > cg): per episode (1/4, (1 + 1/2)/4, 2/4, 2/4), mean 0.40625.
     assert ppo["p_improvement"]["fixed"] == {"p": 1.0, "ci95": [1.0, 1.0]}
     assert ppo["p_improvement"]["cg"]["p"] == pytest.approx(0.40625)
     cg = group(report, "SRRReconfig-v0", "reference", "cg")
-    assert cg["metrics"]["return"] == {"iqm": 10.0, "ci95": [10.0, 10.0], "mean": 10.0, "n": 4}
+    assert cg["metrics"]["return"] == {"iqm": 10.0, "ci95": [10.0, 10.0], "mean": 10.0, "statistic": "iqm", "n": 4}
     assert cg["metrics"]["return_normalized"]["iqm"] == pytest.approx(1.0)
 
 
 def test_times_exist_only_where_crossed_and_are_paired_per_profile(sweep_dir):
     report = build_report(sweep_dir)
     ppo = group(report, "HighSpeedTraverse-v0", "ppo", "default")
-    # Successes 1,0,1,0 and 1,1,0,0 pooled: sorted 0,0,0,0,1,1,1,1, the middle half 0,0,1,1.
-    assert ppo["metrics"]["success_rate"]["iqm"] == pytest.approx(0.5)
+    # Successes 1,0,1,0 and 1,1,0,0: a rate of 4/8. Resampling the runs within each episode,
+    # episodes 1 and 2 each come out 0 or 1 (1/2 each), 0 and 3 never change: the mean is 1/4,
+    # 1/2 or 3/4 with chances 1/4, 1/2, 1/4, so the 95 % interval is [1/4, 3/4].
+    success = ppo["metrics"]["success_rate"]
+    assert success["mean"] == pytest.approx(0.5) and success["statistic"] == "mean"
+    assert success["ci95"] == [0.25, 0.75]
     # Each run's mean ratio over what it crossed: 1.1 and 1.2; two values keep both.
     ratio = ppo["metrics"]["time_ratio_to_dfs"]
     assert ratio["iqm"] == pytest.approx(1.15) and ratio["n"] == 2
