@@ -696,6 +696,41 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_suite(args: argparse.Namespace) -> int:
+    from rough_terrain_gym.agents.best_known import IMPROVERS, improve, load_best_known
+    from rough_terrain_gym.agents.suites import SUITE_ENVS, SUITES
+
+    if args.name not in SUITES:
+        raise CLIError(f"unknown suite {args.name!r}; the suites: {sorted(SUITES)}")
+    if SUITE_ENVS[args.name] != "HighSpeedTraverse-v0":
+        raise CLIError(f"best-known times are kept for traverse suites; {args.name} is of {SUITE_ENVS[args.name]}")
+    _check_seed("--seed", args.seed)
+    _check_int("--workers", args.workers, 1, 256)
+    say = (lambda line: print(f"rtg suite: {line}", file=sys.stderr, flush=True)) if not args.json else None
+    try:
+        before = load_best_known(args.name)["episodes"]
+        policies = args.policy or IMPROVERS
+        for name in policies:
+            if name != "oracle":
+                from rough_terrain_gym.agents.evaluation import check_policy_name
+
+                check_policy_name(name, SUITE_ENVS[args.name])
+        result = improve(args.name, policies, args.seed, args.workers, args.episode, progress=say)
+    except ValueError as err:
+        raise CLIError(str(err)) from None
+    after = load_best_known(args.name)["episodes"]
+    gains = {
+        k: {"before_s": before[k]["time_s"] if k in before else None, "after_s": after[k]["time_s"]}
+        for k in result["improved"]
+    }
+    text = (
+        f"suite {args.name}: {len(result['improved'])} best-known times improved in {result['tried']} tries; "
+        f"{result['file']}"
+    )
+    _emit(args, {**result, "gains": gains}, text)
+    return 0
+
+
 def _say_if_compiling() -> None:
     """A fresh install compiles its kernels inside the first episode, for about a minute on two
     cores: say so to a person watching, or the first progress bar looks frozen (a log or a
@@ -987,6 +1022,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-parallel", type=int, metavar="N", help="most jobs at once (default: as many as the CPUs fit)")
     p.add_argument("--json", action="store_true", help="print one JSON object (no progress lines)")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("suite", help="improve a traverse suite's best-known times (the oracle and the references)")
+    p.add_argument("action", choices=["improve"], help="improve: try again, record only faster safe traversals")
+    p.add_argument("name", help="the suite, e.g. traverse-test-v0")
+    p.add_argument(
+        "--policy", action="append", help="what to try (repeatable; default: oracle, dfs, full_throttle, speed_hold)"
+    )
+    p.add_argument("--episode", action="append", help="only these episode ids (repeatable; default: all)")
+    p.add_argument("--seed", type=int, default=0, help="the oracle's sampling seed (default 0)")
+    p.add_argument("--workers", type=int, default=1, help="processes, one episode each at a time (default 1)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_suite)
 
     p = sub.add_parser("report", help="aggregate a sweep's results across seeds: IQM, 95 %% intervals, P(improvement)")
     p.add_argument("out", help="a sweep's output folder (it holds results.jsonl)")

@@ -25,6 +25,7 @@ def _replanning(plan: Callable[[gym.Env], Any]) -> PolicyFactory:
 
 
 def _policy_factories() -> dict[str, PolicyFactory]:
+    from rough_terrain_gym.planners.oracle import plan_oracle
     from rough_terrain_gym.planners.policies import CGReconfigPolicy, FixedConfigurationPolicy
     from rough_terrain_gym.planners.traverse_policies import (
         DFSReplayPolicy,
@@ -43,6 +44,8 @@ def _policy_factories() -> dict[str, PolicyFactory]:
         # The planners plan for each episode's own terrain and start state.
         "dfs": _replanning(DFSReplayPolicy.plan_for),
         "point_mass": _replanning(SpeedTrackPolicy.point_mass_for),
+        # The exact model's receding-horizon search, per episode: slow (seconds an episode).
+        "oracle": _replanning(plan_oracle),
     }
 
 
@@ -52,6 +55,8 @@ POLICIES_BY_ENV = {
 }
 """The policies that each environment offers: its references and ``ppo`` (the shipped model;
 ``ppo:PATH`` loads a model bundle or run folder of ``rtg train``)."""
+OPT_IN_POLICIES = {"SRRReconfig-v0": ("oracle",), "HighSpeedTraverse-v0": ("oracle",)}
+"""Policies that are named, never run by default: the oracle searches for seconds an episode."""
 
 
 VIDEO_INSTALL_HINT = "pip install 'rough-terrain-gym[video]'"
@@ -110,7 +115,7 @@ def _recording(env: gym.Env, folder: str, episodes: int) -> gym.Env:
 
 def check_policy_name(name: str, env_id: str | None) -> None:
     """Raise ValueError unless ``name`` is a policy of ``env_id`` (or ``ppo:PATH``)."""
-    allowed = POLICIES_BY_ENV.get(env_id, ())
+    allowed = (*POLICIES_BY_ENV.get(env_id, ()), *OPT_IN_POLICIES.get(env_id, ()))
     base = name.split(":", 1)[0] if name.startswith("ppo:") else name
     if base not in allowed:
         raise ValueError(f"unknown policy {name!r} for {env_id}; choose from {list(allowed)} or ppo:PATH")

@@ -8,9 +8,10 @@ an episode (:mod:`agents.stats`).
 
 Per-episode metrics: ``return`` everywhere; for the SRR ``mean_stability_deg``,
 ``episode_min_stability_deg`` and ``tipovers`` (1 for an episode that tipped over); for the
-traverse ``success_rate`` (1 for a success), ``time_to_goal_s`` and ``time_ratio_to_dfs`` (time
-over the DFS plan's, paired per profile). The two times exist only where the episode was
-crossed, so their interval is over runs, of each run's mean over the episodes it crossed.
+traverse ``success_rate`` (1 for a success), ``time_to_goal_s``, ``time_ratio_to_dfs`` (time
+over the DFS plan's, paired per profile) and ``time_ratio_to_best`` (over the suite's best-known
+time, :mod:`agents.best_known`). The times exist only where the episode was crossed, so their
+interval is over runs, of each run's mean over the episodes it crossed.
 ``return_normalized`` maps each suite's returns to 0 at the weak reference's IQM (``fixed`` on
 the SRR, ``zero`` on the traverse) and 1 at the planner's (``cg``, ``dfs``), where both ran.
 The rates (``success_rate``, ``tipovers``: 0 or 1 per episode) are aggregated by their mean,
@@ -32,7 +33,7 @@ from rough_terrain_gym.agents.sweep import SweepError, latest_records, read_resu
 
 METRICS = {
     "SRRReconfig-v0": ("return", "mean_stability_deg", "episode_min_stability_deg", "tipovers"),
-    "HighSpeedTraverse-v0": ("return", "success_rate", "time_to_goal_s", "time_ratio_to_dfs"),
+    "HighSpeedTraverse-v0": ("return", "success_rate", "time_to_goal_s", "time_ratio_to_dfs", "time_ratio_to_best"),
 }
 """The metrics reported per env, each a per-episode value (or None where it does not exist)."""
 NORMALIZERS = {"SRRReconfig-v0": ("fixed", "cg"), "HighSpeedTraverse-v0": ("zero", "dfs")}
@@ -45,6 +46,7 @@ _FIELDS = {
     "success_rate": "success",
     "time_to_goal_s": "time_s",
     "time_ratio_to_dfs": "time_ratio_to_dfs",
+    "time_ratio_to_best": "time_ratio_to_best",
 }
 
 
@@ -98,10 +100,13 @@ def build_report(out: str | os.PathLike[str], reps: int = 2000, seed: int = 0) -
     names = sorted({str(r.get("sweep")) for r in latest.values() if r.get("sweep")})
     references: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     learned: dict[tuple[str, str, str, str], dict[int, list[dict[str, Any]]]] = {}
+    best: dict[str, dict[str, float]] = {}
     for record in done:
         params = record["params"]
         for suite, result in record.get("suites", {}).items():
-            episodes = result["episodes"]
+            if suite not in best:
+                best[suite] = _best_times(suite)
+            episodes = [_with_best_ratio(e, best[suite]) for e in result["episodes"]]
             if params["kind"] == "reference":
                 references[(params["env"], suite, params["algo"])] = episodes
             else:
@@ -119,6 +124,23 @@ def build_report(out: str | os.PathLike[str], reps: int = 2000, seed: int = 0) -
     }
 
 
+def _best_times(suite: str) -> dict[str, float]:
+    """The suite's best-known times (none for a suite without them)."""
+    from rough_terrain_gym.agents.best_known import best_times
+    from rough_terrain_gym.agents.suites import SUITE_ENVS
+
+    return best_times(suite) if SUITE_ENVS.get(suite) == "HighSpeedTraverse-v0" else {}
+
+
+def _with_best_ratio(episode: Mapping[str, Any], best: Mapping[str, float]) -> dict[str, Any]:
+    """The episode's record with its time over the best-known time, where both exist."""
+    out = dict(episode)
+    if best:
+        time_s, known = episode.get("time_s"), best.get(str(episode.get("id")))
+        out["time_ratio_to_best"] = None if time_s is None or known is None else float(time_s) / known
+    return out
+
+
 def _group(env, algo, variant, suite, by_seed, references, reps, seed, learned) -> dict[str, Any]:
     seeds = sorted(by_seed)
     runs = [by_seed[s] for s in seeds]
@@ -129,7 +151,9 @@ def _group(env, algo, variant, suite, by_seed, references, reps, seed, learned) 
     metrics: dict[str, Any] = {}
     for metric in METRICS.get(env, ("return",)):
         statistic = "mean" if metric in RATES else "iqm"
-        metrics[metric] = _summary(_matrix([_values(r, metric) for r in runs]), reps, seed, statistic)
+        summary = _summary(_matrix([_values(r, metric) for r in runs]), reps, seed, statistic)
+        if summary is not None:  # a metric with no value in any run (no crossing) is left out
+            metrics[metric] = summary
     returns = np.array([_values(r, "return") for r in runs], dtype=np.float64)
     low_name, high_name = NORMALIZERS.get(env, (None, None))
     low, high = references.get((env, suite, low_name)), references.get((env, suite, high_name))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -99,6 +100,13 @@ def _observe(s, diag, goal_x, breaks, coefficients, low, high, out):  # pragma: 
     return out
 
 
+def _same_profile(a: TerrainProfile, b: TerrainProfile) -> bool:
+    """The same ground (a copy of an env holds a copy of its profile)."""
+    return a is b or (
+        a.name == b.name and a.goal_x == b.goal_x and np.array_equal(a.x, b.x) and np.array_equal(a.y, b.y)
+    )
+
+
 def _finite(value: float) -> float:
     return value if math.isfinite(value) else 0.0
 
@@ -116,6 +124,22 @@ def _startable(profile: TerrainProfile) -> TerrainProfile:
             f"[{float(profile.x[0]):g}, {float(profile.x[-1]):g}] m with goal_x = {profile.goal_x:g} m"
         )
     return profile
+
+
+@dataclasses.dataclass(frozen=True)
+class TraverseSnapshot:
+    """An episode's state at one step (:meth:`HighSpeedTraverseEnv.get_snapshot`)."""
+
+    profile: TerrainProfile
+    state: np.ndarray
+    diag: np.ndarray
+    time: float
+    body_contact: bool
+    steps: int
+    history: tuple[float, ...]
+    last_physical: np.ndarray
+    failure: str | None
+    ended: str | None
 
 
 class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
@@ -394,6 +418,41 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             self.render()
         # The time limit is the registry's TimeLimit wrapper's to report: never truncate here.
         return obs, reward, terminated, False, info
+
+    # ------------------------------------------------------------------ planning
+    def get_snapshot(self) -> TraverseSnapshot:
+        """Everything later steps depend on, for planners that try actions and come back
+        (``planners.oracle``): far cheaper than a deepcopy (16 ms), which also copies the space."""
+        if self.sim is None:
+            raise RuntimeError("call reset() before get_snapshot()")
+        return TraverseSnapshot(
+            profile=self.profile,
+            state=self.sim.get_state(),
+            diag=self.sim.diag.copy(),
+            time=self.sim.time,
+            body_contact=bool(self.sim.contact_data["body_contact"]),
+            steps=self.steps,
+            history=tuple(self._history),
+            last_physical=self._last_physical.copy(),
+            failure=self._failure,
+            ended=self._ended,
+        )
+
+    def set_snapshot(self, snapshot: TraverseSnapshot) -> None:
+        """Return to a snapshot of this env's current profile. What follows is the same motion,
+        except that chipmunk's cached contact impulses (warm starts) are dropped: a body already
+        touching the ground resolves its contact afresh."""
+        if self.sim is None or not _same_profile(snapshot.profile, self.profile):
+            raise ValueError("a snapshot can only be set on an env on the same profile (this env or a copy of it)")
+        self.sim.set_state(snapshot.state)
+        self.sim.diag[:] = snapshot.diag
+        self.sim.time = snapshot.time
+        self.sim.contact_data["body_contact"] = snapshot.body_contact
+        self.steps = snapshot.steps
+        self._history = list(snapshot.history)
+        self._last_physical = snapshot.last_physical.copy()
+        self._failure = snapshot.failure
+        self._ended = snapshot.ended
 
     # ------------------------------------------------------------------ model
     def _check_failure(self, state: np.ndarray, mean_slip: float) -> str | None:
