@@ -339,3 +339,30 @@ def test_the_compiled_observation_is_the_documented_one_bit_for_bit(terrain):
     expected = reference_observation(env, wild)
     assert np.array_equal(env._observation(wild), expected)
     assert seen > 150
+
+
+def test_a_snapshot_returns_the_episode_to_where_it_was():
+    """What the oracle plans with: set a snapshot back and the same actions give the same steps
+    (no hard contact is open here, so chipmunk has no warm starts to drop); a copy of the env
+    takes its snapshots; another profile's env refuses them."""
+    env = HighSpeedTraverseEnv(terrain="two_ramps")
+    env.reset(seed=4)
+    for _ in range(20):
+        env.step(np.ones(1, np.float32))
+    snapshot = env.get_snapshot()
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(60, 1)).astype(np.float32)
+    first = [env.step(a) for a in actions]
+    twin = copy.deepcopy(env)
+    for target in (env, twin):
+        target.set_snapshot(snapshot)
+        for a, (obs, reward, terminated, truncated, info) in zip(actions, first):
+            again = target.step(a)
+            np.testing.assert_array_equal(again[0], obs)
+            assert again[1:4] == (reward, terminated, truncated) and again[4]["x"] == info["x"]
+    other = HighSpeedTraverseEnv(terrain="single_hill")
+    other.reset(seed=4)
+    with pytest.raises(ValueError, match="same profile"):
+        other.set_snapshot(snapshot)
+    with pytest.raises(RuntimeError, match="reset"):
+        HighSpeedTraverseEnv().get_snapshot()
