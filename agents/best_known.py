@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from importlib.resources import files
@@ -139,6 +140,7 @@ def solve_episode(name: str, episode_id: str, policy: str, seed: int = 0) -> dic
     suite = load_suite(name)
     (episode,) = [ep for ep in suite.episodes if ep.id == episode_id]
     env = suite.make_env()
+    start = time.perf_counter()
     try:
         obs, _info = env.reset(seed=episode.seed, options=episode.reset_options())
         if policy == "oracle":
@@ -155,12 +157,14 @@ def solve_episode(name: str, episode_id: str, policy: str, seed: int = 0) -> dic
             actions = recorder.actions
     finally:
         env.close()
+    wall = time.perf_counter() - start
     result = replay(suite, episode_id, actions)
     return {
         "episode": episode_id,
         "policy": policy if policy != "oracle" else f"oracle(seed={seed})",
         **result,
         "actions": actions,
+        "wall_time_s": wall,
     }
 
 
@@ -198,6 +202,7 @@ def improve(
             better = result["success"] and (current is None or result["time_s"] < current["time_s"])
             if progress is not None:
                 shown = f"{result['time_s']:.2f} s" if result["success"] else f"failed ({result['failure']})"
+                shown += f", found in {result['wall_time_s']:.1f} s"
                 progress(f"{episode_id} {result['policy']}: {shown}" + (" (best so far)" if better else ""))
             if better:
                 data["episodes"][episode_id] = {
