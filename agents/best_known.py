@@ -25,7 +25,7 @@ import numpy as np
 
 from rough_terrain_gym.agents.suites import SUITE_FOLDER, SUITE_PACKAGE, SUITES, Suite, load_suite
 
-IMPROVERS = ("oracle", "dfs", "full_throttle", "speed_hold")
+IMPROVERS = ("oracle", "dfs", "dfs_refined", "full_throttle", "speed_hold")
 """What ``rtg suite improve`` tries by default, on every profile."""
 _EPISODE_KEYS = {"time_s", "return", "found_by", "dfs_time_s", "actions"}
 

@@ -457,6 +457,17 @@ def _check_plan_options(args: argparse.Namespace) -> Any:
         raise CLIError("--compare-constrained needs --model point-mass")
     if args.suspension_states and args.plot is None:
         raise CLIError("--suspension-states needs --plot FILE.png")
+    refined = [
+        f"{flag} {value}"
+        for flag, value, default in (
+            ("--flight-torque", args.flight_torque, "thesis"),
+            ("--rescue", args.rescue, "full"),
+        )
+        if value != default
+    ]
+    if refined and (args.island_scan or (args.model == "point-mass" and not args.compare_constrained)):
+        mode = "--island-scan" if args.island_scan else "--model point-mass without --compare-constrained"
+        raise CLIError(f"{refined[0]} refines the depth-first search, which {mode} does not run")
     return speeds
 
 
@@ -471,6 +482,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from rough_terrain_gym.planners.dfs import plan_both
 
     speeds = _check_plan_options(args)
+    refinements = {"flight_torque": args.flight_torque, "rescue": args.rescue}  # for every DFS below
     try:
         profile = make_profile(args.terrain)
     except (OSError, ValueError) as err:
@@ -502,7 +514,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
             state = base.initial_state.copy()
             state[list(WHEEL_Y)] += offset  # both wheels, relative to an unchanged body...
             state[list(WHEEL_VY)] += 30.0 * offset  # ...and moving: +-0.9 m/s at the extremes
-            traj = DepthFirstPlanner(params, profile, args.segments, args.torques, initial_state=state).plan("max")
+            traj = DepthFirstPlanner(
+                params, profile, args.segments, args.torques, initial_state=state, **refinements
+            ).plan("max")
             runs.append((float(offset), traj))
         written = plot_suspension_states(args.terrain, runs, plot)
         payload = {
@@ -549,7 +563,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
                 ("nine-DOF maximum, slip and flight allowed", False),
             ):
                 traj = DepthFirstPlanner(
-                    params, profile, args.segments, args.torques, no_slip=constrained, no_flight=constrained
+                    params,
+                    profile,
+                    args.segments,
+                    args.torques,
+                    no_slip=constrained,
+                    no_flight=constrained,
+                    **refinements,
                 ).plan("max")
                 overlays[label] = traj
                 payload.setdefault("nine_dof", {})[label] = traj.as_json()
@@ -565,7 +585,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         _emit(args, payload, text + (f"\nplot: {payload['plot']}" if plot is not None else ""))
         return 0
     with _progress(2 * args.segments, "segments", not args.json) as bar:
-        result = plan_both(params, profile, args.segments, args.torques, progress=bar.update)
+        result = plan_both(params, profile, args.segments, args.torques, progress=bar.update, **refinements)
     payload = {
         "terrain": args.terrain,
         "segments": args.segments,
@@ -581,8 +601,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
         payload["plot"] = plot_trajectories(profile, result["max"], result["min"], plot)
     lines = [
-        f"{args.terrain}: n = {args.segments} segments, m = {args.torques} torque levels "
-        f"(planned in {payload['wall_time_s']:.2f} s)"
+        f"{args.terrain}: n = {args.segments} segments, m = {args.torques} torque levels"
+        + (f", flight torque {args.flight_torque}" if args.flight_torque != "thesis" else "")
+        + (f", {args.rescue} rescue" if args.rescue != "full" else "")
+        + f" (planned in {payload['wall_time_s']:.2f} s)"
     ]
     for kind in ("max", "min"):
         tr = result[kind]
@@ -954,6 +976,20 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.5,
         help=f"speed step of the scan, m/s, > 0 (default 0.5; at most {MAX_SCAN_SPEEDS} speeds a scan)",
+    )
+    p.add_argument(
+        "--flight-torque",
+        default="thesis",
+        choices=["thesis", "level"],
+        help="torque with both wheels off the ground: thesis, the bearing-cancelling torque (section 3.3.2, "
+        "default); level, the segment's chosen level (full torque on the maximum), never less",
+    )
+    p.add_argument(
+        "--rescue",
+        default="full",
+        choices=["full", "graded"],
+        help="where no level crosses a segment: full, full effort from the latest segment that works (default); "
+        "graded, full effort over only part of the stretch first, the search resuming after it",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)

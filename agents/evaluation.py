@@ -43,6 +43,9 @@ def _policy_factories() -> dict[str, PolicyFactory]:
         "speed_hold": SpeedHoldPolicy.from_env,
         # The planners plan for each episode's own terrain and start state.
         "dfs": _replanning(DFSReplayPolicy.plan_for),
+        # The same with both refinements of the thesis's rules on (planners.dfs: full torque in
+        # flight, graded rescues).
+        "dfs_refined": _replanning(lambda env: DFSReplayPolicy.plan_for(env, flight_torque="level", rescue="graded")),
         "point_mass": _replanning(SpeedTrackPolicy.point_mass_for),
         # The exact model's receding-horizon search, per episode: slow (seconds an episode).
         "oracle": _replanning(plan_oracle),
@@ -51,7 +54,7 @@ def _policy_factories() -> dict[str, PolicyFactory]:
 
 POLICIES_BY_ENV = {
     "SRRReconfig-v0": ("fixed", "cg", "ppo"),
-    "HighSpeedTraverse-v0": ("zero", "full_throttle", "speed_hold", "dfs", "point_mass", "ppo"),
+    "HighSpeedTraverse-v0": ("zero", "full_throttle", "speed_hold", "dfs", "dfs_refined", "point_mass", "ppo"),
 }
 """The policies that each environment offers: its references and ``ppo`` (the shipped model;
 ``ppo:PATH`` loads a model bundle or run folder of ``rtg train``)."""

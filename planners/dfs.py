@@ -5,7 +5,7 @@ From the initial state the vehicle model is driven across one segment at a time 
 level that carries it across without failure — highest first for the maximum-velocity
 trajectory, lowest first for the minimum — and the state at each boundary is stored. Both wheels
 get the same torque; in flight only the torque that cancels the bearing friction is applied
-(§3.3.2).
+(§3.3.2; but see ``flight_torque`` below).
 
 Two things make it fast without changing what it finds where the thesis's search succeeds:
 
@@ -19,6 +19,17 @@ Two things make it fast without changing what it finds where the thesis's search
   found by doubling the distance back and bisecting, and applies it from there: the run-up or
   the slowing-down starts as late as it can. Where full effort breaks a constraint of its own (a
   braked wheel slipping under ``no_slip``), milder levels from the same end are tried.
+
+Both rules of the thesis leave time on the table, and two options, off by default, refine them
+(the defaults plan bit for bit as before):
+
+* ``flight_torque="level"``: in flight the segment's chosen level (full torque on the maximum
+  trajectory, spinning the wheels up for the landing) instead of the bearing-cancelling torque;
+  never less than that torque, since a brake in flight does nothing but pitch the nose down.
+* ``rescue="graded"``: before full effort from the latest segment that works, full effort over
+  only the first part of the stretch, the ordinary search resuming after it (a short, early
+  brake and then drive into the hazard, where braking into it dives the nose), keeping the
+  candidate that reaches the far end of the failing segment soonest.
 
 The torque is held for ``control_steps`` physics steps at a time (by default ``CONTROL_STEPS``,
 20 ms at dt = 2 ms), so a planned trajectory replays exactly through ``HighSpeedTraverse-v0``
@@ -64,6 +75,20 @@ START_GRACE = 1.0
 still settling from rest) before slowness counts as a stall."""
 SEGMENT_TIME_LIMIT = 20.0
 """s: a segment not crossed in this long has stalled."""
+FLIGHT_TORQUES = ("thesis", "level")
+"""What :class:`DepthFirstPlanner` applies with both wheels off the ground: ``"thesis"`` the
+torque that cancels the bearing friction (§3.3.2); ``"level"`` the segment's chosen level, or
+that torque where it is the larger."""
+RESCUES = ("full", "graded")
+"""How :class:`DepthFirstPlanner` backs up from a segment that no level crosses (its docstring)."""
+GRADED_PARTS = (0.25, 0.5, 1.0)
+"""``rescue="graded"``: the parts of a back-up stretch k..f, from its start, given full effort
+before the ordinary search resumes (1.0: all of it, as ``rescue="full"`` does)."""
+RELEASE_GAPS = (1, 2, 4, 8, 16, 32, 64, 128)
+"""``rescue="graded"``, where no part works: segments between the end of the full effort and
+the failing segment, each with the shortest effort that works there."""
+_CROSSED, _FAILED, _SLOWER = "crossed", "failed", "slower"
+"""The outcomes of one graded rescue attempt."""
 
 
 @dataclasses.dataclass
@@ -77,6 +102,9 @@ class Trajectory:
     :ivar states: shape (k+1, 18), the stored states.
     :ivar ok: the goal was reached.
     :ivar failure: why not: the failure that stopped every level, and where.
+    :ivar time_s: planned time from the start to the last boundary reached, s (a whole number of
+        control intervals; where ``ok``, the replay's time to the goal).
+    :ivar flight_torque: the planner's flight rule, which a replay must apply too.
     """
 
     x: list[float]
@@ -92,6 +120,8 @@ class Trajectory:
     physics_steps: int = 0
     search_exhausted: bool = False
     """The search budget ran out before every combination was tried."""
+    time_s: float | None = None
+    flight_torque: str = "thesis"
 
     def as_json(self) -> dict:
         return {
@@ -104,6 +134,7 @@ class Trajectory:
             "failed_segment": self.failed_segment,
             "failed_x": self.failed_x,
             "search_exhausted": self.search_exhausted,
+            "time_s": self.time_s,
         }
 
 
@@ -116,6 +147,20 @@ class DepthFirstPlanner:
     :param no_slip, no_flight: the interaction constraints of Figs 44–45 as extra failures.
     :param control_steps: physics steps per torque decision; a plan replays exactly through the
         env whose control interval is ``control_steps * dt``.
+    :param flight_torque: with both wheels off the ground, ``"thesis"`` (default) applies the
+        torque that cancels the bearing friction (§3.3.2); ``"level"`` the segment's chosen
+        level, or the bearing-cancelling torque where that is the larger (a brake in flight only
+        pitches the body nose-down). A plan made with ``"level"`` must be replayed with it.
+    :param rescue: where no level crosses a segment f from its stored state, ``"full"``
+        (default) backs up to the latest segment k from which full effort on k..f crosses f.
+        ``"graded"`` first tries full effort on only the first quarter or half of k..f (or all
+        of it), the ordinary search (no backing up) resuming after it to f, for k = f-1, f-2,
+        f-4, ...; in the first k where any crosses, it keeps the part that reaches the end of f
+        soonest (for the minimum trajectory, latest) and bisects k towards f for it, keeping
+        the soonest again. Where none crosses from anywhere, it tries ending the full effort 1,
+        2, 4, ... 128 segments before f, each with the shortest effort that lets the resumed
+        search cross f; and failing that, ``"full"``'s back-up. Each choice is local: a graded
+        plan is usually faster, but not provably never slower.
     """
 
     def __init__(
@@ -133,7 +178,13 @@ class DepthFirstPlanner:
         no_slip: bool = False,
         no_flight: bool = False,
         control_steps: int = CONTROL_STEPS,
+        flight_torque: str = "thesis",
+        rescue: str = "full",
     ) -> None:
+        if not isinstance(flight_torque, str) or flight_torque not in FLIGHT_TORQUES:
+            raise ValueError(f"flight_torque must be one of {FLIGHT_TORQUES}, got {flight_torque!r}")
+        if not isinstance(rescue, str) or rescue not in RESCUES:
+            raise ValueError(f"rescue must be one of {RESCUES}, got {rescue!r}")
         if not (isinstance(control_steps, int) and control_steps >= 1):
             raise ValueError(f"control_steps must be a positive int, got {control_steps!r}")
         if not (isinstance(segments, int) and segments >= 1):
@@ -160,9 +211,11 @@ class DepthFirstPlanner:
         self.no_slip = bool(no_slip)
         self.no_flight = bool(no_flight)
         self.control_steps = control_steps
+        self.flight_torque = flight_torque
+        self.rescue = rescue
         self._max_pitch = math.radians(params.max_pitch_deg)
 
-    def flight_torque(self, state: np.ndarray) -> float:
+    def bearing_cancelling_torque(self, state: np.ndarray) -> float:
         """The same torque on both wheels that cancels their mean bearing friction in flight, N m,
         computed as :class:`~rough_terrain_gym.planners.traverse_policies.DFSReplayPolicy` computes it from the
         env's float32 observation, so that a replay is bit-identical."""
@@ -192,7 +245,12 @@ class DepthFirstPlanner:
         current = state
         previous_speed = state[BODY_VX]
         for _ in range(limit):
-            tq = self.flight_torque(current) if in_flight else torque
+            if not in_flight:
+                tq = torque
+            elif self.flight_torque == "thesis":
+                tq = self.bearing_cancelling_torque(current)
+            else:
+                tq = max(torque, self.bearing_cancelling_torque(current))
             both[0] = both[1] = tq
             slip = sim.advance(both, self.control_steps)
             steps += self.control_steps
@@ -233,9 +291,10 @@ class DepthFirstPlanner:
         order = self.levels[::-1] if kind == "max" else self.levels
         n = self.segments
         states: list[np.ndarray | None] = [None] * (n + 1)
-        states[BODY_X] = self.initial_state
+        states[0] = self.initial_state
         flight = np.zeros(n + 1, dtype=bool)  # both wheels off the ground on arrival at each boundary
         flight[0] = self.initially_in_flight
+        clock = np.zeros(n + 1, dtype=np.int64)  # physics steps from the start to each boundary
         chosen = np.full(n, -1)
         next_level = np.zeros(n, dtype=np.int64)
         airborne = np.zeros(n, dtype=bool)
@@ -243,9 +302,10 @@ class DepthFirstPlanner:
         sims = 0
         physics = 0
 
-        def accept(seg, level, end, flying, flew):
+        def accept(seg, level, end, flying, flew, steps):
             states[seg + 1] = end
             flight[seg + 1] = flying
+            clock[seg + 1] = clock[seg] + steps
             chosen[seg] = level
             airborne[seg] = flew
             next_level[seg] = level + 1
@@ -258,6 +318,7 @@ class DepthFirstPlanner:
                 # here was that segment's, and there is nothing to choose.
                 states[i + 1] = states[i]
                 flight[i + 1] = flight[i]
+                clock[i + 1] = clock[i]
                 chosen[i] = chosen[i - 1] if i > 0 else 0
                 next_level[i] = order.size
                 i += 1
@@ -278,49 +339,16 @@ class DepthFirstPlanner:
                         )
                         sims += 1
                         physics += steps
-                        cache[j] = (failure, end, flew, flying)
+                        cache[j] = (failure, end, flew, flying, steps)
                         if failure is not None:
                             last_failure[i] = failure
                     return cache[j][0] is None
 
-                # Gallop out from the previous segment's level (the actuation is smooth along the
-                # path, so the answer is usually a level or two away), then bisect the bracket.
                 guess = int(chosen[i - 1]) if i > 0 and chosen[i - 1] >= 0 else 0
-                if probe(guess):
-                    hi_j, step = guess, 1
-                    lo_j = guess
-                    while lo_j > 0:
-                        lo_j = max(guess - step, 0)
-                        if not probe(lo_j):
-                            lo_j += 1
-                            break
-                        hi_j = lo_j
-                        step *= 2
-                    lo_j = min(lo_j, hi_j)
-                else:
-                    lo_j, step = guess + 1, 1
-                    hi_j = order.size - 1
-                    while lo_j <= hi_j:
-                        cand = min(guess + step, order.size - 1)
-                        if probe(cand):
-                            hi_j = cand
-                            break
-                        lo_j = cand + 1
-                        if cand == order.size - 1:
-                            break
-                        step *= 2
-                    if lo_j > hi_j:
-                        lo_j = order.size  # nothing crosses: the scan below is empty
-                while lo_j < hi_j:
-                    mid = (lo_j + hi_j) // 2
-                    if probe(mid):
-                        hi_j = mid
-                    else:
-                        lo_j = mid + 1
-                first = lo_j
+                first = _first_crossing(probe, guess, order.size)
                 if first in cache and cache[first][0] is None:
-                    _f, end, flew, flying = cache[first]
-                    accept(i, first, end, flying, flew)
+                    _f, end, flew, flying, steps = cache[first]
+                    accept(i, first, end, flying, flew, steps)
                     crossed = True
             if not crossed:
                 for j in range(first, order.size):
@@ -336,7 +364,7 @@ class DepthFirstPlanner:
                             reason,
                         )
                         return self._result(
-                            kind, states, chosen, order, airborne, deepest, reason, sims, physics, exhausted=True
+                            clock, states, chosen, order, airborne, deepest, reason, sims, physics, exhausted=True
                         )
                     failure, end, flew, steps, flying = self.cross(
                         states[i], order[j], self.boundaries[i + 1], flight[i]
@@ -344,7 +372,7 @@ class DepthFirstPlanner:
                     sims += 1
                     physics += steps
                     if failure is None:
-                        accept(i, j, end, flying, flew)
+                        accept(i, j, end, flying, flew, steps)
                         crossed = True
                         break
                     last_failure[i] = failure
@@ -355,28 +383,21 @@ class DepthFirstPlanner:
                     if progress is not None:
                         progress(1)
             else:
-                # Segment i cannot be crossed from its stored state. Back up to the latest
-                # earlier segment from which full effort (the order's last level: full throttle
-                # for the minimum, full brake for the maximum) carries the vehicle across it, and
-                # apply full effort from there: the run-up or the slowing-down starts as late as
-                # it can. (The thesis's one-level-at-a-time back-up finds the same stretch, but
-                # after trying every combination of levels along it.)
-                # Full effort first; where it breaks a constraint of its own (a locked wheel
-                # slipping under no_slip), progressively milder levels from the same end.
-                for effort_index in range(order.size - 1, (order.size - 1) // 2 - 1, -max(1, order.size // 16)):
-                    rescue = self._latest_rescue(i, states, flight, order[effort_index])
-                    sims += rescue[-2]
-                    physics += rescue[-1]
-                    if rescue[0] is not None:
-                        break
-                if rescue[0] is None:
+                # Segment i cannot be crossed from its stored state: replace the stretch before it.
+                if self.rescue == "graded":
+                    k, run, used, steps = self._graded_rescue(kind, i, order, states, flight, clock, chosen)
+                else:
+                    k, run, used, steps = self._full_rescue(i, order, states, flight)
+                sims += used
+                physics += steps
+                if k is None:
                     i = -1
                     break
-                k, run = rescue[0], rescue[1]
-                for seg, (end, flying, flew) in enumerate(run, start=k):
-                    chosen[seg] = effort_index
+                for seg, (level, end, flying, flew, seg_steps) in enumerate(run, start=k):
+                    chosen[seg] = level
                     states[seg + 1] = end
                     flight[seg + 1] = flying
+                    clock[seg + 1] = clock[seg] + seg_steps
                     airborne[seg] = flew
                     next_level[seg] = order.size  # committed: a deeper rescue may still replace it
                 i = k + len(run)
@@ -385,7 +406,7 @@ class DepthFirstPlanner:
                 if sims >= self.max_segment_sims:
                     reason = last_failure[deepest] if deepest < n and last_failure[deepest] else "saturated"
                     return self._result(
-                        kind, states, chosen, order, airborne, deepest, reason, sims, physics, exhausted=True
+                        clock, states, chosen, order, airborne, deepest, reason, sims, physics, exhausted=True
                     )
         if i < 0:
             at = deepest
@@ -393,25 +414,173 @@ class DepthFirstPlanner:
             logger.info(
                 "%s trajectory: no level crosses segment %d at x = %.2f m (%s)", kind, at, self.boundaries[at], reason
             )
-            return self._result(kind, states, chosen, order, airborne, at, reason, sims, physics)
-        return self._result(kind, states, chosen, order, airborne, None, None, sims, physics)
+            return self._result(clock, states, chosen, order, airborne, at, reason, sims, physics)
+        return self._result(clock, states, chosen, order, airborne, None, None, sims, physics)
+
+    def _full_rescue(self, f, order, states, flight):
+        """The rescue of ``rescue="full"``: back up to the latest segment k < f from which full
+        effort (the order's last level: full throttle for the minimum, full brake for the
+        maximum) carries the vehicle across f, and apply it on k..f: the run-up or the
+        slowing-down starts as late as it can. (The thesis's one-level-at-a-time back-up finds
+        the same stretch, but after trying every combination of levels along it.) Where full
+        effort breaks a constraint of its own (a locked wheel slipping under no_slip),
+        progressively milder levels from the same end. Returns ``(k, run, sims, steps)``, run
+        ``[(level index, state, in flight, airborne, steps)]`` for k..f, k None if none works."""
+        sims = 0
+        steps = 0
+        for effort_index in range(order.size - 1, (order.size - 1) // 2 - 1, -max(1, order.size // 16)):
+            k, run, used, used_steps = self._latest_rescue(f, states, flight, order[effort_index])
+            sims += used
+            steps += used_steps
+            if k is not None:
+                return k, [(effort_index, *entry) for entry in run], sims, steps
+        return None, None, sims, steps
+
+    def _graded_rescue(self, kind, f, order, states, flight, clock, chosen):
+        """The rescue of ``rescue="graded"`` (see the class docstring); returns as
+        :meth:`_full_rescue` does."""
+        sims = 0
+        steps = 0
+
+        def attempt(k, j, bound=None):
+            nonlocal sims, steps
+            outcome, used, used_steps = self._effort_then_resume(
+                kind, f, k, j, order, states, flight, clock, chosen, bound
+            )
+            sims += used
+            steps += used_steps
+            return outcome
+
+        def part_end(k, part):
+            return k + max(1, math.ceil(part * (f - k + 1))) - 1
+
+        # Full effort on a part of k..f from its start, for k ever further back.
+        distance, late = 1, f
+        while True:
+            k = max(f - distance, 0)
+            outcomes = [(attempt(k, part_end(k, part)), part) for part in GRADED_PARTS]
+            crossing = [(outcome, part) for outcome, part in outcomes if outcome[0] == _CROSSED]
+            if crossing or k == 0:
+                break
+            late = k
+            distance *= 2
+        if crossing:
+            (_status, best_score, best_run), part = min(crossing, key=lambda c: c[0][1])
+            best_k, early = k, k
+            while late - early > 1:  # the latest k from which this part crosses too
+                mid = (late + early) // 2
+                status, score, run = attempt(mid, part_end(mid, part))
+                if status != _CROSSED:
+                    late = mid
+                else:
+                    early = mid
+                    if score < best_score:
+                        best_score, best_run, best_k = score, run, mid
+            return best_k, best_run, sims, steps
+        # From nowhere: end the full effort `gap` segments before f, as short as it can be.
+        best = None
+        for gap in RELEASE_GAPS:
+            j = f - gap
+            if j < 0:
+                break
+            tried: dict[int, tuple] = {}
+            # Slower than the best so far is as good as failed (the maximum trajectory only).
+            bound = best[0][0] if best is not None and kind == "max" else None
+
+            def test(d, j=j, tried=tried, bound=bound):
+                if d not in tried:
+                    tried[d] = attempt(j - d + 1, j, bound)
+                return tried[d][0]
+
+            d, failing = 1, 0
+            while (status := test(d)) == _FAILED and d < j + 1:
+                failing = d
+                d = min(2 * d, j + 1)
+            if status == _FAILED:
+                continue
+            while d - failing > 1:  # the shortest effort that crosses (or is already slower)
+                mid = (failing + d) // 2
+                if test(mid) == _FAILED:
+                    failing = mid
+                else:
+                    d = mid
+            for length in sorted(tried):
+                status, score, run = tried[length]
+                if status == _CROSSED and (best is None or score < best[0]):
+                    best = (score, j - length + 1, run)
+        if best is not None:
+            return best[1], best[2], sims, steps
+        k, run, used, used_steps = self._full_rescue(f, order, states, flight)
+        return k, run, sims + used, steps + used_steps
+
+    def _effort_then_resume(self, kind, f, k, j, order, states, flight, clock, chosen, bound=None):
+        """Full effort (the order's last level) on segments k..j from the stored state at k, then
+        the ordinary search, without backing up, on j+1..f. Returns ``((status, score, run),
+        sims, steps)``: status :data:`_CROSSED` (run: ``[(level index, state, in flight,
+        airborne, steps)]`` for k..f; score: lower is better, from the arrival at the end of f in
+        physics steps, then the speed there), :data:`_FAILED`, or :data:`_SLOWER` where the
+        clock passed ``bound`` (physics steps) first."""
+        last = order.size - 1
+        state, in_flight, t = states[k], flight[k], int(clock[k])
+        run = []
+        sims = 0
+        steps = 0
+        for seg in range(k, j + 1):
+            if state[BODY_X] >= self.boundaries[seg + 1]:
+                run.append((last, state, in_flight, False, 0))
+                continue
+            failure, state, flew, used, in_flight = self.cross(state, order[last], self.boundaries[seg + 1], in_flight)
+            sims += 1
+            steps += used
+            t += used
+            if failure is not None:
+                return (_FAILED, None, None), sims, steps
+            if bound is not None and t >= bound:
+                return (_SLOWER, None, None), sims, steps
+            run.append((last, state, in_flight, flew, used))
+        guess = int(chosen[j + 1]) if j < f and chosen[j + 1] >= 0 else 0
+        for seg in range(j + 1, f + 1):
+            if state[BODY_X] >= self.boundaries[seg + 1]:
+                run.append((guess, state, in_flight, False, 0))
+                continue
+            cache = {}
+
+            def crosses(level, state=state, in_flight=in_flight, seg=seg, cache=cache):
+                nonlocal sims, steps
+                if level not in cache:
+                    cache[level] = self.cross(state, order[level], self.boundaries[seg + 1], in_flight)
+                    sims += 1
+                    steps += cache[level][3]
+                return cache[level][0] is None
+
+            guess = _first_crossing(crosses, guess, order.size)
+            if guess not in cache or cache[guess][0] is not None:
+                return (_FAILED, None, None), sims, steps
+            _failure, state, flew, used, in_flight = cache[guess]
+            t += used
+            if bound is not None and t >= bound:
+                return (_SLOWER, None, None), sims, steps
+            run.append((guess, state, in_flight, flew, used))
+        speed = float(run[-1][1][BODY_VX])
+        score = (t, -speed) if kind == "max" else (-t, speed)
+        return (_CROSSED, score, run), sims, steps
 
     def _run_full(self, state, in_flight, torque, k, f):
-        """Cross segments k..f at ``torque``; returns ``(ok, [(state, in flight, airborne)] per
-        segment crossed, sims, steps)``."""
+        """Cross segments k..f at ``torque``; returns ``(ok, [(state, in flight, airborne, steps)]
+        per segment crossed, sims, steps)``."""
         run = []
         sims = 0
         steps = 0
         for seg in range(k, f + 1):
             if state[BODY_X] >= self.boundaries[seg + 1]:
-                run.append((state, in_flight, False))
+                run.append((state, in_flight, False, 0))
                 continue
             failure, state, flew, used, in_flight = self.cross(state, torque, self.boundaries[seg + 1], in_flight)
             sims += 1
             steps += used
             if failure is not None:
                 return False, run, sims, steps
-            run.append((state, in_flight, flew))
+            run.append((state, in_flight, flew, used))
         return True, run, sims, steps
 
     def _latest_rescue(self, f, states, flight, effort):
@@ -451,7 +620,7 @@ class DepthFirstPlanner:
         return early, tried[early][1], sims, steps
 
     def _result(
-        self, kind, states, chosen, order, airborne, failed_at, failure, sims, physics, exhausted=False
+        self, clock, states, chosen, order, airborne, failed_at, failure, sims, physics, exhausted=False
     ) -> Trajectory:
         k = 0
         while k < self.segments and chosen[k] >= 0 and states[k + 1] is not None:
@@ -470,7 +639,48 @@ class DepthFirstPlanner:
             segment_sims=sims,
             physics_steps=physics,
             search_exhausted=exhausted,
+            time_s=float(clock[k] * self.sim.dt),
+            flight_torque=self.flight_torque,
         )
+
+
+def _first_crossing(crosses, guess: int, size: int) -> int:
+    """The first level index in ``0..size-1`` for which ``crosses(index)`` holds, assuming that
+    it holds from some index on: galloped out from ``guess`` (the actuation is smooth along the
+    path, so the answer is usually a level or two from the previous segment's), then bisected.
+    ``size`` where no probed level crosses."""
+    if crosses(guess):
+        hi, step = guess, 1
+        lo = guess
+        while lo > 0:
+            lo = max(guess - step, 0)
+            if not crosses(lo):
+                lo += 1
+                break
+            hi = lo
+            step *= 2
+        lo = min(lo, hi)
+    else:
+        lo, step = guess + 1, 1
+        hi = size - 1
+        while lo <= hi:
+            cand = min(guess + step, size - 1)
+            if crosses(cand):
+                hi = cand
+                break
+            lo = cand + 1
+            if cand == size - 1:
+                break
+            step *= 2
+        if lo > hi:
+            return size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if crosses(mid):
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
 
 
 def flight_action(spin_front, spin_rear, pitch_rate, bearing_damping: float, max_torque: float) -> np.float32:
@@ -486,14 +696,19 @@ def plan_both(
     torques: int = 80,
     start_speed: float = 0.0,
     progress=None,
+    flight_torque: str = "thesis",
+    rescue: str = "full",
 ) -> dict:
-    """Both trajectories of one terrain, timed; what ``rtg plan`` reports."""
+    """Both trajectories of one terrain, timed; what ``rtg plan`` reports. ``flight_torque``
+    and ``rescue`` are :class:`DepthFirstPlanner`'s (the defaults keep the thesis's rules)."""
     start = time.perf_counter()
     results = {}
     sims = 0
     physics = 0
     for kind in ("max", "min"):
-        planner = DepthFirstPlanner(params, terrain, segments, torques, start_speed=start_speed)
+        planner = DepthFirstPlanner(
+            params, terrain, segments, torques, start_speed=start_speed, flight_torque=flight_torque, rescue=rescue
+        )
         results[kind] = planner.plan(kind, progress=progress)
         sims += results[kind].segment_sims
         physics += results[kind].physics_steps
@@ -515,7 +730,7 @@ def take_off_outcome(
     state = planner.initial_state
     for _ in range(budget):
         tq = (
-            planner.flight_torque(state)
+            planner.bearing_cancelling_torque(state)
             if in_flight
             else float(np.clip(gain * (speed - state[BODY_VX]), -1.0, 1.0)) * params.max_torque
         )

@@ -74,27 +74,45 @@ class SpeedHoldPolicy:
 
 class DFSReplayPolicy:
     """A planned actuation profile replayed by position: the segment under the body's CoM gives
-    the torque; with both wheels off the ground, the torque that cancels the bearing friction.
+    the torque; with both wheels off the ground, the torque that cancels the bearing friction
+    (``flight_torque="thesis"``), or the segment's own where that is the larger (``"level"``), as
+    the plan was made.
 
     :param boundaries: shape (n+1,), segment boundaries, m. :param torques: shape (n,), N m.
     :param goal_x: m. :param max_torque: N m. :param bearing_damping: N m s/rad.
+    :param flight_torque: the planner's ``flight_torque`` rule, ``"thesis"`` or ``"level"``.
     """
 
     def __init__(
-        self, boundaries: np.ndarray, torques: np.ndarray, goal_x: float, max_torque: float, bearing_damping: float
+        self,
+        boundaries: np.ndarray,
+        torques: np.ndarray,
+        goal_x: float,
+        max_torque: float,
+        bearing_damping: float,
+        flight_torque: str = "thesis",
     ) -> None:
+        from rough_terrain_gym.planners.dfs import FLIGHT_TORQUES
+
         self.boundaries = np.asarray(boundaries, dtype=np.float64)
         self.torques = np.asarray(torques, dtype=np.float64)
         if self.boundaries.shape != (self.torques.size + 1,):
             raise ValueError("boundaries must have one more entry than torques")
+        if flight_torque not in FLIGHT_TORQUES:
+            raise ValueError(f"flight_torque must be one of {FLIGHT_TORQUES}, got {flight_torque!r}")
         self.goal_x = float(goal_x)
         self.max_torque = float(max_torque)
         self.bearing_damping = float(bearing_damping)
+        self.flight_torque = flight_torque
 
     @classmethod
-    def plan_for(cls, env: Any, segments: int = 600, torques: int = 80) -> DFSReplayPolicy:
+    def plan_for(
+        cls, env: Any, segments: int = 600, torques: int = 80, flight_torque: str = "thesis", rescue: str = "full"
+    ) -> DFSReplayPolicy:
         """Plan the maximum-velocity trajectory of ``env``'s terrain from its current start, with
-        the env's own control interval, so that the replay is exact."""
+        the env's own control interval, so that the replay is exact. ``flight_torque`` and
+        ``rescue`` are :class:`~rough_terrain_gym.planners.dfs.DepthFirstPlanner`'s options
+        (the defaults keep the thesis's rules)."""
         from rough_terrain_gym.planners.dfs import DepthFirstPlanner
 
         base = env.unwrapped
@@ -108,6 +126,8 @@ class DFSReplayPolicy:
             dt=base.dt,
             initial_state=base.sim.get_state(),
             control_steps=base.substeps,
+            flight_torque=flight_torque,
+            rescue=rescue,
         )
         trajectory = planner.plan("max")
         return cls(
@@ -116,6 +136,7 @@ class DFSReplayPolicy:
             base.profile.goal_x,
             base.params.max_torque,
             base.params.bearing_damping,
+            trajectory.flight_torque,
         )
 
     def predict(
@@ -126,13 +147,16 @@ class DFSReplayPolicy:
         obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
         action = np.empty((obs.shape[0], 1), dtype=np.float32)
         for r, row in enumerate(obs):
-            if not row[OBS_CONTACT].any():  # both wheels off the ground
-                front, rear = row[OBS_WHEEL_SPIN]
-                action[r, 0] = flight_action(front, rear, row[OBS_PITCH_RATE], self.bearing_damping, self.max_torque)
-            else:
-                x = self.goal_x - float(row[OBS_GOAL_DISTANCE])
-                k = int(np.clip(np.searchsorted(self.boundaries, x, side="right") - 1, 0, self.torques.size - 1))
-                action[r, 0] = np.float32(np.clip(self.torques[k] / self.max_torque, -1.0, 1.0))
+            x = self.goal_x - float(row[OBS_GOAL_DISTANCE])
+            k = int(np.clip(np.searchsorted(self.boundaries, x, side="right") - 1, 0, self.torques.size - 1))
+            level = np.float32(np.clip(self.torques[k] / self.max_torque, -1.0, 1.0))
+            if row[OBS_CONTACT].any():
+                action[r, 0] = level
+                continue
+            # Both wheels off the ground: the planner's flight rule, from the same float32 values.
+            front, rear = row[OBS_WHEEL_SPIN]
+            cancelling = flight_action(front, rear, row[OBS_PITCH_RATE], self.bearing_damping, self.max_torque)
+            action[r, 0] = cancelling if self.flight_torque == "thesis" else max(level, cancelling)
         return (action if np.ndim(observation) == 2 else action[0]), None
 
 

@@ -10,7 +10,7 @@ from rough_terrain_gym import envs  # noqa: F401
 from rough_terrain_gym.agents.cli import main
 from rough_terrain_gym.envs.traverse.terrain import make_profile
 from rough_terrain_gym.envs.traverse.vehicle import VehicleParams, VehicleSim
-from rough_terrain_gym.planners.dfs import CONTROL_STEPS, DepthFirstPlanner
+from rough_terrain_gym.planners.dfs import CONTROL_STEPS, FLIGHT_TORQUES, DepthFirstPlanner
 from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
 
 
@@ -151,3 +151,169 @@ def test_point_mass_profile_lies_above_the_constrained_nine_dof_one(car):
     pm = np.interp(xs, point_mass.x, point_mass.v)
     assert np.mean(pm >= nine_dof) > 0.8
     assert np.mean(pm - nine_dof) > 0.5  # m/s
+
+
+# ---------------------------------------------------------------------- refinements (issue 18)
+REFINED = {"flight_torque": "level", "rescue": "graded"}
+
+
+@pytest.fixture(scope="module")
+def traverse_suite():
+    from rough_terrain_gym.agents.suites import load_suite
+
+    return load_suite("traverse-test-v0")
+
+
+def _suite_planner(suite, episode_id, **options):
+    """The planner of ``dfs``'s ``plan_for`` for one suite episode, and its env (reset into it)."""
+    (ep,) = [e for e in suite.episodes if e.id == episode_id]
+    env = suite.make_env()
+    env.reset(seed=ep.seed, options=ep.reset_options())
+    base = env.unwrapped
+    planner = DepthFirstPlanner(
+        base.params,
+        base.profile,
+        dt=base.dt,
+        initial_state=base.sim.get_state(),
+        control_steps=base.substeps,
+        **options,
+    )
+    return ep, env, planner
+
+
+def test_default_options_plan_bit_for_bit_as_before(traverse_suite):
+    """rough-0.5-1's maximum needs seven rescues and leaves the ground: the options named at their
+    defaults give the same plan, and it is the plan the frozen suite recorded before they existed."""
+    from rough_terrain_gym.agents.evaluation import run_episode
+
+    ep, env, planner = _suite_planner(traverse_suite, "rough-0.5-1")
+    default = planner.plan("max")
+    named = _suite_planner(traverse_suite, "rough-0.5-1", flight_torque="thesis", rescue="full")[2].plan("max")
+    assert default.ok and sum(default.airborne) > 0
+    assert named.torque == default.torque and named.segment_sims == default.segment_sims
+    assert len(named.states) == len(default.states)
+    for a, b in zip(named.states, default.states):
+        np.testing.assert_array_equal(a, b)
+    assert default.time_s == pytest.approx(ep.dfs.time_s, abs=1e-9)
+    policy = DFSReplayPolicy(
+        planner.boundaries[: len(default.torque) + 1],
+        np.array(default.torque),
+        planner.terrain.goal_x,
+        planner.params.max_torque,
+        planner.params.bearing_damping,
+    )
+    assert run_episode(env, policy, ep.seed, options=ep.reset_options()).episode_return == ep.dfs.episode_return
+
+
+def test_level_flight_torque_changes_the_plan_only_where_it_flies(car):
+    hill = make_profile("single_hill")
+    thesis = DepthFirstPlanner(car, hill, segments=200, torques=20).plan("max")
+    level = DepthFirstPlanner(car, hill, segments=200, torques=20, flight_torque="level").plan("max")
+    first = thesis.airborne.index(True)  # no wheel leaves the ground before this segment
+    assert level.torque[:first] == thesis.torque[:first]
+    for a, b in zip(level.states[: first + 1], thesis.states[: first + 1]):
+        np.testing.assert_array_equal(a, b)
+    assert not all(np.array_equal(a, b) for a, b in zip(level.states, thesis.states))  # it did fly
+    assert level.ok and level.time_s <= thesis.time_s
+    # On the ground all the way, the two rules are one.
+    flat = make_profile("flat:40")
+    grounded = [DepthFirstPlanner(car, flat, 40, 10, flight_torque=rule).plan("max") for rule in FLIGHT_TORQUES]
+    assert not any(grounded[0].airborne) and grounded[0].torque == grounded[1].torque
+    for a, b in zip(*(t.states for t in grounded)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_refined_plans_replay_exactly_through_the_env(car):
+    """The replay applies the planner's flight rule from the float32 observation, as the planner
+    does: the env passes through every stored boundary state, in the planned time."""
+    env = gym.make("rough_terrain_gym:HighSpeedTraverse-v0", terrain="single_hill")
+    env.reset(seed=0)
+    base = env.unwrapped
+    planner = DepthFirstPlanner(
+        car,
+        base.profile,
+        segments=150,
+        torques=20,
+        dt=base.dt,
+        initial_state=base.sim.get_state(),
+        control_steps=base.substeps,
+        **REFINED,
+    )
+    traj = planner.plan("max")
+    assert traj.ok and sum(traj.airborne) > 0 and traj.flight_torque == "level"
+    policy = DFSReplayPolicy(
+        planner.boundaries,
+        np.array(traj.torque),
+        planner.terrain.goal_x,
+        car.max_torque,
+        car.bearing_damping,
+        traj.flight_torque,
+    )
+    obs, _ = env.reset(seed=0)
+    xs, vs = [], []
+    while True:
+        obs, _r, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        xs.append(info["x"])
+        vs.append(info["vx"])
+        if terminated or truncated:
+            break
+    assert info["success"]
+    assert len(xs) * base.control_dt == pytest.approx(traj.time_s, abs=1e-9)
+    np.testing.assert_array_equal(np.interp(traj.x[1:], xs, vs), traj.v[1:])
+
+
+def test_refined_options_never_lose_an_episode_the_default_plan_crosses(traverse_suite):
+    """Every traverse-test-v0 episode whose default plan replays to the goal: the ``dfs_refined``
+    policy reaches it too, at most one control interval later (in practice never later), and
+    the rough difficulty-0.5 profiles (issue 18: 9-14 % left on the table) all together gain."""
+    import dataclasses
+
+    from rough_terrain_gym.agents.suites import run_suite
+
+    crossed = tuple(ep for ep in traverse_suite.episodes if ep.dfs.feasible)
+    assert len(crossed) >= 20
+    records = run_suite(dataclasses.replace(traverse_suite, episodes=crossed), "dfs_refined")
+    env = traverse_suite.make_env()
+    control_dt = env.unwrapped.control_dt
+    env.close()
+    for record in records:
+        assert record["success"], record
+        assert record["time_s"] <= record["dfs_time_s"] + control_dt + 1e-9, record
+    rough = [r for r in records if r["difficulty"] == 0.5]
+    assert len(rough) == 5
+    assert sum(r["time_s"] for r in rough) <= 0.96 * sum(r["dfs_time_s"] for r in rough)
+
+
+def test_bad_option_values_are_refused_by_name(car):
+    from rough_terrain_gym.planners.dfs import plan_both
+
+    hill = make_profile("single_hill")
+    with pytest.raises(ValueError, match=r"flight_torque .*'full'"):
+        DepthFirstPlanner(car, hill, flight_torque="full")
+    with pytest.raises(ValueError, match=r"rescue .*'level'"):
+        DepthFirstPlanner(car, hill, rescue="level")
+    with pytest.raises(ValueError, match=r"rescue .*None"):
+        DepthFirstPlanner(car, hill, rescue=None)
+    with pytest.raises(ValueError, match=r"rescue .*'Graded'"):
+        plan_both(car, hill, segments=4, torques=2, rescue="Graded")
+    with pytest.raises(ValueError, match=r"flight_torque .*'ballistic'"):
+        DFSReplayPolicy(np.arange(3.0), np.zeros(2), 2.0, car.max_torque, car.bearing_damping, "ballistic")
+
+
+def test_rtg_plan_with_both_refinements(capsys, car):
+    argv = ["plan", "single_hill", "--flight-torque", "level", "--rescue", "graded", "--json"]
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert {"terrain", "segments", "torques", "wall_time_s", "max", "min"} <= set(report)
+    assert report["max"]["ok"] and report["min"]["ok"]
+    default = DepthFirstPlanner(car, make_profile("single_hill"), 600, 80).plan("max")
+    assert report["max"]["time_s"] <= default.time_s
+    # The flags refine the depth-first search; the island scan and the bare point mass run none.
+    for argv in (
+        ["plan", "single_hill", "--island-scan", "--rescue", "graded"],
+        ["plan", "single_hill", "--model", "point-mass", "--flight-torque", "level"],
+        ["plan", "single_hill", "--flight-torque", "full"],
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and ("refines the depth-first search" in err or "invalid choice" in err), err

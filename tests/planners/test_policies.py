@@ -69,3 +69,41 @@ def test_forward_descent_fixed_tips_cg_survives_open_and_arm_back_as_in_fig_19(r
     shoulders_l, shoulders_r, _yaw, arm_shoulder, _elbow = case["cg_final_joints_deg"]
     assert min(shoulders_l, shoulders_r) > 67.5 + 15.0  # shoulders open
     assert arm_shoulder > 150.0  # upper arm laid back over the rear
+
+
+def test_dfs_replay_applies_the_plans_flight_rule():
+    """On the ground, the level of the segment under the CoM; with both wheels off the ground, the
+    bearing-cancelling torque (``"thesis"``) or the larger of it and the level (``"level"``: full
+    torque spins the wheels up for the landing, while a brake would only pitch the nose down)."""
+    from rough_terrain_gym.envs.traverse.env import (
+        OBS_CONTACT,
+        OBS_GOAL_DISTANCE,
+        OBS_PITCH_RATE,
+        OBS_SIZE,
+        OBS_WHEEL_SPIN,
+    )
+    from rough_terrain_gym.planners.dfs import flight_action
+    from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
+
+    max_torque, damping = 2000.0, 5.0
+    levels = np.array([0.75, -1.0]) * max_torque  # drive on 0-10 m, full brake on 10-20 m
+
+    def replay(rule):
+        return DFSReplayPolicy(np.array([0.0, 10.0, 20.0]), levels, 20.0, max_torque, damping, rule)
+
+    obs = np.zeros(OBS_SIZE, dtype=np.float32)
+    obs[OBS_GOAL_DISTANCE] = 15.0  # x = 5 m
+    obs[OBS_WHEEL_SPIN] = (40.0, 40.0)
+    obs[OBS_PITCH_RATE] = 0.5
+    cancelling = flight_action(np.float32(40.0), np.float32(40.0), np.float32(0.5), damping, max_torque)
+    assert -1.0 < cancelling < 0.0
+    obs[OBS_CONTACT] = (1.0, 0.0)  # one wheel down: not in flight
+    for rule in ("thesis", "level"):
+        assert replay(rule).predict(obs)[0][0] == np.float32(0.75)
+    obs[OBS_CONTACT] = 0.0
+    assert replay("thesis").predict(obs)[0][0] == cancelling
+    assert replay("level").predict(obs)[0][0] == np.float32(0.75)
+    obs[OBS_GOAL_DISTANCE] = 5.0  # x = 15 m, under the full brake
+    assert replay("level").predict(obs)[0][0] == cancelling
+    batch, _ = replay("level").predict(np.stack([obs, obs]))
+    assert batch.shape == (2, 1) and batch.dtype == np.float32 and np.all(batch == cancelling)
