@@ -114,6 +114,27 @@ def _naming(err: OSError, path: Path) -> OSError:
     return OSError(err.errno, err.strerror or str(err), str(path))
 
 
+class LockHeld(OSError):
+    """Another process holds the lock."""
+
+
+def hold_lock(path: Path) -> int | None:
+    """Hold ``path`` exclusively (``flock``, non-blocking) until the descriptor is closed or the
+    process ends, however it ends. Raises :class:`LockHeld` when another process holds it, and
+    the OSError when the file cannot be made; returns None where ``fcntl`` does not exist."""
+    try:
+        import fcntl
+    except ImportError:
+        return None
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as err:
+        os.close(fd)
+        raise LockHeld(err.errno, f"{path} is held by another process") from None
+    return fd
+
+
 def sha256_of(path: Path) -> str:
     """The sha256 of a file, read in chunks of :data:`HASH_CHUNK_BYTES`."""
     return _hash_file(Path(path), None, "file")

@@ -576,15 +576,7 @@ def _plan_verdicts(env_kwargs: dict[str, Any], drafts: list[dict[str, Any]]) -> 
     try:
         for ep in drafts:
             env.reset(seed=ep["seed"], options={"terrain": ep["terrain"]})
-            base = env.unwrapped
-            planner = DepthFirstPlanner(
-                base.params,
-                base.profile,
-                dt=base.dt,
-                initial_state=base.sim.get_state(),
-                control_steps=base.substeps,
-            )
-            trajectory = planner.plan("max")
+            trajectory = DepthFirstPlanner.from_env(env).plan("max")
             verdicts.append(
                 {"plan_ok": trajectory.ok, "plan_failure": trajectory.failure, "plan_failed_x": trajectory.failed_x}
             )

@@ -262,17 +262,15 @@ def _write_results(out: Path, records: list[dict[str, Any]]) -> None:
 
 
 def _lock(out: Path) -> int | None:
+    from rough_terrain_gym.agents.artifacts import LockHeld, hold_lock
+
+    path = out / "sweep.lock"
     try:
-        import fcntl
-    except ImportError:
-        return None
-    fd = os.open(out / "sweep.lock", os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        os.close(fd)
-        raise SweepError(f"out {out} is in use by another rtg sweep (it holds {out / 'sweep.lock'})") from None
-    return fd
+        return hold_lock(path)
+    except LockHeld:
+        raise SweepError(f"out {out} is in use by another rtg sweep (it holds {path})") from None
+    except OSError as err:
+        raise SweepError(f"out {out}: cannot write {path.name} there ({err.strerror or err})") from None
 
 
 # ---------------------------------------------------------------------- one job (on a worker)

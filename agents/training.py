@@ -916,21 +916,13 @@ def _lock_run(run_dir: Path) -> int | None:
     """Hold ``run.lock`` in ``run_dir`` exclusively (non-blocking): two ``rtg train`` in one
     folder would overwrite each other's checkpoints and logs. Released when the process ends,
     however it ends. Returns the descriptor (None where ``fcntl`` does not exist)."""
-    try:
-        import fcntl
-    except ImportError:
-        return None
     path = run_dir / "run.lock"
     try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        return artifacts.hold_lock(path)
+    except artifacts.LockHeld:
+        raise ValueError(f"run folder {run_dir} is in use by another rtg train (it holds the lock {path})") from None
     except OSError as err:
         raise ValueError(f"cannot write in run folder {run_dir} ({err.strerror or err})") from None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        os.close(fd)
-        raise ValueError(f"run folder {run_dir} is in use by another rtg train (it holds the lock {path})") from None
-    return fd
 
 
 def _unlock(fd: int | None) -> None:

@@ -45,6 +45,7 @@ import dataclasses
 import logging
 import math
 import time
+from typing import Any
 
 import numpy as np
 
@@ -283,6 +284,23 @@ class DepthFirstPlanner:
                 )  # stopped, or stopping, short of the goal
             previous_speed = current[BODY_VX]
         return Failure.STALL.value, current, airborne, steps, in_flight
+
+    @classmethod
+    def from_env(cls, env: Any, segments: int = 600, torques: int = 80, **options: Any) -> DepthFirstPlanner:
+        """A planner of the episode ``env`` (a ``HighSpeedTraverse-v0``, wrapped or not) has just
+        been reset into: its car, profile, physics step and start state, and its control
+        interval, so that a plan replays exactly through it."""
+        base = env.unwrapped
+        return cls(
+            base.params,
+            base.profile,
+            segments,
+            torques,
+            dt=base.dt,
+            initial_state=base.sim.get_state(),
+            control_steps=base.substeps,
+            **options,
+        )
 
     def plan(self, kind: str = "max", progress=None) -> Trajectory:
         """The maximum- (``"max"``) or minimum-velocity (``"min"``) trajectory."""

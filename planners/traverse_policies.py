@@ -118,17 +118,7 @@ class DFSReplayPolicy:
         base = env.unwrapped
         if base.sim is None:
             env.reset()
-        planner = DepthFirstPlanner(
-            base.params,
-            base.profile,
-            segments,
-            torques,
-            dt=base.dt,
-            initial_state=base.sim.get_state(),
-            control_steps=base.substeps,
-            flight_torque=flight_torque,
-            rescue=rescue,
-        )
+        planner = DepthFirstPlanner.from_env(env, segments, torques, flight_torque=flight_torque, rescue=rescue)
         trajectory = planner.plan("max")
         return cls(
             planner.boundaries[: len(trajectory.torque) + 1],

@@ -19,6 +19,19 @@ def car():
     return VehicleParams.load("passenger")
 
 
+def replayed(env, policy):
+    """Run ``policy`` from ``env.reset(seed=0)`` to the end: the body's x and speed at every
+    step, and the last info."""
+    obs, _ = env.reset(seed=0)
+    xs, vs = [], []
+    while True:
+        obs, _r, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        xs.append(info["x"])
+        vs.append(info["vx"])
+        if terminated or truncated:
+            return xs, vs, info
+
+
 def test_on_flat_ground_max_is_full_torque_and_min_crawls(car):
     flat = make_profile("flat:40")
     top = DepthFirstPlanner(car, flat, segments=40, torques=10).plan("max")
@@ -55,14 +68,7 @@ def test_replay_through_the_env_reproduces_the_trajectory(car):
     policy = DFSReplayPolicy(
         planner.boundaries, np.array(traj.torque), planner.terrain.goal_x, car.max_torque, car.bearing_damping
     )
-    obs, _ = env.reset(seed=0)
-    xs, vs = [], []
-    while True:
-        obs, _r, terminated, truncated, info = env.step(policy.predict(obs)[0])
-        xs.append(info["x"])
-        vs.append(info["vx"])
-        if terminated or truncated:
-            break
+    xs, vs, info = replayed(env, policy)
     assert info["success"]
     # Every stored boundary state is a state the env passed through, bit for bit.
     np.testing.assert_array_equal(np.interp(traj.x[1:], xs, vs), traj.v[1:])
@@ -169,16 +175,7 @@ def _suite_planner(suite, episode_id, **options):
     (ep,) = [e for e in suite.episodes if e.id == episode_id]
     env = suite.make_env()
     env.reset(seed=ep.seed, options=ep.reset_options())
-    base = env.unwrapped
-    planner = DepthFirstPlanner(
-        base.params,
-        base.profile,
-        dt=base.dt,
-        initial_state=base.sim.get_state(),
-        control_steps=base.substeps,
-        **options,
-    )
-    return ep, env, planner
+    return ep, env, DepthFirstPlanner.from_env(env, **options)
 
 
 def test_default_options_plan_bit_for_bit_as_before(traverse_suite):
@@ -249,14 +246,7 @@ def test_refined_plans_replay_exactly_through_the_env(car):
         car.bearing_damping,
         traj.flight_torque,
     )
-    obs, _ = env.reset(seed=0)
-    xs, vs = [], []
-    while True:
-        obs, _r, terminated, truncated, info = env.step(policy.predict(obs)[0])
-        xs.append(info["x"])
-        vs.append(info["vx"])
-        if terminated or truncated:
-            break
+    xs, vs, info = replayed(env, policy)
     assert info["success"]
     assert len(xs) * base.control_dt == pytest.approx(traj.time_s, abs=1e-9)
     np.testing.assert_array_equal(np.interp(traj.x[1:], xs, vs), traj.v[1:])
