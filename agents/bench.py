@@ -215,6 +215,45 @@ def bench_sweep(jobs: int = 20) -> dict[str, Any]:
     }
 
 
+def bench_refined_dfs(difficulty: float = 0.5, repeats: int = 3) -> dict[str, Any]:
+    """The thesis's DFS against its refined options (``flight_torque="level"``,
+    ``rescue="graded"``) on each DFS-feasible rough profile of ``traverse-test-v0`` at
+    ``difficulty``: planned times beside the best-known, and planning wall times (the fastest of
+    ``repeats``)."""
+    from rough_terrain_gym.agents.best_known import best_times
+    from rough_terrain_gym.agents.suites import load_suite
+    from rough_terrain_gym.planners.dfs import DepthFirstPlanner
+
+    suite = load_suite("traverse-test-v0")
+    best = best_times(suite.name)
+    rows = []
+    for ep in suite.episodes:
+        if ep.feature != "rough" or ep.difficulty != difficulty or not ep.dfs.feasible:
+            continue
+        env = suite.make_env()
+        env.reset(seed=ep.seed, options=ep.reset_options())
+        row: dict[str, Any] = {"episode": ep.id, "best_known_s": best.get(ep.id)}
+        for name, options in (("dfs", {}), ("refined", {"flight_torque": "level", "rescue": "graded"})):
+            times = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                trajectory = DepthFirstPlanner.from_env(env, **options).plan("max")
+                times.append(time.perf_counter() - start)
+            row[f"{name}_time_s"] = trajectory.time_s
+            row[f"{name}_plan_s"] = round(min(times), 4)
+        env.close()
+        rows.append(row)
+    total = {name: sum(r[f"{name}_plan_s"] for r in rows) for name in ("dfs", "refined")}
+    return {
+        "episodes": rows,
+        "plan_time_ratio": round(total["refined"] / total["dfs"], 3) if total["dfs"] else None,
+        "worst_refined_over_best": max(
+            (r["refined_time_s"] / r["best_known_s"] for r in rows if r["best_known_s"] and r["refined_time_s"]),
+            default=None,
+        ),
+    }
+
+
 def bench_plan(segments: int = 600, torques: int = 80) -> dict[str, Any]:
     """Both trajectories of the default single-hill scenario (§3.4: n = 600, m = 80)."""
     from rough_terrain_gym.envs.traverse.terrain import make_profile

@@ -406,6 +406,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         result = bench.bench_train()
     elif args.target == "sweep":
         result = bench.bench_sweep()
+    elif args.target == "refined-dfs":
+        result = bench.bench_refined_dfs()
     else:  # argparse restricts the choices
         raise CLIError(f"unknown benchmark {args.target!r}")
     text = "\n".join(f"{k}: {v}" for k, v in result.items())
@@ -908,11 +910,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="time the CG reconfiguration, the traverse's physics and env, or the DFS planner")
     p.add_argument(
         "target",
-        choices=["reconfig", "traverse", "plan", "train", "sweep"],
+        choices=["reconfig", "traverse", "plan", "train", "sweep", "refined-dfs"],
         help="reconfig: the SRR's CG pose optimizer and env; traverse: the vehicle's physics step and env; "
         "plan: both DFS trajectories of single_hill (n = 600, m = 80); train: PPO's training rate on "
         "Pendulum-v1 and both envs beside each env's own rate (8 envs, n_steps 256, 5 epochs, one torch thread); "
-        "sweep: 20 no-op jobs of rtg sweep on a local Ray (the scheduling beyond Ray's start)",
+        "sweep: 20 no-op jobs of rtg sweep on a local Ray (the scheduling beyond Ray's start); refined-dfs: DFS "
+        "with and without its refinements on traverse-test-v0's DFS-feasible difficulty-0.5 profiles",
     )
     p.add_argument(
         "--mode", default="both", choices=["shoulders", "arm", "both"], help="with reconfig: the joints it moves"

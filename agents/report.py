@@ -249,12 +249,14 @@ def plot_report(out: str | os.PathLike[str], report: Mapping[str, Any], plot_dir
             every = (every - lo_mean) / (hi_mean - lo_mean)
         taus = np.linspace(float(every.min()), float(every.max()), 101)
         labels = []
+        colors: dict[str, str] = {}  # one colour per policy in both panels
         for (algo, variant), matrix in scores.items():
             values = stats.normalized(matrix, lo_mean, hi_mean) if normalize else matrix
             profile, band_low, band_high = stats.performance_profile_ci(values, taus, reps=1000)
             label = variant if algo == "reference" else f"{algo} ({variant})"
             labels.append(label)
             (line,) = profile_ax.plot(taus, profile, label=label)
+            colors[label] = line.get_color()
             profile_ax.fill_between(taus, band_low, band_high, color=line.get_color(), alpha=0.2)
         profile_ax.set_xlabel(f"normalized return τ (0: {low_name}, 1: {high_name})" if normalize else "return τ")
         profile_ax.set_ylabel("fraction of runs × episodes with score > τ")
@@ -262,10 +264,20 @@ def plot_report(out: str | os.PathLike[str], report: Mapping[str, Any], plot_dir
         profile_ax.legend(fontsize=8)
         metric = "return_normalized" if normalize else "return"
         rows = [(g, g["metrics"].get(metric)) for g in groups if g["metrics"].get(metric)]
-        for k, (_group_row, summary) in enumerate(rows):
+        for k, (row_group, summary) in enumerate(rows):
             low_ci, high_ci = summary["ci95"]
+            label = (
+                row_group["variant"]
+                if row_group["algo"] == "reference"
+                else f"{row_group['algo']} ({row_group['variant']})"
+            )
             iqm_ax.errorbar(
-                summary["iqm"], k, xerr=[[summary["iqm"] - low_ci], [high_ci - summary["iqm"]]], fmt="o", capsize=4
+                summary["iqm"],
+                k,
+                xerr=[[summary["iqm"] - low_ci], [high_ci - summary["iqm"]]],
+                fmt="o",
+                capsize=4,
+                color=colors.get(label),
             )
         iqm_ax.set_yticks(range(len(rows)))
         iqm_ax.set_yticklabels(

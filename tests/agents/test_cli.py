@@ -104,6 +104,16 @@ def test_bench_train_times_ppo_and_the_env_alone_and_restores_torch_threads():
         assert row["env_share"] == round(row["ppo_steps_per_s"] / row["env_steps_per_s"], 3)
 
 
+def test_bench_refined_dfs_times_both_planners_on_the_suites_difficulty_half_profiles():
+    from rough_terrain_gym.agents.bench import bench_refined_dfs
+
+    result = bench_refined_dfs(repeats=1)
+    assert [r["episode"] for r in result["episodes"]] == [f"rough-0.5-{k}" for k in range(5)]
+    for row in result["episodes"]:
+        assert row["refined_time_s"] <= row["dfs_time_s"] and row["best_known_s"] <= row["refined_time_s"] + 1e-9
+    assert result["worst_refined_over_best"] <= 1.03 and result["plan_time_ratio"] > 0
+
+
 PLAN_MODES = {
     "nine-dof": [],
     "point-mass": ["--model", "point-mass"],
