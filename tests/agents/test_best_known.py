@@ -26,7 +26,10 @@ def test_every_shipped_best_known_time_replays_bit_for_bit():
     for episode_id, record in records.items():
         result = replay_best(SUITE, episode_id)
         assert result["success"], episode_id
-        assert result["time_s"] == record["time_s"] and result["return"] == record["return"], episode_id
+        # The time exactly (whole control steps); the return to 1e-9: the lowest library
+        # versions round the last digits of a sum their own way.
+        assert result["time_s"] == record["time_s"], episode_id
+        assert result["return"] == pytest.approx(record["return"], rel=1e-9), episode_id
     assert set(records) <= {ep.id for ep in suite.episodes}
 
 

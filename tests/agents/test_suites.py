@@ -154,8 +154,30 @@ def test_a_policy_object_scores_as_its_name_does():
 
 
 @pytest.mark.parametrize("name", sorted(SUITES))
-def test_the_generator_reproduces_the_shipped_file_byte_for_byte(name):
-    assert suites.suite_bytes(suites.generate_suite(name)) == suites.suite_path(name).read_bytes()
+def test_the_generator_reproduces_the_shipped_file(name):
+    """Byte for byte with the library versions that wrote it; elsewhere (numpy, scipy and numba
+    round their last digits their own way) every number to 1e-9 and everything else exactly."""
+    generated = suites.suite_bytes(suites.generate_suite(name))
+    shipped = suites.suite_path(name).read_bytes()
+    if generated != shipped:
+        assert_same_json(json.loads(generated), json.loads(shipped))
+
+
+def assert_same_json(a, b, where="suite"):
+    """Equal, floats to a relative 1e-9."""
+    if isinstance(a, float) or isinstance(b, float):
+        assert isinstance(a, (int, float)) and isinstance(b, (int, float)), where
+        assert a == pytest.approx(b, rel=1e-9, abs=1e-12), where
+    elif isinstance(a, dict):
+        assert isinstance(b, dict) and set(a) == set(b), where
+        for key in a:
+            assert_same_json(a[key], b[key], f"{where}.{key}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), where
+        for k, (x, y) in enumerate(zip(a, b)):
+            assert_same_json(x, y, f"{where}[{k}]")
+    else:
+        assert a == b, where
 
 
 def test_dfs_feasibility_is_recorded_and_the_dfs_policy_matches_it():
@@ -197,7 +219,10 @@ def test_evaluate_suite_json_has_one_record_per_episode(capsys, env_arg):
     entry = report["policies"]["full_throttle"]
     suite = load_suite("traverse-test-v0")
     assert [r["id"] for r in entry["episodes"]] == [ep.id for ep in suite.episodes]
-    assert [r["return"] for r in entry["episodes"]] == [ep.fingerprint_return for ep in suite.episodes]
+    # To 1e-9: the lowest library versions round the last digits of a sum differently.
+    assert [r["return"] for r in entry["episodes"]] == pytest.approx(
+        [ep.fingerprint_return for ep in suite.episodes], rel=1e-9
+    )
     summary = entry["summary"]
     assert summary["episodes"] == len(suite.episodes)
     assert summary["success_rate"] == sum(r["success"] for r in entry["episodes"]) / len(suite.episodes)
