@@ -722,6 +722,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_suite(args: argparse.Namespace) -> int:
     from rough_terrain_gym.agents.best_known import IMPROVERS, improve, load_best_known
+    from rough_terrain_gym.agents.evaluation import check_policy_name
     from rough_terrain_gym.agents.suites import SUITE_ENVS, SUITES
 
     if args.name not in SUITES:
@@ -735,10 +736,7 @@ def cmd_suite(args: argparse.Namespace) -> int:
         before = load_best_known(args.name)["episodes"]
         policies = args.policy or IMPROVERS
         for name in policies:
-            if name != "oracle":
-                from rough_terrain_gym.agents.evaluation import check_policy_name
-
-                check_policy_name(name, SUITE_ENVS[args.name])
+            check_policy_name(name, SUITE_ENVS[args.name])  # the oracle is one of the env's (opt-in)
         result = improve(args.name, policies, args.seed, args.workers, args.episode, progress=say)
     except ValueError as err:
         raise CLIError(str(err)) from None

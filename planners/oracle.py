@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import time
 from typing import Any
 
@@ -54,6 +55,34 @@ class OracleResult:
 
     def as_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def cross_entropy(
+    score: Any,
+    mean: np.ndarray,
+    spread: np.ndarray,
+    candidates: list[np.ndarray],
+    rng: np.random.Generator,
+    budget: tuple[int, int, int],
+    least_spread: float,
+    dtype: Any = np.float64,
+) -> np.ndarray:
+    """The best point in [-1, 1] that ``budget`` = (samples, iterations, elites) rounds of the
+    cross-entropy method find for ``score`` (higher is better): each round draws around the mean,
+    scores every draw (and, in the first, the ``candidates``), and refits the mean and spread
+    (at least ``least_spread``) to the elites."""
+    samples, iterations, elites = budget
+    best, best_score = candidates[0], -np.inf
+    for iteration in range(iterations):
+        drawn = np.clip(mean + spread * rng.standard_normal((samples, *mean.shape)), -1.0, 1.0)
+        pool = (np.vstack([*candidates, drawn]) if iteration == 0 else drawn).astype(dtype)
+        scores = np.array([score(x) for x in pool])
+        order = np.argsort(-scores, kind="stable")
+        if scores[order[0]] > best_score:
+            best, best_score = pool[order[0]].copy(), float(scores[order[0]])
+        elite = pool[order[:elites]]
+        mean, spread = elite.mean(axis=0), np.maximum(elite.std(axis=0), least_spread)
+    return best
 
 
 def _checked(name: str, value: Any, low: int) -> int:
@@ -98,7 +127,7 @@ class TraverseOracle:
         self.rewind_blocks = _checked("rewind_blocks", rewind_blocks, 1)
         self.rollouts = 0
 
-    def _score(self, scratch: Any, snapshot: Any, sequence: np.ndarray, start_x: float, steps_left: int) -> float:
+    def _score(self, scratch: Any, snapshot: Any, sequence: np.ndarray, *, start_x: float, steps_left: int) -> float:
         """Roll ``sequence`` (one torque per block) out on ``scratch`` from ``snapshot``."""
         scratch.set_snapshot(snapshot)
         self.rollouts += 1
@@ -168,18 +197,15 @@ class TraverseOracle:
             snapshot = real.get_snapshot()
             x0 = float(real.sim.get_state()[0])
             steps_left = self.max_steps - len(actions)
-            spread = np.full(horizon, 0.6)
-            fixed = [np.ones(horizon), previous, np.full(horizon, -1.0)]
-            best, best_score = previous, -np.inf
-            for iteration in range(self.iterations):
-                drawn = np.clip(mean + spread * rng.standard_normal((self.samples, horizon)), -1.0, 1.0)
-                pool = np.vstack([*fixed, drawn]) if iteration == 0 else drawn
-                scores = np.array([self._score(scratch, snapshot, seq, x0, steps_left) for seq in pool])
-                order = np.argsort(-scores, kind="stable")
-                if scores[order[0]] > best_score:
-                    best, best_score = pool[order[0]].copy(), float(scores[order[0]])
-                elite = pool[order[: self.elites]]
-                mean, spread = elite.mean(axis=0), np.maximum(elite.std(axis=0), 0.05)
+            best = cross_entropy(
+                functools.partial(self._score, scratch, snapshot, start_x=x0, steps_left=steps_left),
+                mean,
+                np.full(horizon, 0.6),
+                [np.ones(horizon), previous, np.full(horizon, -1.0)],
+                rng,
+                (self.samples, self.iterations, self.elites),
+                least_spread=0.05,
+            )
             decisions.append(len(actions))
             torque = np.float32(best[0])
             for _ in range(self.block_steps):
@@ -235,21 +261,19 @@ class SRROracle:
         actions: list[list[float]] = []
         total, failure, terminated = 0.0, None, False
         for _ in range(max_steps):
-            spread = np.full(shape, 0.5)
-            best, best_score = mean.astype(np.float32), -np.inf
             fixed = [mean[None]]
             if guide is not None:
                 fixed.append(np.asarray(guide.predict(obs, deterministic=True)[0], dtype=np.float64).reshape(1, *shape))
-            for iteration in range(self.iterations):
-                drawn = np.clip(mean + spread * rng.standard_normal((self.samples, *shape)), -1.0, 1.0)
-                pool = np.vstack([*fixed, drawn]) if iteration == 0 else drawn
-                pool = pool.astype(np.float32)
-                scores = np.array([self._score(real, a) for a in pool])
-                order = np.argsort(-scores, kind="stable")
-                if scores[order[0]] > best_score:
-                    best, best_score = pool[order[0]].copy(), float(scores[order[0]])
-                elite = pool[order[: self.elites]]
-                mean, spread = elite.mean(axis=0), np.maximum(elite.std(axis=0), 0.02)
+            best = cross_entropy(
+                lambda a: self._score(real, a),
+                mean,
+                np.full(shape, 0.5),
+                fixed,
+                rng,
+                (self.samples, self.iterations, self.elites),
+                least_spread=0.02,
+                dtype=np.float32,
+            )
             obs, reward, terminated, _t, info = real.step(best)
             actions.append([float(v) for v in best])
             total += float(reward)
