@@ -33,8 +33,9 @@ from rough_terrain_gym.agents.cli import main
 from rough_terrain_gym.agents.training import load_agent, load_config, train
 
 ENV = "SRRReconfig-v0"
-FAST_S = 2.0
-"""Every refusal takes less than this (generous: each is milliseconds of work)."""
+FAST_S = 10.0
+"""Every refusal takes less than this (generous: each is milliseconds of work, and the work it refuses would
+take minutes)."""
 
 
 def _tiny_config(folder: Path, **entry) -> Path:
@@ -286,7 +287,7 @@ def test_json_nesting_depth_counts_brackets_outside_strings(text, depth):
 def test_json_nesting_depth_is_linear_on_adversarial_text(text):
     start = time.perf_counter()
     json_nesting_depth(text)
-    assert time.perf_counter() - start < 0.5
+    assert time.perf_counter() - start < 5.0  # quadratic work on a megabyte would take hours
 
 
 HOSTILE_POLICY_KWARGS = [

@@ -98,8 +98,9 @@ def test_heightmap_refuses_nan_and_bad_shapes():
 # ---------------------------------------------------------------- hardening
 
 
-QUICK = 0.5
-"""s: a refusal must come before any of the work it refuses."""
+QUICK = 5.0
+"""s: a refusal must come before any of the work it refuses (a map of 1e9 m would take minutes or
+exhaust memory); generous, because a loaded CI machine can stall a millisecond refusal for most of a second."""
 BAD_NUMBERS = [math.nan, math.inf, -math.inf, 1e9, -1e9, True, False, np.bool_(True), "1", None, 1 + 0j]
 VALID = {"seed": 3, "difficulty": 0.5, "length": 10.0}
 

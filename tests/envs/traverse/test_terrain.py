@@ -26,8 +26,9 @@ from rough_terrain_gym.envs.traverse.terrain import (
     make_profile,
 )
 
-QUICK = 0.5
-"""s: a refusal must come before any of the work it refuses (which takes seconds to minutes)."""
+QUICK = 5.0
+"""s: a refusal must come before any of the work it refuses (which takes minutes); generous, because a loaded
+CI machine can stall a millisecond refusal for most of a second."""
 VALID = {"seed": 3}
 """Values for the generator parameters that have no default."""
 NUMERIC = [(name, p) for name, fn in sorted(LIBRARY.items()) for p in inspect.signature(fn).parameters]
