@@ -69,6 +69,13 @@ MAX_SCAN_SPEEDS = 1000
 """Take-off speeds of one ``rtg plan --island-scan`` at most (the default scan has 43)."""
 MAX_SUSPENSION_STATES = 100
 """``rtg plan --suspension-states`` at most: each is a full maximum-trajectory search."""
+MAX_BODY_SPEEDS = 100
+"""Speeds of one ``rtg plan --body-speeds`` at most: each is a full maximum-trajectory search."""
+MAX_BODY_SPEED = 60.0
+"""``rtg plan --body-speeds`` values at most, m/s: three times the Table 1 car's top speed over
+single_hill (21 m/s); far faster, the first step is a launch, not a drive."""
+MAX_BETWEEN = 200
+"""``rtg plan --between`` at most: each profile is a full simulation of the traverse."""
 MAX_POSES = 100_000
 """``rtg bench reconfig --poses`` at most (the default is 1024; each pose is an env step)."""
 MAX_TRACE_EPISODES = 50
@@ -438,16 +445,61 @@ def _scan_speeds(args: argparse.Namespace) -> Any:
     return np.arange(low, stop, step)
 
 
+SUSPENSION_RATE_PER_M = 15.0
+"""``--suspension-states``: each state's wheel velocity against the body, 1/s times its offset."""
+
+
+def suspension_offsets(params: Any, count: int) -> list[float]:
+    """``count`` wheel offsets against the body, m (up positive), for ``--suspension-states``:
+    from the spring's unloaded length (the static sag, down: where the wheels hang in flight)
+    to the wheel centre at its mount (up: the suspension's whole travel), through 0 (nominal),
+    spread over each side in proportion to its travel."""
+    sag = 0.5 * params.body_mass * params.gravity / params.suspension_k_y
+    bump = params.suspension_length - sag
+    if count <= 1:
+        return [0.0][:count]
+    below = round((count - 1) * sag / params.suspension_length)
+    above = count - 1 - below
+    return [-sag * k / below for k in range(below, 0, -1)] + [0.0] + [bump * k / above for k in range(1, above + 1)]
+
+
+def _body_speeds(args: argparse.Namespace) -> list[float] | None:
+    """The initial body speeds of ``--body-speeds v1,v2,...``, m/s, checked; None without it."""
+    if args.body_speeds is None:
+        return None
+    items = args.body_speeds.split(",")
+    if len(items) > MAX_BODY_SPEEDS:
+        raise CLIError(f"--body-speeds takes at most {MAX_BODY_SPEEDS} speeds, got {len(items)}")
+    speeds = []
+    for item in items:
+        try:
+            value = float(item)
+        except ValueError:
+            raise CLIError(f"--body-speeds: {item.strip()!r} is not a number (give m/s, e.g. 0,4,8)") from None
+        if not math.isfinite(value):
+            raise CLIError(f"--body-speeds: {item.strip()!r} is not a finite speed")
+        if not 0.0 <= value <= MAX_BODY_SPEED:
+            raise CLIError(f"--body-speeds: {item.strip()} m/s is outside 0 to {MAX_BODY_SPEED:g} m/s")
+        speeds.append(value)
+    return speeds
+
+
 def _check_plan_options(args: argparse.Namespace) -> Any:
     """Every option of ``rtg plan``, whatever the mode, before any work; returns the scan's speeds."""
     _check_int("--segments", args.segments, 1, MAX_SEGMENTS)
     _check_int("--torques", args.torques, 2, MAX_TORQUES)
     _check_int("--suspension-states", args.suspension_states, 0, MAX_SUSPENSION_STATES)
     speeds = _scan_speeds(args)
+    body_speeds = _body_speeds(args)
+    _check_int("--between", args.between, 0, MAX_BETWEEN)
+    if args.com_paths is not None and not args.between:
+        raise CLIError("--com-paths needs --between K (K >= 1)")
     modes = [
         flag
         for flag, chosen in (
             ("--suspension-states", args.suspension_states > 0),
+            ("--body-speeds", body_speeds is not None),
+            ("--between", args.between > 0),
             ("--island-scan", args.island_scan),
             ("--model point-mass", args.model == "point-mass"),
         )
@@ -459,6 +511,8 @@ def _check_plan_options(args: argparse.Namespace) -> Any:
         raise CLIError("--compare-constrained needs --model point-mass")
     if args.suspension_states and args.plot is None:
         raise CLIError("--suspension-states needs --plot FILE.png")
+    if body_speeds is not None and args.plot is None:
+        raise CLIError("--body-speeds needs --plot FILE.png")
     refined = [
         f"{flag} {value}"
         for flag, value, default in (
@@ -504,6 +558,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.plot is not None:  # last: it creates the plot's folder
         _needs_matplotlib("--plot")
         plot = _output_file("--plot", args.plot)
+    com_paths = None
+    if args.com_paths is not None:
+        _needs_matplotlib("--com-paths")
+        com_paths = _output_file("--com-paths", args.com_paths)
     if args.suspension_states:
         from rough_terrain_gym.agents.plots import plot_suspension_states
         from rough_terrain_gym.envs.traverse.vehicle import WHEEL_VY, WHEEL_Y
@@ -512,10 +570,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
         # The same body state for every run, moving: at speed the suspension's state matters.
         base = DepthFirstPlanner(params, profile, args.segments, args.torques, start_speed=8.0)
         runs = []
-        for offset in np.linspace(-0.03, 0.03, args.suspension_states):  # wheel offsets, m
+        for offset in suspension_offsets(params, args.suspension_states):  # wheel offsets, m
             state = base.initial_state.copy()
             state[list(WHEEL_Y)] += offset  # both wheels, relative to an unchanged body...
-            state[list(WHEEL_VY)] += 30.0 * offset  # ...and moving: +-0.9 m/s at the extremes
+            # ...and moving: -2.1 to +6.0 m/s for the Table 1 car, inside the -3.4 to +7.5 m/s
+            # of its landings on the library's terrains.
+            state[list(WHEEL_VY)] += SUSPENSION_RATE_PER_M * offset
             traj = DepthFirstPlanner(
                 params, profile, args.segments, args.torques, initial_state=state, **refinements
             ).plan("max")
@@ -528,6 +588,31 @@ def cmd_plan(args: argparse.Namespace) -> int:
         }
         _emit(args, payload, f"{args.terrain}: {len(runs)} maximum trajectories written to {written}")
         return 0
+    body_speeds = _body_speeds(args)
+    if body_speeds is not None:
+        from rough_terrain_gym.agents.plots import plot_body_speeds
+        from rough_terrain_gym.planners.dfs import DepthFirstPlanner
+
+        # One suspension state (the static sag, placed moving) and several body speeds (Fig 29).
+        runs = []
+        for v in body_speeds:
+            planner = DepthFirstPlanner(params, profile, args.segments, args.torques, start_speed=v, **refinements)
+            runs.append((v, planner.plan("max")))
+        written = plot_body_speeds(args.terrain, runs, plot)
+        ends = [t.v[-1] for _v, t in runs if t.ok]
+        payload = {
+            "terrain": args.terrain,
+            "plot": written,
+            "runs": [{"start_speed_m_s": v, **t.as_json()} for v, t in runs],
+        }
+        text = (
+            f"{args.terrain}: {len(runs)} maximum trajectories from {min(body_speeds):g} to {max(body_speeds):g} m/s, "
+            f"{len(ends)} reached the goal"
+            + (f", at {min(ends):.2f} to {max(ends):.2f} m/s" if ends else "")
+            + f"\nplot: {written}"
+        )
+        _emit(args, payload, text)
+        return 0 if len(ends) == len(runs) else 1
     if args.island_scan:
         from rough_terrain_gym.planners.dfs import island_scan
 
@@ -598,6 +683,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         "max": result["max"].as_json(),
         "min": result["min"].as_json(),
     }
+    if args.between:
+        return _plan_between(args, params, profile, result, payload, plot, com_paths)
     if plot is not None:
         from rough_terrain_gym.agents.plots import plot_trajectories
 
@@ -621,16 +708,75 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0 if result["max"].ok and result["min"].ok else 1
 
 
+def _plan_between(args: argparse.Namespace, params: Any, profile: Any, result: dict, payload: dict, plot, com_paths):
+    """``rtg plan --between K``: the K profiles between the two trajectories just planned."""
+    from rough_terrain_gym.planners.between import between_profiles
+    from rough_terrain_gym.planners.dfs import DepthFirstPlanner
+
+    for kind in ("max", "min"):
+        if not result[kind].ok:
+            tr = result[kind]
+            raise CLIError(
+                f"terrain {args.terrain}: the {kind} trajectory stopped at x = {tr.failed_x:.2f} m ({tr.failure}), "
+                "so there is no band between the trajectories to sample"
+            )
+    start = DepthFirstPlanner(params, profile, args.segments, args.torques)  # the start both planned from
+    with _progress(args.between + 2, "profiles", not args.json) as bar:
+        between = between_profiles(
+            params,
+            profile,
+            result["max"],
+            result["min"],
+            start.boundaries,
+            start.initial_state,
+            args.between,
+            flight_torque=args.flight_torque,
+            progress=bar.update,
+        )
+    payload["between"] = between.as_json()
+    if plot is not None:
+        from rough_terrain_gym.agents.plots import plot_between
+
+        payload["plot"] = plot_between(profile, result["max"], result["min"], between, plot)
+    if com_paths is not None:
+        from rough_terrain_gym.agents.plots import plot_com_paths
+
+        payload["com_paths"] = plot_com_paths(profile, between, com_paths)
+    lines = [
+        f"{args.terrain}: {between.as_json()['survivors']}/{len(between.runs)} profiles between the maximum and "
+        f"minimum trajectories reach the goal (simulated in {between.wall_time_s:.2f} s)"
+    ]
+    for run in [between.min_run, *between.runs, between.max_run]:
+        name = {0.0: " (minimum replayed)", 1.0: " (maximum replayed)"}.get(run.weight, "")
+        if run.ok:
+            outcome = f"reaches the goal in {run.time_s:.2f} s"
+        else:
+            outcome = f"fails: {run.failure} at x = {run.failed_x:.2f} m"
+            if run.rear_landing_flip:
+                outcome += " (landed on the rear wheel only, then pitched over)"
+        lines.append(f"  w = {run.weight:.3f}{name}: {outcome}")
+    bands = "; ".join(f"w = {b['from']:.3f}-{b['to']:.3f} ({', '.join(b['failures'])})" for b in between.islands)
+    lines.append(f"islands of inadmissibility: {bands or 'none'}")
+    for key, name in (("plot", "plot"), ("com_paths", "centre-of-mass paths")):
+        if key in payload:
+            lines.append(f"{name}: {payload[key]}")
+    _emit(args, payload, "\n".join(lines))
+    return 0
+
+
 # ---------------------------------------------------------------------- reproduce
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from rough_terrain_gym.agents.reproduce import format_reproduction, reproduce_srr
 
     _check_int("--episodes", args.episodes, 1)
+    _check_finite("--difficulty", args.difficulty)
+    if not 0.0 <= args.difficulty <= 1.0:
+        raise CLIError(f"--difficulty must lie in [0, 1], got {args.difficulty}")
     if args.plot_dir is not None:
         _needs_matplotlib("--plot-dir")
         _output_dir("--plot-dir", args.plot_dir)
     with _progress(1, "reproduce", not args.json) as bar:
-        result = reproduce_srr(episodes=args.episodes, plot_dir=args.plot_dir, progress=bar)
+        result = reproduce_srr(episodes=args.episodes, plot_dir=args.plot_dir, progress=bar, difficulty=args.difficulty)
     _emit(args, result, format_reproduction(result))
     return 0
 
@@ -961,7 +1107,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=0,
         help=f"plot this many (at most {MAX_SUSPENSION_STATES}) maximum trajectories from different initial "
-        "suspension states (thesis Fig. 28; needs --plot; default 0: none)",
+        "suspension states, spanning the suspension's travel (thesis Fig. 28; needs --plot; default 0: none)",
+    )
+    p.add_argument(
+        "--body-speeds",
+        metavar="V1,V2,...",
+        help=f"plot the maximum trajectories from one suspension state and these initial body speeds, m/s, "
+        f"0 to {MAX_BODY_SPEED:g}, at most {MAX_BODY_SPEEDS} (thesis Fig. 29; needs --plot)",
     )
     p.add_argument(
         "--island-scan",
@@ -992,6 +1144,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="where no level crosses a segment: full, full effort from the latest segment that works (default); "
         "graded, full effort over only part of the stretch first, the search resuming after it",
     )
+    p.add_argument(
+        "--between",
+        type=int,
+        default=0,
+        metavar="K",
+        help=f"also simulate K (1 to {MAX_BETWEEN}) speed profiles between the maximum and minimum trajectories, "
+        "v_min + w (v_max - v_min) for w = k/(K+1), tracked by a speed controller (thesis Figs 31-34; "
+        "default 0: none); --plot then draws them",
+    )
+    p.add_argument(
+        "--com-paths",
+        metavar="FILE",
+        help="with --between: write the centre-of-mass paths of the maximum, the minimum and a failing "
+        "profile between them over the terrain (thesis Figs 32-33) to this .png (or .pdf, .svg) file",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)
 
@@ -1019,6 +1186,12 @@ def build_parser() -> argparse.ArgumentParser:
         "configuration) on our terrain suite",
     )
     p.add_argument("--episodes", type=int, default=20, help="held-out random terrains (default 20)")
+    p.add_argument(
+        "--difficulty",
+        type=float,
+        default=0.8,
+        help="difficulty of the held-out random terrains, 0 to 1 (default 0.8, the suite's; the env's default is 0.7)",
+    )
     p.add_argument(
         "--plot-dir",
         metavar="DIR",

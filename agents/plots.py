@@ -72,6 +72,7 @@ TERRAIN_NAMES = {
     "single_hill": "single hill",
     "two_ramps": "two ramps",
     "hill_ditch": "hill and ditch",
+    "slip_hill": "slip hill",
     "ditch_hill": "ditch then hill",
     "forward_descent": "forward descent",
     "hillside": "hillside",
@@ -286,9 +287,12 @@ def plot_point_mass(profile: Any, result: Any, path: str, overlays: dict | None 
     ``overlays`` ({label: trajectory}) the nine-DOF maximum trajectories beside it (Fig 45).
 
     A limit curve that is everywhere above the plotted speeds is left out and named in a note;
-    one that coincides with the MVC is said to, since it is drawn on the MVC's band."""
+    one that coincides with the MVC is said to, since it is drawn on the MVC's band. Where the
+    result says what holds its profile (``phase`` and ``active``), a strip along the bottom shows
+    it: accelerating or braking at the torque or the friction limit; points on the MVC are marked."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(11, 6.2))
+    names = {**POINT_MASS_LIMITS, "torque": "torque limit: full drive torque less bearing damping, within μ N"}
     _ground_behind(ax, profile, np.asarray(result.x), share=0.75)
     top = max(float(np.max(result.v)) * 1.6, 5.0)
     for traj in (overlays or {}).values():
@@ -302,7 +306,7 @@ def plot_point_mass(profile: Any, result: Any, path: str, overlays: dict | None 
         if not np.any(curve < top):
             off_plot.append(name)
             continue
-        label = POINT_MASS_LIMITS.get(name, f"{name} limit")
+        label = names.get(name, f"{name} limit")
         if name != "engine" and shown.any() and np.allclose(curve[shown], mvc[shown], rtol=0, atol=1e-6):
             label += " (the lowest everywhere: it is the MVC)"
         ax.plot(result.x, curve, lw=1.3, ls="--", label=label)
@@ -315,6 +319,33 @@ def plot_point_mass(profile: Any, result: Any, path: str, overlays: dict | None 
     )
     for (label, traj), colour in zip((overlays or {}).items(), ("tab:blue", "tab:purple", "tab:brown")):
         ax.plot(traj.x, traj.v, color=colour, lw=2, label=label)
+    phase, active = getattr(result, "phase", None), getattr(result, "active", None)
+    if phase is not None and active is not None:
+        x = np.asarray(result.x, dtype=float)
+        edges = np.concatenate([[x[0]], 0.5 * (x[1:] + x[:-1]), [x[-1]]])
+        shades = {
+            ("accelerate", "torque"): ("#fdb863", "profile accelerating at full drive torque"),
+            ("accelerate", "friction"): ("#b35806", "profile accelerating at the friction limit μ N"),
+            ("brake", "torque"): ("#92c5de", "profile braking at full torque"),
+            ("brake", "friction"): ("#0571b0", "profile braking at the friction limit μ N"),
+        }
+        strip = (0.0, 0.035 * top)
+        start, labelled = 0, set()
+        for k in range(1, x.size + 1):  # one bar per run of points held the same way
+            if k < x.size and (phase[k], active[k]) == (phase[start], active[start]):
+                continue
+            key = (str(phase[start]), str(active[start]))
+            if key[0] != "mvc":
+                colour, label = shades.get(key, ("0.6", f"profile {key[0]}: {key[1]} limit"))
+                label = "_" + label if key in labelled else label  # one legend entry each
+                labelled.add(key)
+                ax.broken_barh([(edges[start], edges[k] - edges[start])], strip, color=colour, label=label)
+            start = k
+        on = np.asarray(phase) == "mvc"
+        for name in sorted({str(a) for a in np.asarray(active)[on]}):
+            where = on & (np.asarray(active) == name)
+            label = f"profile on the MVC: the {name} limit holds it"
+            ax.plot(x[where], np.asarray(result.v)[where], "o", ms=6, mfc="none", mec="k", mew=1.5, label=label)
     ax.set_ylim(0, top)
     ax.set_xlim(float(result.x[0]), float(result.x[-1]))
     ax.set_xlabel("x (m)")
@@ -840,4 +871,186 @@ def plot_srr_stability(kept: dict, path: str) -> str:
         handles.append(Line2D([], [], color="tab:red", marker="X", mec="black", ms=10, lw=0))
         labels.append("the episode ends: the rover tipped over")
     fig.legend(handles, labels, loc="outside lower center", ncol=len(handles), fontsize=9)
+    return _save(fig, path)
+
+
+def plot_body_speeds(terrain: str, runs: list, path: str) -> str:
+    """Fig 29: maximum trajectories from one suspension state and several initial body speeds,
+    ``runs`` ``[(start speed m/s, Trajectory)]``. The lower panel is their spread (fastest less
+    slowest) on a common x grid, where they converge to a band."""
+    plt = _pyplot()
+    fig, (ax_v, ax_d) = plt.subplots(
+        2, 1, figsize=(11, 8), sharex=True, gridspec_kw={"height_ratios": [3, 2]}, layout="constrained"
+    )
+    colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, max(len(runs), 1)))
+    try:
+        from rough_terrain_gym.envs.traverse.terrain import make_profile
+
+        profile = make_profile(terrain)
+        x_end = max(max(t.x) for _v, t in runs) if runs else profile.goal_x
+        _ground_behind(ax_v, profile, np.linspace(0.0, x_end, 600), share=0.75)
+        ground = [_terrain_handle()]
+    except Exception:  # noqa: BLE001  (a terrain that cannot be rebuilt here is not drawn)
+        ground = []
+    for (speed, traj), colour in zip(runs, colours):
+        end = "" if traj.ok else f", failed at x = {traj.failed_x:.1f} m ({_words(traj.failure)})"
+        ax_v.plot(traj.x, traj.v, lw=1.5, color=colour, label=f"from {speed:g} m/s{end}")
+    if len(runs) > 1:
+        lo = max(min(t.x) for _v, t in runs)
+        hi = min(max(t.x) for _v, t in runs)
+        grid = np.linspace(lo, hi, 1000)
+        curves = np.array([np.interp(grid, t.x, t.v) for _v, t in runs])
+        spread = curves.max(axis=0) - curves.min(axis=0)
+        ax_d.plot(grid, spread, lw=1.6, color="black")
+        ax_d.set_title(
+            f"spread of the {len(runs)} (fastest less slowest): {spread[0]:.2f} m/s at x = {grid[0] + 0.0:.0f} m, "
+            f"{spread[-1]:.2f} m/s at x = {grid[-1]:.0f} m",
+            fontsize=9,
+        )
+    ax_d.set_ylabel("spread (m/s)")
+    ax_v.set_title(
+        f"{terrain_words(terrain)}: maximum-velocity trajectories from one suspension state\n"
+        f"and {len(runs)} initial body speeds (Fig 29)",
+        fontsize=11,
+    )
+    ax_v.set_ylabel("body speed along x (m/s)")
+    ax_d.set_xlabel("x (m)")
+    handles, names = ax_v.get_legend_handles_labels()
+    ax_v.legend(handles + ground, names + [h.get_label() for h in ground], loc="lower right", fontsize=8)
+    for ax in (ax_v, ax_d):
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------- rtg plan --between
+def plot_between(profile: Any, max_traj: Any, min_traj: Any, between: Any, path: str) -> str:
+    """Fig 34 (and Fig 31's island): the profiles between the maximum and minimum trajectories,
+    each as the speed it actually held, survivors and failures told apart; below, how far each
+    weight w got along the path, as a traversability picture."""
+    plt = _pyplot()
+    fig, (ax_v, ax_w) = plt.subplots(2, 1, figsize=(11, 8), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    x_all = np.linspace(min(max_traj.x[0], min_traj.x[0]), profile.goal_x, 600)
+    _ground_behind(ax_v, profile, x_all)
+    _envelope(ax_v, x_all, min_traj, max_traj, "between the two trajectories")
+    ax_v.plot(max_traj.x, max_traj.v, color="tab:red", lw=2.2, label="maximum-velocity trajectory")
+    ax_v.plot(min_traj.x, min_traj.v, color="tab:blue", lw=2.2, label="minimum-velocity trajectory")
+    survived = failed = False
+    for run in between.runs:
+        colour = "tab:green" if run.ok else "0.3"
+        label = None
+        if run.ok and not survived:
+            label, survived = "profile between them: reaches the goal", True
+        elif not run.ok and not failed:
+            label, failed = "profile between them: fails (marker: how)", True
+        ax_v.plot(run.x, run.v, color=colour, lw=0.9, ls="-" if run.ok else "--", label=label)
+        if not run.ok:
+            marker = FAILURE_MARKERS.get(run.failure, "X")
+            ax_v.plot(run.x[-1], run.v[-1], marker, color="tab:red", ms=7)
+    shown = []
+    for run in between.runs:
+        if not run.ok and run.failure not in shown:
+            shown.append(run.failure)
+            ax_v.plot(
+                [], [], FAILURE_MARKERS.get(run.failure, "X"), color="tab:red", label=f"fails: {_words(run.failure)}"
+            )
+    handles, labels = ax_v.get_legend_handles_labels()
+    ax_v.legend([*handles, _terrain_handle()], [*labels, _terrain_handle().get_label()], loc="upper left", fontsize=8)
+    ax_v.set_ylabel("body speed along x (m/s)")
+    ax_v.grid(alpha=0.3)
+    survivors = sum(run.ok for run in between.runs)
+    ax_v.set_title(
+        f"{terrain_words(profile)}: {survivors} of {len(between.runs)} speed profiles between the maximum and "
+        "minimum trajectories\nreach the goal (v = v_min + w (v_max - v_min), tracked by a speed controller)",
+        fontsize=11,
+    )
+    runs = [between.min_run, *between.runs, between.max_run]
+    for run in runs:
+        end = float(run.x[-1]) if run.x.size else 0.0
+        colour = "tab:green" if run.ok else "tab:red"
+        ax_w.plot([x_all[0], min(end, profile.goal_x)], [run.weight, run.weight], color=colour, lw=2.5)
+        if not run.ok:
+            ax_w.plot(end, run.weight, FAILURE_MARKERS.get(run.failure, "X"), color="tab:red", ms=7)
+    ax_w.plot([], [], color="tab:green", lw=2.5, label="reaches the goal")
+    ax_w.plot([], [], color="tab:red", lw=2.5, label="fails where the line ends (marker as above)")
+    for band in between.islands:
+        ax_w.axhspan(
+            band["from"] - 0.5 / (len(runs) - 1), band["to"] + 0.5 / (len(runs) - 1), color="tab:red", alpha=0.1
+        )
+    if between.islands:
+        ax_w.plot([], [], color="tab:red", alpha=0.1, lw=8, label="island of inadmissibility: fails between survivors")
+    ax_w.set_ylabel("w (0: minimum, 1: maximum)")
+    ax_w.set_xlabel("x (m)")
+    ax_w.set_ylim(-0.05, 1.05)
+    ax_w.set_title("how far along the path each profile got (w = 0 and 1: the trajectories replayed)", fontsize=9)
+    ax_w.legend(loc="lower left", fontsize=8)
+    ax_w.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def _car_outline(ax: Any, state: np.ndarray, params: Any, colour: str, label: str | None = None) -> None:
+    """The body box and both wheels of the planar car at ``state`` (Fig 33's snapshots)."""
+    from matplotlib.patches import Circle, Polygon
+
+    x, y, phi = float(state[0]), float(state[1]), float(state[2])
+    c, s = np.cos(phi), np.sin(phi)
+    hl, hh = 0.5 * params.body_length, 0.5 * params.body_height
+    corners = np.array([(-hl, -hh), (hl, -hh), (hl, hh), (-hl, hh)])
+    world = np.column_stack([x + c * corners[:, 0] - s * corners[:, 1], y + s * corners[:, 0] + c * corners[:, 1]])
+    ax.add_patch(Polygon(world, closed=True, fill=False, ec=colour, lw=1.2, label=label))
+    for offset in (6, 12):  # front, rear wheel centres in the state
+        ax.add_patch(Circle((state[offset], state[offset + 1]), params.wheel_radius, fill=False, ec=colour, lw=1.0))
+
+
+def plot_com_paths(profile: Any, between: Any, path: str) -> str:
+    """Figs 32–33: the body's centre-of-mass path over the terrain for the maximum and minimum
+    trajectories and for one failing profile between them (one that landed on its rear wheel
+    only and pitched over, where there is one), with the car drawn where that profile landed
+    and where it failed."""
+    plt = _pyplot()
+    params = between.params
+    failing = [run for run in between.runs if not run.ok]
+    island = next((run for run in failing if run.rear_landing_flip), failing[0] if failing else None)
+    fig, ax = plt.subplots(figsize=(14, 3.4))
+    x_all = np.linspace(float(profile.x[0]), profile.goal_x, 2000)
+    ground = np.asarray(profile.height(x_all), dtype=float)
+    ax.fill_between(x_all, ground, ground.min() - 1.0, color=TERRAIN_COLOUR, lw=0)
+    ax.plot(x_all, ground, color="0.5", lw=1.0, label="terrain profile")
+    for run, colour, name in (
+        (between.max_run, "tab:red", "maximum trajectory"),
+        (between.min_run, "tab:blue", "minimum trajectory"),
+        (island, "black", None if island is None else f"profile w = {island.weight:.3f}"),
+    ):
+        if run is None:
+            continue
+        end = "" if run.ok else f": fails by {_words(run.failure)} at x = {run.failed_x:.1f} m"
+        ax.plot(run.x, run.y, color=colour, lw=1.6, label=f"{name} (centre of mass){end}")
+        for landing in run.landings:
+            ax.plot(landing.x, np.interp(landing.x, run.x, run.y), "o", color=colour, ms=4)
+    ax.plot([], [], "o", color="0.3", ms=4, label="landings after a flight")
+    if island is not None:
+        if island.landings:
+            last = island.landings[-1]
+            k = int(np.argmin(np.abs(island.x - last.x)))
+            _car_outline(
+                ax,
+                island.states[k],
+                params,
+                "0.35",
+                label=f"w = {island.weight:.3f} landing: {last.as_json()['wheels']} wheel(s) first",
+            )
+        _car_outline(ax, island.states[-1], params, "tab:red", label=f"w = {island.weight:.3f} at its failure")
+    paths = [run.y for run in (between.max_run, between.min_run, island) if run is not None and run.y.size]
+    top = max(float(np.max(y)) for y in paths) if paths else float(ground.max())
+    ax.set_xlim(x_all[0], x_all[-1])
+    ax.set_ylim(float(ground.min()) - 0.5, top + 1.5)
+    ax.set_aspect("equal", adjustable="box")  # true shape: the car drawn to scale
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("height (m)")
+    ax.set_title(
+        f"{terrain_words(profile)}: centre-of-mass paths of the maximum and minimum trajectories and of a profile "
+        "between them",
+        fontsize=11,
+    )
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.5), ncol=2, fontsize=8, frameon=False)
+    ax.grid(alpha=0.3)
     return _save(fig, path)

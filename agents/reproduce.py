@@ -53,13 +53,20 @@ def _compare(traces: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     return out
 
 
-def reproduce_srr(episodes: int = 20, plot_dir: str | None = None, progress: Any = None) -> dict[str, Any]:
+def reproduce_srr(
+    episodes: int = 20, plot_dir: str | None = None, progress: Any = None, difficulty: float = SUITE_DIFFICULTY
+) -> dict[str, Any]:
     """Run every comparison; returns the numbers behind the README's SRR table.
 
+    ``difficulty`` is that of the held-out random terrains (the scenarios have none): the
+    suite's 0.8 by default; the env's own default is 0.7.
     ``plot_dir`` is made (with its parents) before any episode runs; OSError where it cannot be.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
+    if not (isinstance(difficulty, (int, float)) and 0.0 <= difficulty <= 1.0):
+        raise ValueError(f"difficulty must lie in [0, 1], got {difficulty!r}")
+    difficulty = float(difficulty)
     if plot_dir is not None:
         Path(plot_dir).mkdir(parents=True, exist_ok=True)
     cases = {
@@ -68,11 +75,11 @@ def reproduce_srr(episodes: int = 20, plot_dir: str | None = None, progress: Any
         "hillside, arm only": ({"terrain": "hillside", "reconfigure": "arm"}, [0]),
         "ditch then hill, shoulders+arm": ({"terrain": "ditch_hill", "reconfigure": "both"}, [0]),
         "rough (held out), shoulders+arm": (
-            {"difficulty": SUITE_DIFFICULTY, "terrain_split": "test", "reconfigure": "both"},
+            {"difficulty": difficulty, "terrain_split": "test", "reconfigure": "both"},
             list(range(episodes)),
         ),
         "rough (held out), arm only": (
-            {"difficulty": SUITE_DIFFICULTY, "terrain_split": "test", "reconfigure": "arm"},
+            {"difficulty": difficulty, "terrain_split": "test", "reconfigure": "arm"},
             list(range(episodes)),
         ),
         "forward descent, shoulders+arm": ({"terrain": "forward_descent", "reconfigure": "both"}, [0]),
@@ -80,7 +87,7 @@ def reproduce_srr(episodes: int = 20, plot_dir: str | None = None, progress: Any
     if progress is not None:
         progress.total = sum(2 * len(seeds) for _kw, seeds in cases.values())
         progress.refresh()
-    result: dict[str, Any] = {"episodes": episodes, "suite_difficulty": SUITE_DIFFICULTY, "cases": {}}
+    result: dict[str, Any] = {"episodes": episodes, "suite_difficulty": difficulty, "cases": {}}
     kept: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for label, (kwargs, seeds) in cases.items():
         traces: dict[str, list[dict[str, Any]]] = {"fixed": [], "cg": []}

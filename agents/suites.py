@@ -34,7 +34,7 @@ import gymnasium as gym
 from rough_terrain_gym import envs
 
 SUITES: dict[str, str] = {
-    "srr-test-v0": "be380e3f2d7e7875d8a10a40b1823598e78261fbaae3e3fe27ba58bc46edf35e",
+    "srr-test-v0": "77020f2fdc67de4f98a5399393c305e216c38e8d7b8063d5d9580d678305f950",
     "traverse-test-v0": "3226f06c86882940feb846f299341b527ff0fac20c7cabd5ae82c51721d0e8dd",
 }
 """Every shipped suite by name, with the SHA-256 of its file's bytes: the ones that count."""

@@ -716,16 +716,25 @@ def plan_both(
     progress=None,
     flight_torque: str = "thesis",
     rescue: str = "full",
+    no_slip: bool = False,
 ) -> dict:
-    """Both trajectories of one terrain, timed; what ``rtg plan`` reports. ``flight_torque``
-    and ``rescue`` are :class:`DepthFirstPlanner`'s (the defaults keep the thesis's rules)."""
+    """Both trajectories of one terrain, timed; what ``rtg plan`` reports. ``flight_torque``,
+    ``rescue`` and ``no_slip`` are :class:`DepthFirstPlanner`'s (the defaults keep the thesis's
+    rules, slip allowed)."""
     start = time.perf_counter()
     results = {}
     sims = 0
     physics = 0
     for kind in ("max", "min"):
         planner = DepthFirstPlanner(
-            params, terrain, segments, torques, start_speed=start_speed, flight_torque=flight_torque, rescue=rescue
+            params,
+            terrain,
+            segments,
+            torques,
+            start_speed=start_speed,
+            flight_torque=flight_torque,
+            rescue=rescue,
+            no_slip=no_slip,
         )
         results[kind] = planner.plan(kind, progress=progress)
         sims += results[kind].segment_sims

@@ -57,6 +57,7 @@ class CGReconfigPolicy:
     :param params: the rover. :param mode: the env's ``reconfigure``.
     :param max_step: per-step joint change, shape (5,), rad. :param force: net external force
         including gravity, world frame, N. :param moment: external moment, world frame, N m.
+    :param normalization: the env's ``normalization`` (what eq 12 divides the stability angles by).
     """
 
     def __init__(
@@ -66,17 +67,18 @@ class CGReconfigPolicy:
         max_step: np.ndarray,
         force: np.ndarray | None = None,
         moment: np.ndarray | None = None,
+        normalization: str = "nominal",
     ) -> None:
         self.params = params
         self.mode = mode
-        self.optimizer = PoseOptimizer(params, mode, max_step=max_step)
+        self.optimizer = PoseOptimizer(params, mode, max_step=max_step, normalization=normalization)
         self.force = np.array([0.0, 0.0, -params.weight]) if force is None else np.asarray(force, dtype=np.float64)
         self.moment = np.zeros(3) if moment is None else np.asarray(moment, dtype=np.float64)
 
     @classmethod
     def from_env(cls, env: Any) -> CGReconfigPolicy:
         base = env.unwrapped
-        return cls(base.params, base.reconfigure, base.max_step, base.force, base.moment)
+        return cls(base.params, base.reconfigure, base.max_step, base.force, base.moment, base.normalization)
 
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True

@@ -5,8 +5,10 @@ The performance index is
     Phi(theta) = sum_j K_j / g(gamma_j / gamma'_j) + sum_i K_{n+i} (theta_i - theta'_i)^2
 
 with gamma_j the force–angle stability angle of tipover axis j, gamma'_j its value in the
-nominal pose on level ground (Appendix B divides by these ``theta_k_nom`` so that the weights
-compare like with like), and theta' the nominal joints (:mod:`envs.srr.index`).
+nominal pose on level ground (Appendix B divides by ``theta_k_nom`` so that the weights
+compare like with like; its hard-coded values are not its nominal pose's angles, and
+``normalization="appendix_b"`` uses them instead), and theta' the nominal joints
+(:mod:`envs.srr.index`).
 
 The model is local (§2.2). It knows only what the rover senses: roll, pitch, differential,
 joints and contact angles. The SRR is externally reconfigurable: moving a shoulder slides its
@@ -44,7 +46,7 @@ import math
 import numpy as np
 from numba import literally, njit
 
-from rough_terrain_gym.envs.srr.index import barrier_derivatives, nominal_stability_angles
+from rough_terrain_gym.envs.srr.index import barrier_derivatives
 from rough_terrain_gym.envs.srr.rover import (
     MODES,
     P_BX,
@@ -61,6 +63,7 @@ from rough_terrain_gym.envs.srr.rover import (
     P_R,
     RoverParams,
     arm_constants,
+    arm_link_elevations,
     arm_moment_partials,
     attitude_partials,
     body_geometry_partials,
@@ -68,7 +71,7 @@ from rough_terrain_gym.envs.srr.rover import (
     leg_partials,
     tilt_partials,
 )
-from rough_terrain_gym.envs.srr.stability import axis_sin_cos
+from rough_terrain_gym.envs.srr.stability import axis_sin_cos, normalizing_angles
 from rough_terrain_gym.planners.lane_math import atan2, sincos
 
 _FD_STAB = 1e-7  # step along the analytic geometry tangents for the stability angles' derivative
@@ -402,19 +405,20 @@ def _primal_pass(p, c, M, X, n, SC):
         mx = body_x + 0.5 * m_up * (kx0 + kx1 + kx2 + kx3) + m_wh * (x0 + x1 + x2 + x3)
         mz = body_z + 0.5 * m_up * (kz0 + kz1 + kz2 + kz3) + m_wh * (z0 + z1 + z2 + z3)
         s_yaw, c_yaw = sincos(X[2 * ROW + s])
-        s_up, c_up = sincos(X[3 * ROW + s])
-        s_fore, c_fore = sincos(X[3 * ROW + s] - X[4 * ROW + s])
-        horiz, vert, dh_eu, dh_el, dv_eu, dv_el = arm_moment_partials(arm, c_up, s_up, c_fore, s_fore)
-        bcom = ((mx + c_yaw * horiz) / mtot, s_yaw * horiz / mtot, (mz + vert) / mtot)
+        up, fore = arm_link_elevations(arm, X[3 * ROW + s], X[4 * ROW + s])
+        s_up, c_up = sincos(up)
+        s_fore, c_fore = sincos(fore)
+        mom = arm_moment_partials(arm, c_yaw, s_yaw, c_up, s_up, c_fore, s_fore)
+        bcom = ((mx + mom[0]) / mtot, mom[1] / mtot, (mz + mom[2]) / mtot)
         w = (0.5 * m_up + m_wh) / mtot
         _put3(SC, R_DCOM, s, (w * (dxp0 + dxp3), 0.0, w * (dzp0 + dzp3)))
         _put3(SC, R_DCOM + 3, s, (w * (dxp1 + dxp2), 0.0, w * (dzp1 + dzp2)))
         d_del_x = 0.5 * m_up * (dxp0 - dxp1 + dxp2 - dxp3) + m_wh * (dxd0 + dxd1 + dxd2 + dxd3)
         d_del_z = 0.5 * m_up * (dzp0 - dzp1 + dzp2 - dzp3) + m_wh * (dzd0 + dzd1 + dzd2 + dzd3)
         _put3(SC, R_DCOM + 6, s, (d_del_x / mtot, 0.0, d_del_z / mtot))
-        _put3(SC, R_DCOM + 9, s, (-s_yaw * horiz / mtot, c_yaw * horiz / mtot, 0.0))
-        _put3(SC, R_DCOM + 12, s, (c_yaw * dh_eu / mtot, s_yaw * dh_eu / mtot, dv_eu / mtot))
-        _put3(SC, R_DCOM + 15, s, (c_yaw * dh_el / mtot, s_yaw * dh_el / mtot, dv_el / mtot))
+        _put3(SC, R_DCOM + 9, s, (mom[3] / mtot, mom[4] / mtot, mom[5] / mtot))
+        _put3(SC, R_DCOM + 12, s, (mom[6] / mtot, mom[7] / mtot, mom[8] / mtot))
+        _put3(SC, R_DCOM + 15, s, (mom[9] / mtot, mom[10] / mtot, mom[11] / mtot))
         gx, gy, gz = _rotate(rot, bcom[0], bcom[1], bcom[2])
         com = (gx, gy, gz + z)
         _put3(SC, R_BCOM, s, bcom)
@@ -1082,6 +1086,9 @@ class PoseOptimizer:
     :param max_step: largest change of each joint per call, shape (5,), rad (the local-
         optimization constraint of §2.2); default unbounded.
     :param max_iter: CG iteration cap. :param gtol: projected-gradient tolerance.
+    :param normalization: what each stability angle is divided by (:func:`normalizing_angles`):
+        ``"nominal"`` (default), the level nominal pose's angles; ``"appendix_b"``, Appendix B's
+        hard-coded constants, to run eq 12 as printed.
     """
 
     def __init__(
@@ -1091,6 +1098,7 @@ class PoseOptimizer:
         max_step: np.ndarray | None = None,
         max_iter: int = 60,
         gtol: float = 1e-7,
+        normalization: str = "nominal",
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"unknown reconfiguration mode {mode!r}; choose from {sorted(MODES)}")
@@ -1104,7 +1112,8 @@ class PoseOptimizer:
         self.gtol = float(gtol)
         self._p = params.as_array()
         c = np.empty(C_SIZE)
-        c[C_GNOM : C_GNOM + 4] = nominal_stability_angles(params)
+        self.normalization = normalization
+        c[C_GNOM : C_GNOM + 4] = normalizing_angles(params, normalization)
         c[C_KSTAB : C_KSTAB + 4] = params.stability_weights
         c[C_KCLEAR : C_KCLEAR + 5] = params.clearance_weights
         c[C_TNOM : C_TNOM + 5] = params.joint_nominal

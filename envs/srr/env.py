@@ -12,15 +12,15 @@ from numba import njit
 
 from rough_terrain_gym.envs.common import OwnsRenderer, checked_action, ended_episode_error
 from rough_terrain_gym.envs.params import checked_number
-from rough_terrain_gym.envs.srr.index import nominal_stability_angles, stability_terms
-from rough_terrain_gym.envs.srr.rover import JOINT_NAMES, MODES, RoverParams
+from rough_terrain_gym.envs.srr.index import stability_terms
+from rough_terrain_gym.envs.srr.rover import JOINT_NAMES, MODES, NORMALIZATIONS, RoverParams
 from rough_terrain_gym.envs.srr.settle import (
     STATUS_OK,
     STATUS_WHEEL_LIFTED,
     belly_points,
     settle_kernel,
 )
-from rough_terrain_gym.envs.srr.stability import stability_angles_kernel
+from rough_terrain_gym.envs.srr.stability import normalizing_angles, stability_angles_kernel
 from rough_terrain_gym.envs.srr.terrain import TEST_SEEDS, TRAIN_SEEDS, Heightmap, make_terrain, terrain_height
 
 LOOKAHEAD_AHEAD = (0.3, 0.4, 0.5, 0.6, 0.7)
@@ -101,11 +101,14 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     |-----|---------------------------------|-----|-----|---------------|
     | 0 | left shoulder psi_l target | -1 | 1 | 22.5 to 112.5 |
     | 1 | right shoulder psi_r target | -1 | 1 | 22.5 to 112.5 |
-    | 2 | arm base yaw target | -1 | 1 | -180 to 180 |
-    | 3 | arm shoulder elevation target | -1 | 1 | 10 to 170 |
-    | 4 | arm elbow target | -1 | 1 | 0 to 160 |
+    | 2 | arm base yaw target (clockwise from above) | -1 | 1 | -180 to 180 |
+    | 3 | arm shoulder target | -1 | 1 | 12.15 to 102.15 |
+    | 4 | arm elbow target | -1 | 1 | 0 to 180 |
 
     ``"shoulders"`` keeps rows 0–1, ``"arm"`` rows 2–4; the other joints hold their nominal values.
+    The arm's angles are Appendix B's ``eta`` (:mod:`envs.srr.rover`): the upper arm's
+    elevation is the shoulder angle less 12.15 deg (horizontal to vertical), the elbow is 90 deg
+    when the arm is straight, and the nominal (0, 90, 90) deg points the arm forward, 77.85 deg up.
 
     ## Observation Space
 
@@ -126,9 +129,11 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     ``reward = alive + stability + clearance + effort + failure``, each term in ``info``
     as ``reward_<name>``:
 
-    * ``stability = -sum_j K_j / g(gamma_j / gamma'_j)``: eq 12's stability terms, with the
-      normalization by the nominal angles of Appendix B and the barrier continuation ``g`` of
-      :mod:`envs.srr.index` (each term capped at ``STABILITY_TERM_CAP``);
+    * ``stability = -sum_j K_j / g(gamma_j / gamma'_j)``: eq 12's stability terms, each angle
+      divided by ``gamma'_j`` (by default its value in the level nominal pose, what Appendix B's
+      ``theta_k_nom`` stand for; ``normalization="appendix_b"`` takes Appendix B's hard-coded
+      constants instead), with the barrier continuation ``g`` of :mod:`envs.srr.index` (each
+      term capped at ``STABILITY_TERM_CAP``);
     * ``clearance = -sum_i K_i (theta_i - theta'_i)^2``: eq 12's clearance terms;
     * ``effort = -EFFORT_WEIGHT * sum_i (dtheta_i / rate_i)^2``: joint motion per step,
       normalized by the rate limits;
@@ -173,6 +178,7 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     | ``manipulation_moment`` | 3 floats or None | None | moment about the CoM, N m (eqs 9–10), each within +-1e4 |
     | ``shoulder_rate_deg_s`` | float | 6.0 | shoulder rate limit, deg/s (10 deg per 10 cm step), in (0, 216] |
     | ``arm_rate_deg_s`` | float | 12.0 | manipulator rate limit, deg/s (20 deg per step), in (0, 216] |
+    | ``normalization`` | str | ``"nominal"`` | eq 12's gamma'_j: ``"nominal"`` or ``"appendix_b"`` (see Rewards) |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
     ``terrain`` is ``"random"`` (a seeded rough field drawn at each reset), a scenario
@@ -220,6 +226,7 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         manipulation_moment: Any = None,
         shoulder_rate_deg_s: float = 6.0,
         arm_rate_deg_s: float = 12.0,
+        normalization: str = "nominal",
         render_mode: str | None = None,
     ) -> None:
         if reconfigure not in MODES:
@@ -234,6 +241,8 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         rate = {"lo_open": True, "unit": "deg/s"}
         shoulder_rate_deg_s = checked_number("shoulder_rate_deg_s", shoulder_rate_deg_s, 0.0, 216.0, **rate)
         arm_rate_deg_s = checked_number("arm_rate_deg_s", arm_rate_deg_s, 0.0, 216.0, **rate)
+        if normalization not in NORMALIZATIONS:
+            raise ValueError(f"normalization must be one of {list(NORMALIZATIONS)}, got {normalization!r}")
         if rover is not None and not isinstance(rover, dict):
             raise ValueError(f"rover must be a dict of parameter overrides or None, got {rover!r}")
         self.params = RoverParams.from_yaml() if not rover else RoverParams.from_yaml().replace(**rover)
@@ -254,7 +263,8 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         self._p = self.params.as_array()
         self._belly = belly_points(self.params)
         self._delta_limit = math.radians(self.params.differential_limit_deg)
-        self._gamma_nom = nominal_stability_angles(self.params)
+        self.normalization = normalization
+        self._gamma_nom = normalizing_angles(self.params, normalization)
         self._k_stab = np.asarray(self.params.stability_weights, dtype=np.float64)
         self._k_clear = self.params.clearance_weights
         self._theta_nom = self.params.joint_nominal

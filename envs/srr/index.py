@@ -1,8 +1,10 @@
 """The stability terms of the thesis's performance index (eq 11/12), shared by the env's reward
 and the CG reference policy so that both score a pose the same way.
 
-Each stability angle is divided by its value in the nominal pose on level ground, as
-Appendix B's ``theta_k_nom`` does, so that the weights compare like with like. The thesis's
+Each stability angle is divided by its value in the nominal pose on level ground, which is what
+Appendix B's ``theta_k_nom`` stand for, so that the weights compare like with like (Appendix B's
+hard-coded values are another pose's: :func:`~rough_terrain_gym.envs.srr.stability.normalizing_angles`
+offers them as ``"appendix_b"``). The thesis's
 1/gamma has a pole at gamma = 0; below ``BARRIER_EPS`` it is continued by its second-order
 Taylor expansion, so that the index stays finite and smooth through a tipover and the
 optimizer's line search never sees infinity.
@@ -15,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from rough_terrain_gym.envs.srr.rover import RoverParams, forward_kinematics
-from rough_terrain_gym.envs.srr.stability import force_angle_stability
+from rough_terrain_gym.envs.srr.rover import RoverParams
+from rough_terrain_gym.envs.srr.stability import normalizing_angles
 
 BARRIER_EPS = 0.05
 """Normalized stability angle below which 1/gamma is continued quadratically."""
@@ -24,8 +26,7 @@ BARRIER_EPS = 0.05
 
 def nominal_stability_angles(params: RoverParams) -> np.ndarray:
     """gamma'_j: stability angles of the nominal pose on level ground, shape (4,), rad."""
-    geo = forward_kinematics(params, params.joint_nominal)
-    return force_angle_stability(geo.contacts, geo.com, np.array([0.0, 0.0, -params.weight]))
+    return normalizing_angles(params, "nominal")
 
 
 @njit(cache=True, inline="always", error_model="numpy")

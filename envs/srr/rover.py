@@ -14,9 +14,21 @@ in radians:
 
 * ``psi`` is the shoulder angle of Appendix A: each side's two legs spread by ``+psi``
   (front) and ``-psi`` (rear) from straight down, so 135 deg between the legs is psi = 67.5 deg.
-* ``arm_yaw`` turns the manipulator about body z (0 = forward); ``arm_shoulder`` is the upper
-  arm's elevation above the body's xy plane; ``arm_elbow`` bends the forearm down from the
-  upper arm's line, so the forearm's elevation is ``arm_shoulder - arm_elbow``.
+* The manipulator's three joints are Appendix B's ``eta[0..2]``, in its conventions (its
+  ``kinema_calc`` centre-of-mass terms fix them):
+
+  - ``arm_yaw`` (``eta[0]``) turns the arm about the body's vertical, 0 = forward and positive
+    *clockwise* seen from above (toward the right side): the arm's horizontal reach points
+    along ``(cos yaw, -sin yaw)`` in body x, y;
+  - ``arm_shoulder`` (``eta[1]``) lifts the upper arm: its elevation above the body's xy plane
+    is ``arm_shoulder - arm_shoulder_offset`` (Appendix B's 0.212 rad);
+  - ``arm_elbow`` (``eta[2]``) is the angle of the forearm from the *perpendicular* to the
+    upper arm: 90 deg holds the arm straight, more bends the forearm up and back, less bends it
+    forward and down; the forearm's elevation is
+    ``arm_shoulder - arm_shoulder_offset + arm_elbow - 90 deg``.
+
+  Appendix B's nominal ``eta = (0, 90, 90) deg`` is the arm pointing forward and up, straight,
+  at 77.85 deg of elevation.
 
 The passive differential ``delta`` turns the left rocker by ``+delta`` and the right one by
 ``-delta`` about body y (positive = front leg up), so the body pitch is the mean of the rockers.
@@ -58,6 +70,16 @@ WHEEL_SIDE = np.array([1.0, -1.0, -1.0, 1.0])
 WHEEL_FRONT = np.array([1.0, 1.0, -1.0, -1.0])
 MODES = {"shoulders": (0, 1), "arm": (2, 3, 4), "both": (0, 1, 2, 3, 4)}
 """Joints (indices into ``JOINT_NAMES``) that each reconfiguration mode moves."""
+APPENDIX_B_NORMALIZING_DEG = (45.7463, 41.5943, 40.9162, 41.5943)
+"""Appendix B's hard-coded ``theta_4_nom, theta_1_nom, theta_2_nom, theta_3_nom``, in deg, in
+this model's axis order (front FL-FR, right FR-RR, rear RR-RL, left RL-FL; Appendix B numbers
+its axes from the left one). Its comment says they came from a MATLAB program; they are not
+the stability angles of its own nominal pose (about 35.2, 31.5, 37.8, 31.5 deg), nor of this
+model's at any shoulder angle, so by default the index divides by the computed ones instead
+(``normalization="nominal"``); ``"appendix_b"`` runs eq 12 with these, as printed."""
+NORMALIZATIONS = ("nominal", "appendix_b")
+"""What the index divides each stability angle by: the level nominal pose's own angles, or
+:data:`APPENDIX_B_NORMALIZING_DEG`."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,6 +89,14 @@ class RoverParams:
     Defaults are the thesis's (Appendix B constants and §2.6); masses split the 115.27 N of
     Appendix B's ``weight`` among body, links and arm so that each leg carries the 7.445 % of
     the total mass that Appendix B's centre-of-mass coefficients imply.
+
+    The total follows Appendix B's 115.27 N (11.75 kg), not §2.6's "7 kg" rover plus 2.25 kg
+    arm (9.25 kg, which §2.8's "nearly 25 %" arm share matches): the 115.27 N is what the code
+    that ran on the SRR used, and its centre-of-mass coefficients are fractions of one total.
+    Those coefficients, not the masses, fix every stability angle (the force-angle measure
+    sees only the CoM and the force's direction), so the arm's 2.25 kg (19 % of 11.75 kg) sets
+    only its link lengths: the ones that give Appendix B's arm moments. With 9.25 kg the same
+    moments would need links of 0.154 and 0.246 m, and no stability angle would change.
     """
 
     gravity: float = 9.81
@@ -89,7 +119,7 @@ class RoverParams:
     """Travel of the passive differential either way, in deg."""
     body_mass: float = 6.0
     """Mass of the body (chassis, electronics, differential), in kg."""
-    body_com: tuple[float, float] = (-0.0485, 0.0252)
+    body_com: tuple[float, float] = (-0.0385, -0.0005)
     """Body centre of mass (x, z) in the body frame, in m."""
     upper_link_mass: float = 0.22
     """Mass of each rocker link, at its midpoint, in kg."""
@@ -102,21 +132,31 @@ class RoverParams:
     body_bottom: float = -0.06
     """Height of the body's belly in the body frame, in m."""
     arm_mount: tuple[float, float] = (0.12, 0.06)
-    """Manipulator base (x, z) in the body frame, in m."""
-    arm_upper_length: float = 0.20
-    """Manipulator upper-arm length, in m."""
-    arm_fore_length: float = 0.30
-    """Manipulator forearm length, in m."""
+    """Manipulator base (x, z) in the body frame, in m. Appendix B folds it into its constant
+    terms with the body's centre of mass, so only the drawing and the ``body_com`` fit see it."""
+    arm_upper_length: float = 0.1961
+    """Manipulator upper-arm length, in m: Appendix B's upper-arm moment 0.02796 of the total
+    mass = (arm_upper_mass / 2 + arm_fore_mass) * arm_upper_length / total_mass."""
+    arm_fore_length: float = 0.3128
+    """Manipulator forearm length, in m: Appendix B's forearm moment 0.01464 of the total mass =
+    arm_fore_mass * arm_fore_length / 2 / total_mass."""
     arm_upper_mass: float = 1.15
     """Manipulator upper-arm mass, at its midpoint, in kg."""
     arm_fore_mass: float = 1.10
     """Manipulator forearm mass (with the gripper), at its midpoint, in kg."""
+    arm_shoulder_offset_deg: float = 12.1467
+    """Appendix B's 0.212 rad, in deg: the upper arm's elevation is ``arm_shoulder`` minus this."""
     arm_nominal_deg: tuple[float, float, float] = (0.0, 90.0, 90.0)
-    """Nominal (yaw, shoulder, elbow) of the manipulator, in deg: upper arm up, forearm forward."""
-    arm_lower_deg: tuple[float, float, float] = (-180.0, 10.0, 0.0)
-    """Lower joint limits of the manipulator (yaw, shoulder, elbow), in deg."""
-    arm_upper_deg: tuple[float, float, float] = (180.0, 170.0, 160.0)
-    """Upper joint limits of the manipulator (yaw, shoulder, elbow), in deg."""
+    """Nominal (yaw, shoulder, elbow) of the manipulator, in deg: Appendix B's ``eta``, the arm
+    straight, forward, 77.85 deg up."""
+    arm_lower_deg: tuple[float, float, float] = (-180.0, 12.1467, 0.0)
+    """Lower joint limits of the manipulator (yaw, shoulder, elbow), in deg: the upper arm no
+    lower than the deck it is mounted on (elevation 0), the forearm at most 90 deg down from
+    the upper arm's line."""
+    arm_upper_deg: tuple[float, float, float] = (180.0, 102.1467, 180.0)
+    """Upper joint limits of the manipulator (yaw, shoulder, elbow), in deg: the upper arm at
+    most vertical (past it the yaw reaches the same directions, as a turret's azimuth and
+    elevation do), the forearm at most 90 deg up and back from the upper arm's line."""
     stability_weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
     """K_1..K_4 of eq 12, one per tipover axis (Appendix B: A1..A4 = 1)."""
     shoulder_weight: float = 10.0
@@ -139,6 +179,7 @@ class RoverParams:
             ("shoulder_range_deg", 0.0, 89.0),
             ("differential_limit_deg", 0.0, 89.0),
             ("lower_link_tilt_deg", -45.0, 45.0),
+            ("arm_shoulder_offset_deg", -90.0, 90.0),
         ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and lo <= value <= hi):
@@ -252,6 +293,7 @@ class RoverParams:
         v[P_M_AU] = self.arm_upper_mass
         v[P_M_AF] = self.arm_fore_mass
         v[P_M_TOTAL] = self.total_mass
+        v[P_ARM_OFFSET] = math.radians(self.arm_shoulder_offset_deg)
         v[P_COS_TILT] = math.cos(v[P_TILT])  # the kernels' trigonometry is their cost: do it once
         v[P_SIN_TILT] = math.sin(v[P_TILT])
         return v
@@ -287,8 +329,9 @@ def _check_vector(name: str, value: Any, length: int) -> None:
     P_M_TOTAL,
     P_COS_TILT,
     P_SIN_TILT,
-) = range(19)
-P_SIZE = 19
+    P_ARM_OFFSET,
+) = range(20)
+P_SIZE = 20
 
 
 @njit(cache=True)
@@ -336,24 +379,21 @@ def body_frame_geometry(p, joints, delta, contact_angles, wheel_centres, contact
         mx += m_up * 0.5 * kx + m_wh * cx
         my += (m_up + m_wh) * cy
         mz += m_up * 0.5 * kz + m_wh * cz
-    # Manipulator: base yaw, shoulder elevation, elbow.
-    cyaw = math.cos(joints[2])
-    syaw = math.sin(joints[2])
-    e_u = joints[3]
-    e_f = joints[3] - joints[4]
-    hu = p[P_L_AU] * math.cos(e_u)
-    vu = p[P_L_AU] * math.sin(e_u)
-    hf = p[P_L_AF] * math.cos(e_f)
-    vf = p[P_L_AF] * math.sin(e_f)
-    h_up = 0.5 * hu
-    h_fore = hu + 0.5 * hf
-    v_up = 0.5 * vu
-    v_fore = vu + 0.5 * vf
-    m_au = p[P_M_AU]
-    m_af = p[P_M_AF]
-    mx += (m_au + m_af) * p[P_MX] + cyaw * (m_au * h_up + m_af * h_fore)
-    my += syaw * (m_au * h_up + m_af * h_fore)
-    mz += (m_au + m_af) * p[P_MZ] + m_au * v_up + m_af * v_fore
+    # Manipulator (Appendix B's eta): its mass moment about the mount.
+    up, fore = arm_link_elevations(arm_constants(p), joints[3], joints[4])
+    amx, amy, amz = arm_moment_partials(
+        arm_constants(p),
+        math.cos(joints[2]),
+        math.sin(joints[2]),
+        math.cos(up),
+        math.sin(up),
+        math.cos(fore),
+        math.sin(fore),
+    )[0:3]
+    m_arm = p[P_M_AU] + p[P_M_AF]
+    mx += m_arm * p[P_MX] + amx
+    my += amy
+    mz += m_arm * p[P_MZ] + amz
     m = p[P_M_TOTAL]
     com[0] = mx / m
     com[1] = my / m
@@ -433,9 +473,11 @@ def link_points(params: RoverParams, joints: np.ndarray, delta: float = 0.0) -> 
         psi = joints[0] if side > 0 else joints[1]
         ang = front * psi + side * delta
         knees[i] = [params.upper_link * math.sin(ang), side * d2, -params.upper_link * math.cos(ang)]
-    yaw, e_u, e_f = joints[2], joints[3], joints[3] - joints[4]
-    direction_u = np.array([math.cos(e_u) * math.cos(yaw), math.cos(e_u) * math.sin(yaw), math.sin(e_u)])
-    direction_f = np.array([math.cos(e_f) * math.cos(yaw), math.cos(e_f) * math.sin(yaw), math.sin(e_f)])
+    yaw = joints[2]
+    e_u, e_f = arm_link_elevations(arm_constants(params.as_array()), joints[3], joints[4])
+    # Appendix B's yaw is clockwise seen from above: the reach points along (cos yaw, -sin yaw).
+    direction_u = np.array([math.cos(e_u) * math.cos(yaw), -math.cos(e_u) * math.sin(yaw), math.sin(e_u)])
+    direction_f = np.array([math.cos(e_f) * math.cos(yaw), -math.cos(e_f) * math.sin(yaw), math.sin(e_f)])
     base = np.array([params.arm_mount[0], 0.0, params.arm_mount[1]])
     elbow = base + params.arm_upper_length * direction_u
     tip = elbow + params.arm_fore_length * direction_f
@@ -487,24 +529,49 @@ def leg_partials(link, side, front, cos_psi, sin_psi, cos_delta, sin_delta):
 
 @njit(cache=True, inline="always")
 def arm_constants(p):
-    """The manipulator as :func:`arm_moment_partials` takes it: ``(l_upper, l_fore, m_upper, m_fore)``."""
-    return p[P_L_AU], p[P_L_AF], p[P_M_AU], p[P_M_AF]
+    """The manipulator as :func:`arm_moment_partials` takes it:
+    ``(l_upper, l_fore, m_upper, m_fore, shoulder_offset)``, m, kg and rad."""
+    return p[P_L_AU], p[P_L_AF], p[P_M_AU], p[P_M_AF], p[P_ARM_OFFSET]
 
 
 @njit(cache=True, inline="always")
-def arm_moment_partials(arm, cos_up, sin_up, cos_fore, sin_fore):
-    """The manipulator's mass moment about its mount, in its own vertical plane, with partials.
+def arm_link_elevations(arm, shoulder, elbow):
+    """The upper arm's and the forearm's elevations above the body's xy plane, rad, from
+    Appendix B's shoulder and elbow angles (``eta[1]``, ``eta[2]``): ``eta[1] - 0.212`` and
+    ``eta[1] - 0.212 + eta[2] - pi/2``. Both grow with either angle at unit rate, which
+    :func:`arm_moment_partials`'s partials assume."""
+    up = shoulder - arm[4]
+    return up, up + elbow - 0.5 * math.pi
 
-    ``arm`` is :func:`arm_constants`; ``up`` is the upper arm's elevation (``arm_shoulder``),
-    ``fore`` the forearm's (``arm_shoulder - arm_elbow``).
 
-    :return: ``(horizontal, vertical, dh_dshoulder, dh_delbow, dv_dshoulder, dv_delbow)``, kg m
-        and kg m/rad; the yaw turns ``horizontal`` about body z.
+@njit(cache=True, inline="always")
+def arm_moment_partials(arm, cos_yaw, sin_yaw, cos_up, sin_up, cos_fore, sin_fore):
+    """The manipulator's mass moment about its mount, body frame, with its partials.
+
+    ``arm`` is :func:`arm_constants`; ``up`` and ``fore`` are :func:`arm_link_elevations`.
+    Takes sines and cosines, not angles, so that a caller vectorizing over poses can supply
+    its own. Divided by the total mass these are Appendix B's centre-of-mass terms in
+    ``eta``: ``0.02796 cos(up) + 0.01464 sin(eta[1] + eta[2] - 0.212)`` of reach, along
+    ``(cos eta[0], -sin eta[0])``, and ``0.02795 sin(up) - 0.01464 cos(...)`` of height.
+
+    :return: 12 numbers, kg m and kg m/rad: the moment ``(x, y, z)``, then its partials over
+        ``arm_yaw``, ``arm_shoulder`` and ``arm_elbow``, each ``(x, y, z)``.
     """
-    lu, lf, m_au, m_af = arm
-    horiz = m_au * 0.5 * lu * cos_up + m_af * (lu * cos_up + 0.5 * lf * cos_fore)
-    vert = m_au * 0.5 * lu * sin_up + m_af * (lu * sin_up + 0.5 * lf * sin_fore)
-    return horiz, vert, -vert, m_af * 0.5 * lf * sin_fore, horiz, -m_af * 0.5 * lf * cos_fore
+    lu, lf, m_au, m_af, _offset = arm
+    a = (0.5 * m_au + m_af) * lu  # the upper arm's own half and the forearm carried at its end
+    b = 0.5 * m_af * lf
+    horiz = a * cos_up + b * cos_fore
+    vert = a * sin_up + b * sin_fore
+    # The shoulder turns both links (d horiz = -vert, d vert = horiz); the elbow the forearm only.
+    dh_el = -b * sin_fore
+    dv_el = b * cos_fore
+    # Appendix B's yaw is clockwise seen from above: the reach points along (cos yaw, -sin yaw).
+    return (
+        cos_yaw * horiz, -sin_yaw * horiz, vert,
+        -sin_yaw * horiz, -cos_yaw * horiz, 0.0,
+        -cos_yaw * vert, sin_yaw * vert, horiz,
+        cos_yaw * dh_el, -sin_yaw * dh_el, dv_el,
+    )  # fmt: skip
 
 
 @njit(cache=True)
@@ -550,26 +617,26 @@ def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_d
         d_com[2, jp] += (0.5 * m_up + m_wh) * dz_psi / mtot
         d_com[0, 2] += (0.5 * m_up * side * front * dx_psi + m_wh * dx_del) / mtot
         d_com[2, 2] += (0.5 * m_up * side * front * dz_psi + m_wh * dz_del) / mtot
-    cyaw = math.cos(joints[2])
-    syaw = math.sin(joints[2])
-    e_f = joints[3] - joints[4]
-    horiz, vert, dh_eu, dh_el, dv_eu, dv_el = arm_moment_partials(
-        arm_constants(p), math.cos(joints[3]), math.sin(joints[3]), math.cos(e_f), math.sin(e_f)
+    arm = arm_constants(p)
+    up, fore = arm_link_elevations(arm, joints[3], joints[4])
+    mom = arm_moment_partials(
+        arm,
+        math.cos(joints[2]),
+        math.sin(joints[2]),
+        math.cos(up),
+        math.sin(up),
+        math.cos(fore),
+        math.sin(fore),
     )
-    mx += (p[P_M_AU] + p[P_M_AF]) * p[P_MX] + cyaw * horiz
-    my += syaw * horiz
-    mz += (p[P_M_AU] + p[P_M_AF]) * p[P_MZ] + vert
+    mx += (p[P_M_AU] + p[P_M_AF]) * p[P_MX] + mom[0]
+    my += mom[1]
+    mz += (p[P_M_AU] + p[P_M_AF]) * p[P_MZ] + mom[2]
     com[0] = mx / mtot
     com[1] = my / mtot
     com[2] = mz / mtot
-    d_com[0, 3] = -syaw * horiz / mtot
-    d_com[1, 3] = cyaw * horiz / mtot
-    d_com[0, 4] = cyaw * dh_eu / mtot
-    d_com[1, 4] = syaw * dh_eu / mtot
-    d_com[2, 4] = dv_eu / mtot
-    d_com[0, 5] = cyaw * dh_el / mtot
-    d_com[1, 5] = syaw * dh_el / mtot
-    d_com[2, 5] = dv_el / mtot
+    for k in range(3):
+        for r in range(3):
+            d_com[r, 3 + k] = mom[3 + 3 * k + r] / mtot
 
 
 @njit(cache=True, inline="always")

@@ -18,6 +18,30 @@ import math
 import numpy as np
 from numba import njit
 
+from rough_terrain_gym.envs.srr.rover import (
+    APPENDIX_B_NORMALIZING_DEG,
+    NORMALIZATIONS,
+    RoverParams,
+    forward_kinematics,
+)
+
+
+def normalizing_angles(params: RoverParams, normalization: str = "nominal") -> np.ndarray:
+    """gamma'_j, what eq 12's stability terms divide by, shape (4,), rad (axis order as
+    :func:`force_angle_stability`'s for the clockwise wheels).
+
+    :param normalization: ``"nominal"``: the stability angles of the nominal pose on level
+        ground (what Appendix B's ``theta_k_nom`` are meant to be); ``"appendix_b"``: Appendix
+        B's hard-coded constants (:data:`~rough_terrain_gym.envs.srr.rover.APPENDIX_B_NORMALIZING_DEG`),
+        which are not its nominal pose's, for running eq 12 as printed.
+    """
+    if normalization == "appendix_b":
+        return np.radians(np.asarray(APPENDIX_B_NORMALIZING_DEG, dtype=np.float64))
+    if normalization != "nominal":
+        raise ValueError(f"normalization must be one of {list(NORMALIZATIONS)}, got {normalization!r}")
+    geo = forward_kinematics(params, params.joint_nominal)
+    return force_angle_stability(geo.contacts, geo.com, np.array([0.0, 0.0, -params.weight]))
+
 
 def force_angle_stability(
     contacts: np.ndarray,

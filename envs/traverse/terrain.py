@@ -302,6 +302,22 @@ def hill_ditch() -> TerrainProfile:
     return TerrainProfile(xs, ys, name="hill_ditch")
 
 
+def slip_hill() -> TerrainProfile:
+    """Fig 39's claim: a simple hill that is untraversable if slip is not allowed.
+
+    A 2 m hill after a 10 m run-up: its face rises at up to 31 deg, past the 23.8 deg that full
+    torque holds the Table 1 car on (below atan(mu) = 35 deg), so it takes a running start at
+    full torque; its back drops 2 m at up to 56 deg. Crawled over, the car noses down past its
+    pitch limit or grounds its body on the crest; it crosses only by leaving the crest fast and
+    flying, and the landing slips while the tires spin the wheels to the ground's speed.
+    """
+    xs = np.linspace(0.0, 40.0, 161)
+    up = np.clip((xs - 10.0) / 5.0, 0.0, 1.0)
+    down = np.clip((xs - 15.0) / 2.0, 0.0, 1.0)
+    ys = 2.0 * (up * up * (3.0 - 2.0 * up) - down * down * (3.0 - 2.0 * down))
+    return TerrainProfile(xs, ys, name="slip_hill")
+
+
 ROUGH_START = 15.0
 """Where ``rough``'s hills may begin, m; they end 5 m before its end, so it is at least 20 m long."""
 
@@ -335,6 +351,7 @@ LIBRARY = {
     "single_hill": single_hill,
     "two_ramps": two_ramps,
     "hill_ditch": hill_ditch,
+    "slip_hill": slip_hill,
     "rough": rough,
 }
 """Named profiles; parameters follow the name after colons, e.g. ``incline:25`` or ``rough:7:0.8``."""

@@ -1,5 +1,7 @@
 """Reference policies: the stable-baselines3 interface, and the thesis's results as thresholds."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -66,9 +68,11 @@ def test_forward_descent_fixed_tips_cg_survives_open_and_arm_back_as_in_fig_19(r
     case = reproduction["forward descent, shoulders+arm"]
     assert case["fixed"]["tipovers"] == 1
     assert case["cg"]["failures"] == 0
-    shoulders_l, shoulders_r, _yaw, arm_shoulder, _elbow = case["cg_final_joints_deg"]
+    shoulders_l, shoulders_r, yaw, arm_shoulder, elbow = case["cg_final_joints_deg"]
     assert min(shoulders_l, shoulders_r) > 67.5 + 15.0  # shoulders open
-    assert arm_shoulder > 150.0  # upper arm laid back over the rear
+    # Appendix B's angles: the forearm's elevation is shoulder - 0.212 rad + elbow - 90 deg.
+    forearm = arm_shoulder - math.degrees(0.212) + elbow - 90.0
+    assert math.cos(math.radians(yaw)) * math.cos(math.radians(forearm)) < -0.5  # forearm reaching back over the rear
 
 
 def test_dfs_replay_applies_the_plans_flight_rule():

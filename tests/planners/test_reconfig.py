@@ -89,6 +89,27 @@ def test_local_model_predicts_the_settled_pose():
     assert math.degrees(pose.roll - after.roll) > 3.0
 
 
+def test_appendix_b_normalization_runs_eq_12_with_its_constants():
+    """The optimizer's index with ``normalization="appendix_b"`` against eq 12 written out with
+    Appendix B's hard-coded divisors, at the measured pose's own joints (the local model is
+    exact there), and the optimizers of the two settings differ."""
+    from rough_terrain_gym.envs.srr.rover import APPENDIX_B_NORMALIZING_DEG
+    from rough_terrain_gym.envs.srr.stability import force_angle_stability
+
+    params = RoverParams.from_yaml()
+    pose = settle_on_terrain(params, scenario("hillside"), 5.0, 0.0, 0.0, params.joint_nominal)
+    force = np.array([0.0, 0.0, -params.weight])
+    gamma = force_angle_stability(pose.contacts, pose.com, force)
+    opt = PoseOptimizer(params, "both", normalization="appendix_b")
+    model = opt.local_model(params.joint_nominal, pose.roll, pose.pitch, pose.delta, pose.contact_angles, force)
+    expected = float(np.sum(np.radians(APPENDIX_B_NORMALIZING_DEG) / gamma))
+    assert opt.index(model, params.joint_nominal) == pytest.approx(expected, rel=1e-6)
+    default = PoseOptimizer(params, "both")
+    assert default.index(model, params.joint_nominal) != pytest.approx(expected, rel=0.05)
+    with pytest.raises(ValueError, match="normalization"):
+        PoseOptimizer(params, "both", normalization="thesis")
+
+
 def test_bad_mode_and_step_raise():
     params = RoverParams.from_yaml()
     with pytest.raises(ValueError, match="mode"):

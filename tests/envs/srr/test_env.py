@@ -154,11 +154,31 @@ def test_bad_actions_raise_value_error(bad):
         ({"manipulation_force": [1.0, 2.0]}, "manipulation_force"),
         ({"shoulder_rate_deg_s": 0.0}, "shoulder_rate_deg_s"),
         ({"render_mode": "ascii"}, "render_mode"),
+        ({"normalization": "thesis"}, "normalization"),
     ],
 )
 def test_bad_settings_raise_value_error_naming_them(kwargs, message):
     with pytest.raises(ValueError, match=message):
         SRRReconfigEnv(**kwargs)
+
+
+def test_appendix_b_normalization_divides_the_stability_terms_by_its_constants():
+    """With ``normalization="appendix_b"`` each stability term is K_j / (gamma_j / gamma'_j) with
+    Appendix B's hard-coded gamma'_j; on the same terrain and pose the stability reward differs
+    from the default's exactly by those divisors."""
+    from rough_terrain_gym.envs.srr.rover import APPENDIX_B_NORMALIZING_DEG
+    from rough_terrain_gym.envs.srr.stability import normalizing_angles
+
+    rewards = {}
+    for norm in ("nominal", "appendix_b"):
+        env = SRRReconfigEnv(terrain="hillside", normalization=norm)
+        env.reset(seed=3)
+        _obs, _r, _term, _trunc, info = env.step(np.zeros(5, dtype=np.float32))
+        gamma = info["stability_angles"]
+        rewards[norm] = info["reward_stability"]
+        divisors = np.radians(APPENDIX_B_NORMALIZING_DEG) if norm == "appendix_b" else normalizing_angles(env.params)
+        assert rewards[norm] == pytest.approx(-float(np.sum(divisors / gamma)), rel=1e-12)
+    assert rewards["nominal"] != pytest.approx(rewards["appendix_b"], rel=0.05)
 
 
 def test_reset_options_replay_a_terrain():

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rough_terrain_gym.envs.srr.rover import (
+    WHEEL_SIDE,
     RoverParams,
     body_frame_geometry,
     body_geometry_partials,
@@ -87,77 +88,193 @@ def test_world_frame_is_a_rigid_transform(params):
     assert up.contacts[0, 2] > body.contacts[0, 2] and up.contacts[2, 2] < body.contacts[2, 2]
 
 
-def appendix_b_contacts(psi_l, psi_r, phi_r=0.0, eta=(0.0, math.pi / 2, math.pi / 2)):
-    """Appendix B's ``kinema_calc`` contact vectors (CoM to contact), transcribed for wheels A, B."""
+def appendix_b_kinema(psi_l, psi_r, phi_r, eta):
+    """Appendix B's ``kinema_calc`` vectors gPa..gPd from the CoM to the contacts, transcribed
+    as printed, in its frame ([0] backward, [1] up, [2] left) and order (A, B, C, D)."""
     a_2, a_3, d_2, r, t10 = 0.2544, 0.1555, 0.2119, 0.1008, 0.1350
     e0, e1, e2 = eta
-    g = -math.pi / 2
+    g = -math.pi / 2  # gamma_w1..4
+    sin, cos = math.sin, math.cos
+    # The terms every wheel shares: minus the CoM's offset (the arm's eta terms among them).
     ax = (
         0.003313
-        + 0.01398 * math.cos(e1 - 0.212 - e0)
-        + 0.01398 * math.cos(e1 - 0.212 + e0)
-        + 0.007320 * math.sin(e0 + e2 + e1 - 0.212)
-        + 0.007320 * math.sin(-e0 + e2 + e1 - 0.212)
+        + 0.01398 * cos(e1 - 0.212 - e0)
+        + 0.01398 * cos(e1 - 0.212 + e0)
+        + 0.007320 * sin(e0 + e2 + e1 - 0.212)
+        + 0.007320 * sin(-e0 + e2 + e1 - 0.212)
     )
-    ay = -0.02642 - 0.02795 * math.sin(e1 - 0.212) + 0.01464 * math.cos(e2 + e1 - 0.212) + 0.04589 * math.cos(phi_r)
+    ay = -0.02642 - 0.02795 * sin(e1 - 0.212) + 0.01464 * cos(e2 + e1 - 0.212) + 0.04589 * cos(phi_r)
+    az = (
+        0.01398 * sin(e1 - 0.212 + e0)
+        - 0.01398 * sin(e1 - 0.212 - e0)
+        + 0.007320 * cos(-e0 + e2 + e1 - 0.212)
+        - 0.007320 * cos(e0 + e2 + e1 - 0.212)
+    )
+    k = 0.07445
     pa = (
-        r * math.cos(-phi_r + g)
-        - math.sin(phi_r + t10) * a_3
-        - 1.074 * math.sin(phi_r + psi_l) * a_2
+        r * cos(-phi_r + g)
+        - sin(phi_r + t10) * a_3
+        - 1.074 * sin(phi_r + psi_l) * a_2
         + ax
-        - 0.07445 * math.sin(phi_r - psi_l) * a_2
-        + 0.07445 * math.sin(phi_r + psi_r) * a_2
-        + 0.07445 * math.sin(phi_r - psi_r) * a_2,
-        r * math.sin(-phi_r + g)
-        - math.cos(phi_r + t10) * a_3
-        - 0.9256 * math.cos(phi_r + psi_l) * a_2
+        - k * sin(phi_r - psi_l) * a_2
+        + k * sin(phi_r + psi_r) * a_2
+        + k * sin(phi_r - psi_r) * a_2,
+        r * sin(-phi_r + g)
+        - cos(phi_r + t10) * a_3
+        - 0.9256 * cos(phi_r + psi_l) * a_2
         + ay
-        + 0.07445 * math.cos(phi_r - psi_l) * a_2
-        + 0.07445 * math.cos(phi_r + psi_r) * a_2
-        + 0.07445 * math.cos(phi_r - psi_r) * a_2,
+        + k * cos(phi_r - psi_l) * a_2
+        + k * cos(phi_r + psi_r) * a_2
+        + k * cos(phi_r - psi_r) * a_2,
+        d_2 + az,
     )
     pb = (
-        r * math.cos(-phi_r + g)
-        + math.sin(-phi_r + t10) * a_3
-        - 1.074 * math.sin(phi_r - psi_l) * a_2
+        r * cos(-phi_r + g)
+        + sin(-phi_r + t10) * a_3
+        - 1.074 * sin(phi_r - psi_l) * a_2
         + ax
-        - 0.07445 * math.sin(phi_r + psi_l) * a_2
-        + 0.07445 * math.sin(phi_r + psi_r) * a_2
-        + 0.07445 * math.sin(phi_r - psi_r) * a_2,
-        r * math.sin(-phi_r + g)
-        - math.cos(-phi_r + t10) * a_3
-        - 0.9256 * math.cos(phi_r - psi_l) * a_2
+        - k * sin(phi_r + psi_l) * a_2
+        + k * sin(phi_r + psi_r) * a_2
+        + k * sin(phi_r - psi_r) * a_2,
+        r * sin(-phi_r + g)
+        - cos(-phi_r + t10) * a_3
+        - 0.9256 * cos(phi_r - psi_l) * a_2
         + ay
-        + 0.07445 * math.cos(phi_r + psi_l) * a_2
-        + 0.07445 * math.cos(phi_r + psi_r) * a_2
-        + 0.07445 * math.cos(phi_r - psi_r) * a_2,
+        + k * cos(phi_r + psi_l) * a_2
+        + k * cos(phi_r + psi_r) * a_2
+        + k * cos(phi_r - psi_r) * a_2,
+        d_2 + az,
     )
-    # Appendix B's frame: [0] points backward (A, the arm's side, is the front wheel), [1] up.
-    return np.array([[-pa[0], d_2, pa[1]], [-pb[0], d_2, pb[1]]])
+    pc = (
+        r * cos(phi_r + g)
+        + sin(phi_r + t10) * a_3
+        + 1.074 * sin(phi_r + psi_r) * a_2
+        + ax
+        - k * sin(phi_r - psi_l) * a_2
+        - k * sin(phi_r + psi_l) * a_2
+        + k * sin(phi_r - psi_r) * a_2,
+        r * sin(phi_r + g)
+        - cos(phi_r + t10) * a_3
+        - 0.9256 * cos(phi_r + psi_r) * a_2
+        + ay
+        + k * cos(phi_r - psi_l) * a_2
+        + k * cos(phi_r + psi_l) * a_2
+        + k * cos(phi_r - psi_r) * a_2,
+        -d_2 + az,
+    )
+    pd = (
+        r * cos(phi_r + g) - sin(-phi_r + t10) * a_3 + 1.074 * sin(phi_r - psi_r) * a_2 + ax
+        - k * sin(phi_r - psi_l) * a_2 - k * sin(phi_r + psi_l) * a_2 + k * sin(phi_r + psi_r) * a_2,
+        r * sin(phi_r + g) - cos(-phi_r + t10) * a_3 - 0.9256 * cos(phi_r - psi_r) * a_2 + ay
+        + k * cos(phi_r - psi_l) * a_2 + k * cos(phi_r + psi_l) * a_2 + k * cos(phi_r + psi_r) * a_2,
+        -d_2 + az,
+    )  # fmt: skip
+    return np.array([pa, pb, pc, pd])
 
 
-def test_appendix_b_cross_check_level_body(params):
-    """Appendix B's closed form against this model for the level body, left side (FL = A, RL = B).
+def appendix_b_contacts(joints, phi_r=0.0):
+    """:func:`appendix_b_kinema` in this model's frame (x forward, y left, z up) and wheel order.
 
-    At the nominal pose they agree within 0.5 mm (0.13 mm measured): the body's CoM offset was
-    fitted to Appendix B's constant terms. Over the shoulders' range they part by up to 7 mm
-    (6.5 mm at 107.5 / 107.5 deg), growing with the distance from nominal, because Appendix B
-    lumps each leg as 7.445 % of the mass at its knee, with a sign that moves the CoM with the
-    leg along x but against it along z (its 1.074 and 0.9256 factors), whereas this model puts
-    the link and wheel masses where they are.
+    Appendix B's [0] points backward, so its A (and B) are the left front (and rear) wheels and
+    C, D the right rear and front; its phi_r turns the left rocker by +phi_r, as ``delta`` does.
+    """
+    v = appendix_b_kinema(joints[0], joints[1], phi_r, joints[2:])
+    ours = np.stack([-v[:, 0], v[:, 2], v[:, 1]], axis=1)
+    return ours[[0, 3, 2, 1]]
+
+
+def model_contacts(params, joints, delta=0.0):
+    """This model's CoM-to-contact vectors with Appendix B's contact angles, which its
+    ``gamma_w`` measures from the rocker: -90 deg from the rocker's x, i.e. ``side * delta``
+    from the body's straight down."""
+    geo = forward_kinematics(params, np.asarray(joints, dtype=np.float64), delta, WHEEL_SIDE * delta)
+    return geo.contacts - geo.com
+
+
+def test_appendix_b_arm_over_its_whole_range(params):
+    """The arm's CoM shift from its nominal pose against Appendix B's eta terms, over the whole
+    joint range (yaw, shoulder, elbow) and several leg poses: the arm is Appendix B's, so they
+    agree to the rounding of its printed coefficients (0.02795 against 0.02796: 0.01 mm)."""
+    lo, hi = params.joint_lower, params.joint_upper
+    worst = 0.0
+    for legs in np.radians([[67.5, 67.5], [30.0, 100.0], [110.0, 25.0]]):
+        reference = np.array([*legs, *params.joint_nominal[2:]])
+        ours0, theirs0 = model_contacts(params, reference), appendix_b_contacts(reference)
+        for yaw in np.linspace(lo[2], hi[2], 9):
+            for shoulder in np.linspace(lo[3], hi[3], 7):
+                for elbow in np.linspace(lo[4], hi[4], 7):
+                    joints = np.array([*legs, yaw, shoulder, elbow])
+                    shift = model_contacts(params, joints) - ours0
+                    expected = appendix_b_contacts(joints) - theirs0
+                    worst = max(worst, np.abs(shift - expected).max())
+    assert worst < 2e-5
+    # And a move that matters: yaw 90 (clockwise: toward the right), shoulder 45, elbow 45 deg.
+    joints = np.array([*params.joint_nominal[:2], *np.radians([90.0, 45.0, 45.0])])
+    com_shift = -(appendix_b_contacts(joints) - appendix_b_contacts(params.joint_nominal))[0]
+    assert com_shift[1] < -0.02  # the CoM moves 2 cm or more to the right
+    geo = forward_kinematics(params, joints)
+    np.testing.assert_allclose(geo.com - forward_kinematics(params, params.joint_nominal).com, com_shift, atol=2e-5)
+
+
+def test_appendix_b_legs_level_body(params):
+    """Appendix B's contact vectors against this model's with the arm nominal and the
+    differential at zero, over the shoulders' whole range (22.5 to 112.5 deg each).
+
+    At the nominal pose they agree within 0.2 mm (0.11 mm measured; Appendix B's own front and
+    rear wheels disagree by 0.2 mm there): the body's CoM offset was fitted to Appendix B's
+    constant terms. Away from it they part by up to 7.3 mm (at 112.5 / 112.5 deg), growing
+    with the distance from nominal, because Appendix B lumps each leg as 7.445 % of the mass
+    at its knee, whereas this model puts the link and wheel masses where they are.
     """
     worst = 0.0
-    for psi_l in np.radians([27.5, 47.5, 67.5, 87.5, 107.5]):
-        for psi_r in np.radians([27.5, 67.5, 107.5]):
+    for psi_l in np.radians(np.linspace(22.5, 112.5, 10)):
+        for psi_r in np.radians(np.linspace(22.5, 112.5, 10)):
             joints = np.array([psi_l, psi_r, *params.joint_nominal[2:]])
-            geo = forward_kinematics(params, joints)
-            ours = geo.contacts[[0, 3]] - geo.com
-            theirs = appendix_b_contacts(psi_l, psi_r)
-            gap = np.abs(ours - theirs).max()
-            if psi_l == psi_r == params.joint_nominal[0]:
-                assert gap < 5e-4
-            worst = max(worst, gap)
-    assert worst < 0.007
+            worst = max(worst, np.abs(model_contacts(params, joints) - appendix_b_contacts(joints)).max())
+    nominal_gap = np.abs(model_contacts(params, params.joint_nominal) - appendix_b_contacts(params.joint_nominal))
+    assert nominal_gap.max() < 2e-4
+    assert 0.005 < worst < 0.008
+
+
+def test_appendix_b_legs_with_the_differential(params):
+    """With the differential over its +-35 deg as well, the contact geometry still agrees (the
+    gap is one vector shared by the four wheels: a difference of CoM, not of contacts), but
+    Appendix B's CoM moves against its legs along x when the rockers turn: its legs' x terms
+    sum to ``-2 * 0.07445 a_2 sin(phi_r) (cos psi_l - cos psi_r)`` where the legs' masses put
+    ``+``. That reaches 53 mm at opposite shoulder limits and full differential (32 mm within
+    +-20 deg); with that sign turned, what is left is the lumping above and Appendix B's
+    ``0.04589 cos(phi_r)`` height term, under 9 mm over the whole range."""
+    worst_raw = worst_fixed = worst_spread = 0.0
+    for psi_l in np.radians(np.linspace(22.5, 112.5, 7)):
+        for psi_r in np.radians(np.linspace(22.5, 112.5, 7)):
+            for phi in np.radians(np.linspace(-35.0, 35.0, 8)):
+                joints = np.array([psi_l, psi_r, *params.joint_nominal[2:]])
+                gap = model_contacts(params, joints, phi) - appendix_b_contacts(joints, phi)
+                worst_spread = max(worst_spread, np.ptp(gap, axis=0).max())
+                worst_raw = max(worst_raw, np.abs(gap).max())
+                legs_x = -2 * 0.07445 * 0.2544 * math.sin(phi) * (math.cos(psi_l) - math.cos(psi_r))
+                gap[:, 0] -= 2 * legs_x
+                worst_fixed = max(worst_fixed, np.abs(gap).max())
+    assert worst_spread < 3e-4
+    assert 0.045 < worst_raw < 0.06
+    assert worst_fixed < 0.009
+
+
+def test_appendix_b_normalizing_angles_match_neither_geometry(params):
+    """Appendix B divides each stability angle by a hard-coded 'nominal' (45.75, 41.59, 40.92,
+    41.59 deg for our front, right, rear and left axes); the level nominal pose gives other
+    angles, in its own closed form and in this model alike (about 35 / 31.5 / 38 / 31.5)."""
+    from rough_terrain_gym.envs.srr.rover import APPENDIX_B_NORMALIZING_DEG
+    from rough_terrain_gym.envs.srr.stability import force_angle_stability, normalizing_angles
+
+    weight = np.array([0.0, 0.0, -1.0])
+    theirs = np.degrees(force_angle_stability(appendix_b_contacts(params.joint_nominal), np.zeros(3), weight))
+    ours = np.degrees(normalizing_angles(params, "nominal"))
+    np.testing.assert_allclose(ours, theirs, atol=0.1)
+    assert np.all(np.abs(np.asarray(APPENDIX_B_NORMALIZING_DEG) - theirs) > 3.0)
+    np.testing.assert_allclose(np.degrees(normalizing_angles(params, "appendix_b")), APPENDIX_B_NORMALIZING_DEG)
+    with pytest.raises(ValueError, match="thesis"):
+        normalizing_angles(params, "thesis")
 
 
 def test_partials_kernel_matches_finite_differences(params):
