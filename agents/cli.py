@@ -521,6 +521,18 @@ def _check_plan_options(args: argparse.Namespace) -> Any:
         )
         if value != default
     ]
+    # --compare-constrained plans with and without the constraint itself; --between tracks with slip allowed.
+    clash = [
+        flag
+        for flag, on in (
+            ("--island-scan", args.island_scan),
+            ("--model point-mass", args.model == "point-mass"),
+            ("--between", args.between > 0),
+        )
+        if on
+    ]
+    if args.no_slip and clash:
+        raise CLIError(f"--no-slip constrains the planned trajectories only, and cannot be given with {clash[0]}")
     if refined and (args.island_scan or (args.model == "point-mass" and not args.compare_constrained)):
         mode = "--island-scan" if args.island_scan else "--model point-mass without --compare-constrained"
         raise CLIError(f"{refined[0]} refines the depth-first search, which {mode} does not run")
@@ -538,7 +550,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from rough_terrain_gym.planners.dfs import plan_both
 
     speeds = _check_plan_options(args)
-    refinements = {"flight_torque": args.flight_torque, "rescue": args.rescue}  # for every DFS below
+    refinements = {"flight_torque": args.flight_torque, "rescue": args.rescue, "no_slip": args.no_slip}  # every DFS
     try:
         profile = make_profile(args.terrain)
     except (OSError, ValueError) as err:
@@ -654,9 +666,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
                     profile,
                     args.segments,
                     args.torques,
-                    no_slip=constrained,
                     no_flight=constrained,
-                    **refinements,
+                    **(refinements | {"no_slip": constrained}),
                 ).plan("max")
                 overlays[label] = traj
                 payload.setdefault("nine_dof", {})[label] = traj.as_json()
@@ -677,6 +688,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         "terrain": args.terrain,
         "segments": args.segments,
         "torques": args.torques,
+        "no_slip": args.no_slip,
         "wall_time_s": round(result["wall_time_s"], 3),
         "segment_sims": result["segment_sims"],
         "physics_steps": result["physics_steps"],
@@ -693,6 +705,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         f"{args.terrain}: n = {args.segments} segments, m = {args.torques} torque levels"
         + (f", flight torque {args.flight_torque}" if args.flight_torque != "thesis" else "")
         + (f", {args.rescue} rescue" if args.rescue != "full" else "")
+        + (", no slip" if args.no_slip else "")
         + f" (planned in {payload['wall_time_s']:.2f} s)"
     ]
     for kind in ("max", "min"):
@@ -1143,6 +1156,12 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["full", "graded"],
         help="where no level crosses a segment: full, full effort from the latest segment that works (default); "
         "graded, full effort over only part of the stretch first, the search resuming after it",
+    )
+    p.add_argument(
+        "--no-slip",
+        action="store_true",
+        help="plan with the no-slip constraint of Figs 44-45 as an extra failure (a contact point slipping over "
+        "0.05 m/s); the thesis's rules allow slip (default)",
     )
     p.add_argument(
         "--between",

@@ -380,16 +380,7 @@ def body_frame_geometry(p, joints, delta, contact_angles, wheel_centres, contact
         my += (m_up + m_wh) * cy
         mz += m_up * 0.5 * kz + m_wh * cz
     # Manipulator (Appendix B's eta): its mass moment about the mount.
-    up, fore = arm_link_elevations(arm_constants(p), joints[3], joints[4])
-    amx, amy, amz = arm_moment_partials(
-        arm_constants(p),
-        math.cos(joints[2]),
-        math.sin(joints[2]),
-        math.cos(up),
-        math.sin(up),
-        math.cos(fore),
-        math.sin(fore),
-    )[0:3]
+    amx, amy, amz = arm_moment_at(arm_constants(p), joints)[0:3]
     m_arm = p[P_M_AU] + p[P_M_AF]
     mx += m_arm * p[P_MX] + amx
     my += amy
@@ -574,6 +565,15 @@ def arm_moment_partials(arm, cos_yaw, sin_yaw, cos_up, sin_up, cos_fore, sin_for
     )  # fmt: skip
 
 
+@njit(cache=True, inline="always")
+def arm_moment_at(arm, joints):
+    """:func:`arm_moment_partials` at the pose ``joints`` (the 5-vector), for scalar callers."""
+    up, fore = arm_link_elevations(arm, joints[3], joints[4])
+    return arm_moment_partials(
+        arm, math.cos(joints[2]), math.sin(joints[2]), math.cos(up), math.sin(up), math.cos(fore), math.sin(fore)
+    )
+
+
 @njit(cache=True)
 def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_delta, com, d_com):
     """Body-frame wheel centres and CoM with their partial derivatives (compiled kernel).
@@ -617,17 +617,7 @@ def body_geometry_partials(p, joints, delta, centres, d_centres_psi, d_centres_d
         d_com[2, jp] += (0.5 * m_up + m_wh) * dz_psi / mtot
         d_com[0, 2] += (0.5 * m_up * side * front * dx_psi + m_wh * dx_del) / mtot
         d_com[2, 2] += (0.5 * m_up * side * front * dz_psi + m_wh * dz_del) / mtot
-    arm = arm_constants(p)
-    up, fore = arm_link_elevations(arm, joints[3], joints[4])
-    mom = arm_moment_partials(
-        arm,
-        math.cos(joints[2]),
-        math.sin(joints[2]),
-        math.cos(up),
-        math.sin(up),
-        math.cos(fore),
-        math.sin(fore),
-    )
+    mom = arm_moment_at(arm_constants(p), joints)
     mx += (p[P_M_AU] + p[P_M_AF]) * p[P_MX] + mom[0]
     my += mom[1]
     mz += (p[P_M_AU] + p[P_M_AF]) * p[P_MZ] + mom[2]

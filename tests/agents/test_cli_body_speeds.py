@@ -86,3 +86,28 @@ def test_suspension_states_span_the_travel_from_hanging_wheels_to_the_mount():
     assert suspension_offsets(p, 1) == [0.0] and suspension_offsets(p, 0) == []
     for n in range(2, 12):
         assert len(suspension_offsets(p, n)) == n and 0.0 in suspension_offsets(p, n)
+
+
+@pytest.mark.parametrize(
+    "other, message",
+    [
+        (["--island-scan"], "with --island-scan"),
+        (["--model", "point-mass"], "with --model point-mass"),
+        (["--between", "3"], "with --between"),
+    ],
+)
+def test_no_slip_is_refused_where_no_planned_trajectory_takes_it(capsys, no_planning, other, message):
+    assert main(["plan", "slip_hill", "--no-slip", *other]) == 2
+    err = capsys.readouterr().err
+    assert "--no-slip" in err and message in err and err.count("\n") == 1
+
+
+def test_no_slip_plans_fail_on_the_hill_that_needs_slip(capsys):
+    """Fig 39's claim, through the CLI: forbidding slip loses ``slip_hill`` both ways; allowing it crosses."""
+    coarse = ["--segments", "200", "--torques", "40", "--json"]
+    assert main(["plan", "slip_hill", "--no-slip", *coarse]) == 1
+    constrained = json.loads(capsys.readouterr().out)
+    assert constrained["no_slip"] is True
+    assert constrained["max"]["ok"] is False and constrained["min"]["ok"] is False
+    assert main(["plan", "slip_hill", *coarse]) == 0
+    assert json.loads(capsys.readouterr().out)["no_slip"] is False
