@@ -43,9 +43,9 @@ class ShippedModel:
 SHIPPED: dict[str, ShippedModel] = {
     "SRRReconfig-v0": ShippedModel(
         env_id="SRRReconfig-v0",
-        model_sha256="99e6d949ac2110738ecdd8ca2998f79f94089a29842a00ee667b1b98db7d2cd4",
-        normalization_sha256="c19d565050bc4e6d05eaf9a33793c0738af1a34ec0e0be9391e14db66b3fb721",
-        sidecar_sha256="337952aade9b09aaabe86781c67d903b19ec7874f28e0577b6a7646709769262",
+        model_sha256="e2ae4d0e2ae3a197090079661cc6bb74aad4f0bbb7bf9ad641e393e3b5e9c75e",
+        normalization_sha256="ff095c2024b2934d62f6f4dd7b0ced961c88c5add29ca85492a0c2c4b0039305",
+        sidecar_sha256="fe5494e8ca3f743cf2d612a2cdc076d2d926ec7beff1918b8b8ebf386aec3ce6",
         command="rtg train SRRReconfig-v0 --seed 0",
     ),
     "HighSpeedTraverse-v0": ShippedModel(

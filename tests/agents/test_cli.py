@@ -450,7 +450,7 @@ def test_plan_labels_its_wall_time_and_keeps_its_json_keys(capsys):
     assert re.fullmatch(r"two_ramps: n = 3 segments, m = 2 torque levels \(planned in \d+\.\d\d s\)", first), first
     assert main([*argv, "--json"]) in (0, 1)
     payload = json.loads(capsys.readouterr().out)
-    keys = {"terrain", "segments", "torques", "wall_time_s", "segment_sims", "physics_steps", "max", "min"}
+    keys = {"terrain", "segments", "torques", "no_slip", "wall_time_s", "segment_sims", "physics_steps", "max", "min"}
     assert set(payload) == keys
 
 
