@@ -178,6 +178,8 @@ BAD_INPUT = [
     (["evaluate", "SRRReconfig-v0", "--plot-traces", "1000"], "--plot-traces"),  # too tall a figure
     (["reproduce", "--episodes", "0"], "--episodes"),
     (["reproduce", "--episodes", "-1"], "--episodes"),
+    (["reproduce", "--difficulty", "1.5"], "--difficulty"),
+    (["reproduce", "--difficulty", "nan"], "--difficulty"),
     (["compare", "--episodes", "0"], "--episodes"),
     (["compare", "--robustness-episodes", "0"], "--robustness-episodes"),
     (["compare", "--robustness-episodes", "-1"], "--robustness-episodes"),
