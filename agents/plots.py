@@ -71,6 +71,7 @@ def _number(text: str) -> str:
 TERRAIN_NAMES = {
     "single_hill": "single hill",
     "two_ramps": "two ramps",
+    "two_ramps_thesis": "two ramps and a landing hill",
     "hill_ditch": "hill and ditch",
     "slip_hill": "slip hill",
     "ditch_hill": "ditch then hill",

@@ -17,8 +17,9 @@ the two trajectories' torque levels blended segment by segment. A speed controll
 v_w: the blended torque is its feedforward and ``gain * max_torque * (v_w(x) - v)`` its
 feedback, clipped to the torque limit; with both wheels off the ground it applies the
 bearing-cancelling torque, as the planner does (§3.3.2). At w = 1 and w = 0 the feedforward
-is the planned actuation itself, so the tracker replays the two trajectories, the feedback
-correcting only the drift between boundaries. (Tracking v_w by feedback alone lags the
+is the planned actuation itself and the feedback is off, so the tracker replays the two
+trajectories exactly (feedback towards the linear interpolation of v_w between boundaries
+would push a marginal bound, a minimum crawling off a lip, off its plan). (Tracking v_w by feedback alone lags the
 trajectories by the controller's error; from rest, where v_w(0) = 0, it would not start.)
 
 Each run records its centre-of-mass path, every landing after a flight (which wheels touched
@@ -281,6 +282,12 @@ class ProfileTracker:
         target_v = self.target(weight)
         feedforward = self.tau_min + weight * (self.tau_max - self.tau_min)
         limit = params.max_torque
+        # At w = 0 and w = 1 the feedforward is the planned actuation itself: no feedback, so
+        # that the bounds replay their trajectories exactly. v_w is interpolated linearly
+        # between boundaries, so feedback there would push a marginal trajectory (a minimum
+        # crawling off a lip) off its plan, and the band's bounds would fail where the planner
+        # had found them safe.
+        gain = 0.0 if weight in (0.0, 1.0) else self.gain
         sim.set_state(self.initial_state)
         state = self.initial_state
         both = np.empty(2)
@@ -312,7 +319,7 @@ class ProfileTracker:
                 cancelling = float(action) * limit
                 torque = cancelling if self.flight_torque == "thesis" else max(feedforward[k], cancelling)
             else:
-                torque = min(max(feedforward[k] + self.gain * limit * (wanted - float(state[BODY_VX])), -limit), limit)
+                torque = min(max(feedforward[k] + gain * limit * (wanted - float(state[BODY_VX])), -limit), limit)
             both[0] = both[1] = torque
             if all(contact):
                 sim.advance(both, self.control_steps)

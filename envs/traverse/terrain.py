@@ -286,6 +286,37 @@ def two_ramps() -> TerrainProfile:
     return TerrainProfile(xs, np.convolve(ys, np.ones(3) / 3, mode="same"), name="two_ramps")
 
 
+def two_ramps_thesis() -> TerrainProfile:
+    """Figs 31–33's island of inadmissibility: two ramps, the second dropping to a landing hill.
+
+    Follows the thesis's description of Figs 32–33 (§3.3): the minimum-velocity trajectory jumps
+    (drops off, a wheel leaving the ground) the first ramp, lands at the foot of the second and
+    jumps off it; the maximum-velocity trajectory leaps the second ramp whole and lands safely;
+    a profile between them lands on its rear wheels only and flips. 40 m of run-up; ramp 1 rises
+    1.2 m over 8 m (x = 40–48 m); a 5 m gap; ramp 2 rises 1.2 m over 2.5 m (x = 53–55.5 m, 26
+    deg) and drops 1.5 m at its lip, so that a car whose rear wheels land on it with the front
+    past the lip has nothing under the front and pitches over; beyond the drop, a landing hill
+    (grade easing in over 8 m to 0.2, out again over 15–25 m past the lip, 3.2 m of fall) like a
+    ski-jump's, on which the leaping car lands nose-down. The faces drop straight back: smoothed
+    over one 0.125 m point, as in :func:`two_ramps`.
+    """
+    xs = np.linspace(0.0, 105.5, 845)  # 0.125 m apart
+    ys = np.zeros_like(xs)
+    for start, length, height in ((40.0, 8.0, 1.2), (53.0, 2.5, 1.2)):
+        inside = (xs >= start) & (xs <= start + length)
+        ys[inside] = height * (xs[inside] - start) / length
+    past = xs > 55.5
+    u = xs[past] - 55.5
+    ease_in = np.clip(u / 8.0, 0.0, 1.0)
+    ease_out = np.clip((u - 15.0) / 10.0, 0.0, 1.0)
+    grade = 0.2 * ease_in * ease_in * (3.0 - 2.0 * ease_in) * (1.0 - ease_out * ease_out * (3.0 - 2.0 * ease_out))
+    fall = np.concatenate([[0.0], np.cumsum(0.5 * (grade[1:] + grade[:-1]) * np.diff(u))])
+    ys[past] = 1.2 - 1.5 - fall
+    ys = np.convolve(ys, np.ones(3) / 3, mode="same")
+    ys[-1] = ys[-2]  # "same" mode pads with zero: keep the run-out level
+    return TerrainProfile(xs, ys, name="two_ramps_thesis")
+
+
 def hill_ditch() -> TerrainProfile:
     """Fig 26: a hill up to a ledge, a ditch too deep to drive through, and a landing slope.
 
@@ -350,6 +381,7 @@ LIBRARY = {
     "incline": incline,
     "single_hill": single_hill,
     "two_ramps": two_ramps,
+    "two_ramps_thesis": two_ramps_thesis,
     "hill_ditch": hill_ditch,
     "slip_hill": slip_hill,
     "rough": rough,
