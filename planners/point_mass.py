@@ -75,7 +75,7 @@ import math
 
 import numpy as np
 
-from rough_terrain_gym.envs.params import checked_number
+from rough_terrain_gym.envs.params import checked_number, flag_setting
 from rough_terrain_gym.envs.traverse.terrain import LEAD_IN, TerrainProfile
 from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
 
@@ -238,6 +238,7 @@ def velocity_limits(
     """
     theta = np.asarray(theta, dtype=np.float64)
     kappa = np.asarray(kappa, dtype=np.float64)
+    sliding, tipover = flag_setting("sliding", sliding), flag_setting("tipover", tipover)
     tip_ratio = 0.5 * params.wheelbase / _cg_height(params, cg_height) if tipover else None
     forces = _Forces.of(params, tip_ratio)
     g = forces.gravity
@@ -304,6 +305,7 @@ def time_optimal_profile(
     start_x = checked_number("start_x", start_x, lead_in, terrain.goal_x, hi_open=True, unit="m")
     start_speed = checked_number("start_speed", start_speed, 0.0, math.inf, hi_open=True, unit="m/s")
     ds = checked_number("ds", ds, 0.0, 10.0, lo_open=True, unit="m")
+    sliding, tipover = flag_setting("sliding", sliding), flag_setting("tipover", tipover)
     height = _cg_height(params, cg_height)
     x = np.arange(start_x, terrain.goal_x + 0.5 * ds, ds)
     theta, kappa = _geometry(terrain, x)

@@ -146,7 +146,16 @@ def test_optimal_profile_stays_under_the_mvc_and_starts_at_rest(car):
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"ds": 0.0}, {"ds": -0.1}, {"start_speed": -1.0}, {"start_x": 100.0}, {"cg_height": 0.0}],
+    [
+        {"ds": 0.0},
+        {"ds": -0.1},
+        {"ds": float("nan")},
+        {"start_speed": -1.0},
+        {"start_x": 100.0},
+        {"cg_height": 0.0},
+        {"sliding": "yes"},
+        {"tipover": 1},
+    ],
 )
 def test_bad_arguments_are_refused(car, kwargs):
     with pytest.raises(ValueError, match=next(iter(kwargs))):
