@@ -460,6 +460,34 @@ def _wheel_speed_offsets(runs: list) -> list[float | None]:
         return [None] * len(runs)
 
 
+def _trajectory_panels(plt: Any, terrain: str, runs: list) -> tuple[Any, Any, Any, list]:
+    """A speed panel over a difference panel, sharing x, with ``terrain`` drawn behind the speeds
+    up to the runs' furthest x; returns ``(fig, ax_v, ax_d, ground legend handles)``."""
+    fig, (ax_v, ax_d) = plt.subplots(
+        2, 1, figsize=(11, 8), sharex=True, gridspec_kw={"height_ratios": [3, 2]}, layout="constrained"
+    )
+    try:
+        from rough_terrain_gym.envs.traverse.terrain import make_profile
+
+        profile = make_profile(terrain)
+        x_end = max(max(t.x) for _key, t in runs) if runs else profile.goal_x
+        _ground_behind(ax_v, profile, np.linspace(0.0, x_end, 600), share=0.75)
+        ground = [_terrain_handle()]
+    except Exception:  # noqa: BLE001  (a terrain that cannot be rebuilt here is not drawn)
+        ground = []
+    return fig, ax_v, ax_d, ground
+
+
+def _finish_trajectory_panels(fig: Any, ax_v: Any, ax_d: Any, ground: list, path: str, legend_loc: str) -> str:
+    ax_v.set_ylabel("body speed along x (m/s)")
+    ax_d.set_xlabel("x (m)")
+    handles, names = ax_v.get_legend_handles_labels()
+    ax_v.legend(handles + ground, names + [h.get_label() for h in ground], loc=legend_loc, fontsize=8)
+    for ax in (ax_v, ax_d):
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
 def plot_suspension_states(terrain: str, runs: list, path: str) -> str:
     """Fig 28: maximum trajectories from one body state and several suspension states.
 
@@ -467,9 +495,7 @@ def plot_suspension_states(terrain: str, runs: list, path: str) -> str:
     of the whole speed: the lower panel shows each one's difference from the nominal one (the
     run with the wheels unmoved; the runs' mean where there is none) on a common x grid."""
     plt = _pyplot()
-    fig, (ax_v, ax_d) = plt.subplots(
-        2, 1, figsize=(11, 8), sharex=True, gridspec_kw={"height_ratios": [3, 2]}, layout="constrained"
-    )
+    fig, ax_v, ax_d, ground = _trajectory_panels(plt, terrain, runs)
     colours = plt.get_cmap("plasma")(np.linspace(0.0, 0.8, max(len(runs), 1)))
     styles = ["-", "--", "-.", ":"]
     speeds = _wheel_speed_offsets(runs)
@@ -477,15 +503,6 @@ def plot_suspension_states(terrain: str, runs: list, path: str) -> str:
     for (offset, _traj), vy in zip(runs, speeds):
         where = "wheels unmoved (nominal)" if abs(offset) < 5e-4 else f"wheels {offset * 100:+.1f} cm"
         labels.append(where + ("" if vy is None or abs(vy) < 5e-3 else f", moving {vy:+.2f} m/s"))
-    try:
-        from rough_terrain_gym.envs.traverse.terrain import make_profile
-
-        profile = make_profile(terrain)
-        x_end = max(max(t.x) for _o, t in runs) if runs else profile.goal_x
-        _ground_behind(ax_v, profile, np.linspace(0.0, x_end, 600), share=0.75)
-        ground = [_terrain_handle()]
-    except Exception:  # noqa: BLE001  (a terrain that cannot be rebuilt here is not drawn)
-        ground = []
     for k, ((_offset, traj), colour, label) in enumerate(zip(runs, colours, labels)):
         ax_v.plot(traj.x, traj.v, lw=1.5, color=colour, ls=styles[k % len(styles)], label=label)
     if runs:
@@ -514,13 +531,7 @@ def plot_suspension_states(terrain: str, runs: list, path: str) -> str:
         f"and {len(runs)} suspension states (both wheels moved up or down against the body; Fig 28)",
         fontsize=11,
     )
-    ax_v.set_ylabel("body speed along x (m/s)")
-    ax_d.set_xlabel("x (m)")
-    handles, names = ax_v.get_legend_handles_labels()
-    ax_v.legend(handles + ground, names + [h.get_label() for h in ground], loc="upper left", fontsize=8)
-    for ax in (ax_v, ax_d):
-        ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return _finish_trajectory_panels(fig, ax_v, ax_d, ground, path, "upper left")
 
 
 # ---------------------------------------------------------------------- rtg evaluate and compare
@@ -880,19 +891,8 @@ def plot_body_speeds(terrain: str, runs: list, path: str) -> str:
     ``runs`` ``[(start speed m/s, Trajectory)]``. The lower panel is their spread (fastest less
     slowest) on a common x grid, where they converge to a band."""
     plt = _pyplot()
-    fig, (ax_v, ax_d) = plt.subplots(
-        2, 1, figsize=(11, 8), sharex=True, gridspec_kw={"height_ratios": [3, 2]}, layout="constrained"
-    )
+    fig, ax_v, ax_d, ground = _trajectory_panels(plt, terrain, runs)
     colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, max(len(runs), 1)))
-    try:
-        from rough_terrain_gym.envs.traverse.terrain import make_profile
-
-        profile = make_profile(terrain)
-        x_end = max(max(t.x) for _v, t in runs) if runs else profile.goal_x
-        _ground_behind(ax_v, profile, np.linspace(0.0, x_end, 600), share=0.75)
-        ground = [_terrain_handle()]
-    except Exception:  # noqa: BLE001  (a terrain that cannot be rebuilt here is not drawn)
-        ground = []
     for (speed, traj), colour in zip(runs, colours):
         end = "" if traj.ok else f", failed at x = {traj.failed_x:.1f} m ({_words(traj.failure)})"
         ax_v.plot(traj.x, traj.v, lw=1.5, color=colour, label=f"from {speed:g} m/s{end}")
@@ -914,13 +914,7 @@ def plot_body_speeds(terrain: str, runs: list, path: str) -> str:
         f"and {len(runs)} initial body speeds (Fig 29)",
         fontsize=11,
     )
-    ax_v.set_ylabel("body speed along x (m/s)")
-    ax_d.set_xlabel("x (m)")
-    handles, names = ax_v.get_legend_handles_labels()
-    ax_v.legend(handles + ground, names + [h.get_label() for h in ground], loc="lower right", fontsize=8)
-    for ax in (ax_v, ax_d):
-        ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return _finish_trajectory_panels(fig, ax_v, ax_d, ground, path, "lower right")
 
 
 # ---------------------------------------------------------------------- rtg plan --between
