@@ -50,7 +50,12 @@ VARIANTS = {
 
 if "SRRReconfig-v0" not in registry:
     # 100 steps of 10 cm: the 10 m path. The env never truncates itself.
-    register(id="SRRReconfig-v0", entry_point="rough_terrain_gym.envs.srr.env:SRRReconfigEnv", max_episode_steps=100)
+    register(
+        id="SRRReconfig-v0",
+        entry_point="rough_terrain_gym.envs.srr.env:SRRReconfigEnv",
+        vector_entry_point="rough_terrain_gym.envs.srr.vector:SRRReconfigVectorEnv",
+        max_episode_steps=100,
+    )
 if "HighSpeedTraverse-v0" not in registry:
     # 60 s at the default 20 Hz control rate.
     register(

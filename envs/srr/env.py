@@ -14,21 +14,14 @@ from rough_terrain_gym.envs.common import OwnsRenderer, checked_action, ended_ep
 from rough_terrain_gym.envs.params import checked_number
 from rough_terrain_gym.envs.srr.index import stability_terms
 from rough_terrain_gym.envs.srr.rover import JOINT_NAMES, MODES, NORMALIZATIONS, RoverParams
-from rough_terrain_gym.envs.srr.settle import (
-    STATUS_OK,
-    STATUS_WHEEL_LIFTED,
-    belly_points,
-    settle_kernel,
+from rough_terrain_gym.envs.srr.sim import (
+    LOOKAHEAD_LIMIT,
+    N_LOOKAHEAD,
+    RoverSim,
 )
-from rough_terrain_gym.envs.srr.stability import normalizing_angles, stability_angles_kernel
-from rough_terrain_gym.envs.srr.terrain import TEST_SEEDS, TRAIN_SEEDS, Heightmap, make_terrain, terrain_height
+from rough_terrain_gym.envs.srr.stability import normalizing_angles
+from rough_terrain_gym.envs.srr.terrain import TEST_SEEDS, TRAIN_SEEDS, Heightmap, make_terrain
 
-LOOKAHEAD_AHEAD = (0.3, 0.4, 0.5, 0.6, 0.7)
-"""Distances ahead of the pivot midpoint of the terrain samples in the observation, in m
-(the front wheels touch about 0.26 m ahead)."""
-LOOKAHEAD_LATERAL = (1.0, 0.0, -1.0)
-"""Lateral positions of the terrain samples, in units of the wheel half-width (left, centre, right)."""
-N_LOOKAHEAD = len(LOOKAHEAD_AHEAD) * len(LOOKAHEAD_LATERAL)
 OBS_SIZE = 3 + 5 + 4 + 4 + N_LOOKAHEAD
 
 # Observation layout (see the class docstring).
@@ -37,13 +30,17 @@ OBS_JOINTS = slice(3, 8)
 OBS_CONTACT_ANGLES = slice(8, 12)
 OBS_STABILITY = slice(12, 16)
 OBS_LOOKAHEAD = slice(16, OBS_SIZE)
+_OBS_JOINTS_AT, _OBS_ANGLES_AT, _OBS_STABILITY_AT, _OBS_LOOKAHEAD_AT = 3, 8, 12, 16  # the slices' starts, for numba
 
 MAX_EXTERNAL_LOAD = 1e4
 """Largest component of ``manipulation_force`` (N) and ``manipulation_moment`` (N m): about a
 hundred times the rover's weight, far past any tipover, and far from float overflow."""
 
-HEIGHT_OBS_LIMIT = 1.0
+HEIGHT_OBS_LIMIT = LOOKAHEAD_LIMIT
 """Terrain samples are clipped to +-this, in m, relative to the mean contact height."""
+
+REWARD_TERMS = ("alive", "stability", "clearance", "effort", "failure")
+"""The reward's terms, in the order they are summed and in which ``reward_terms_kernel`` writes them."""
 
 
 def joint_centre_and_half_range(params: RoverParams) -> tuple[np.ndarray, np.ndarray]:
@@ -61,16 +58,50 @@ def joints_to_action(params: RoverParams, mode: str, joints: np.ndarray) -> np.n
 
 
 @njit(cache=True)
-def _lookahead(heights, x0, y0, inv_res, px, py, heading, half_width, ref, out):
-    ch = math.cos(heading)
-    sh = math.sin(heading)
-    k = 0
-    for d in LOOKAHEAD_AHEAD:
-        for s in LOOKAHEAD_LATERAL:
-            lat = s * half_width
-            h = terrain_height(heights, x0, y0, inv_res, px + d * ch - lat * sh, py + d * sh + lat * ch) - ref
-            out[k] = min(max(h, -HEIGHT_OBS_LIMIT), HEIGHT_OBS_LIMIT)
-            k += 1
+def observation_kernel(rovers, pose, joints, contact_angles, stability_angles, lookahead, low, high, out):
+    """Each listed rover's observation (the class docstring's table), clipped to the space, as float32."""
+    for k in range(rovers.size):
+        i = rovers[k]
+        row = np.empty(OBS_SIZE)
+        row[OBS_ROLL] = pose[i, 1]
+        row[OBS_PITCH] = pose[i, 2]
+        row[OBS_DELTA] = pose[i, 3]
+        for j in range(5):
+            row[_OBS_JOINTS_AT + j] = joints[i, j]
+        for j in range(4):
+            row[_OBS_ANGLES_AT + j] = contact_angles[i, j]
+            row[_OBS_STABILITY_AT + j] = stability_angles[i, j]
+        for j in range(N_LOOKAHEAD):
+            row[_OBS_LOOKAHEAD_AT + j] = lookahead[i, j]
+        for j in range(OBS_SIZE):
+            out[k, j] = np.float32(min(max(row[j], np.float64(low[j])), np.float64(high[j])))
+
+
+@njit(cache=True)
+def reward_terms_kernel(
+    rovers, failure, gamma, gamma_nom, k_stab, cap, joints, theta_nom, k_clear, move, max_step, active, weights, out
+):
+    """Each listed rover's reward terms in :data:`REWARD_TERMS` order, and their sum in column 5.
+
+    ``weights`` = (alive bonus, effort weight, failure penalty); a failed rover earns no bonus.
+    """
+    for k in range(rovers.size):
+        i = rovers[k]
+        failed = failure[i] != 0
+        clearance = 0.0
+        for j in range(5):
+            dev = joints[i, j] - theta_nom[j]
+            clearance += k_clear[j] * (dev * dev)
+        effort = 0.0
+        for j in active:
+            m = move[i, j] / max_step[j]
+            effort += m * m
+        out[k, 0] = 0.0 if failed else weights[0]
+        out[k, 1] = -stability_terms(gamma[i], gamma_nom, k_stab, cap)
+        out[k, 2] = -clearance
+        out[k, 3] = -weights[1] * effort
+        out[k, 4] = -weights[2] if failed else 0.0
+        out[k, 5] = 0.0 + out[k, 0] + out[k, 1] + out[k, 2] + out[k, 3] + out[k, 4]
 
 
 def _is_random(spec: Any) -> bool:
@@ -257,17 +288,20 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         self.render_mode = render_mode
 
         self.active = np.array(MODES[reconfigure], dtype=np.int64)
+        self._commanded = np.zeros(5, dtype=np.bool_)
+        self._commanded[self.active] = True
         dt = self.STEP_LENGTH / self.SPEED
         self.max_step = np.radians([shoulder_rate_deg_s] * 2 + [arm_rate_deg_s] * 3) * dt
         self._centre, self._half = joint_centre_and_half_range(self.params)
-        self._p = self.params.as_array()
-        self._belly = belly_points(self.params)
-        self._delta_limit = math.radians(self.params.differential_limit_deg)
         self.normalization = normalization
         self._gamma_nom = normalizing_angles(self.params, normalization)
         self._k_stab = np.asarray(self.params.stability_weights, dtype=np.float64)
-        self._k_clear = self.params.clearance_weights
-        self._theta_nom = self.params.joint_nominal
+        self._k_clear = np.asarray(self.params.clearance_weights, dtype=np.float64)
+        self._theta_nom = np.asarray(self.params.joint_nominal, dtype=np.float64)
+        self._weights = np.array([self.ALIVE_BONUS, self.EFFORT_WEIGHT, self.FAILURE_PENALTY])
+        self.sim = RoverSim(
+            self.params, 1, max_step=self.max_step, step_length=self.STEP_LENGTH, force=self.force, moment=self.moment
+        )
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(len(self.active),), dtype=np.float32)
         low = np.full(OBS_SIZE, -np.pi, dtype=np.float32)
@@ -279,13 +313,10 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         self._obs_high = high
 
         self.terrain: Heightmap | None = None
-        self._contacts = np.empty((4, 3))
-        self._centres = np.empty((4, 3))
-        self._com = np.empty(3)
-        self._rot = np.empty((3, 3))
-        self._gamma = np.empty(4)
-        self._angles = np.empty(4)
-        self._lookahead_buf = np.empty(N_LOOKAHEAD)
+        self.steps = 0
+        self._rover = np.zeros(1, dtype=np.int64)
+        self._obs = np.empty((1, OBS_SIZE), dtype=np.float32)
+        self._terms = np.empty((1, len(REWARD_TERMS) + 1))
         self._renderer = None
 
     @staticmethod
@@ -300,9 +331,49 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
             raise ValueError(f"{name} must be 3 finite numbers within +-{MAX_EXTERNAL_LOAD:g}, got {value!r}")
         return v
 
+    # ------------------------------------------------------------------ the rover's state
+    @property
+    def x(self) -> float:
+        """Distance driven along the path, m."""
+        return float(self.sim.x[0])
+
+    @property
+    def y(self) -> float:
+        return float(self.sim.y[0])
+
+    @property
+    def heading(self) -> float:
+        return float(self.sim.heading[0])
+
+    @property
+    def joints(self) -> np.ndarray:
+        """The joints (psi_l, psi_r, arm yaw, shoulder, elbow), rad: a read-only view of the sim's."""
+        view = self.sim.joints[0].view()
+        view.flags.writeable = False
+        return view
+
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        terrain, joints = self.draw_start(self.np_random, options)
+        self.terrain = terrain
+        self.sim.place(self._rover, [terrain], joints[None])
+        self.steps = 0
+        # A failing start is reported by the first step, not refused: a vector env's autoreset
+        # would otherwise have no way forward.
+        self._ended = None
+        self._refresh()
+        info = self._info(self.sim.failure_name(0), np.zeros(len(REWARD_TERMS)))
+        if self.render_mode == "human":
+            self.render()
+        return self._obs[0].copy(), info
+
+    def draw_start(self, rng: np.random.Generator, options: dict | None) -> tuple[Heightmap, np.ndarray]:
+        """An episode's terrain and starting joints (shape (5,), rad), drawn from ``rng``.
+
+        The draws are the episode's only randomness, in this order: the random terrain's seed
+        (when the spec is ``"random"``), then the joints' start noise.
+        """
         options = options or {}
         unknown = sorted(set(options) - {"terrain"})
         if unknown:
@@ -310,26 +381,11 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         spec = options.get("terrain", self.terrain_spec)
         if _is_random(spec):
             seeds = TRAIN_SEEDS if self.terrain_split == "train" else TEST_SEEDS
-            spec = {"seed": int(self.np_random.integers(seeds.start, seeds.stop)), "difficulty": self.difficulty}
-        self.terrain = make_terrain(spec, self.difficulty)
-        self._hm = (self.terrain.heights, self.terrain.x0, self.terrain.y0, 1.0 / self.terrain.resolution)
-        noise = np.radians(self.START_NOISE_DEG) * self.np_random.uniform(-1.0, 1.0, size=5)
-        self.joints = np.clip(self._theta_nom + noise, self.params.joint_lower, self.params.joint_upper)
-        self.x = 0.0
-        self.y = 0.0
-        self.heading = 0.0
-        z0 = terrain_height(*self._hm, 0.0, 0.0) + 0.35
-        self._u = np.array([z0, 0.0, 0.0, 0.0])
-        self.steps = 0
-        failure = self._settle()
-        # A failing start is reported by the first step, not refused: a vector env's autoreset
-        # would otherwise have no way forward.
-        self._ended = None
-        obs = self._observation()
-        info = self._info(failure, dict.fromkeys(("alive", "stability", "clearance", "effort", "failure"), 0.0))
-        if self.render_mode == "human":
-            self.render()
-        return obs, info
+            spec = {"seed": int(rng.integers(seeds.start, seeds.stop)), "difficulty": self.difficulty}
+        terrain = make_terrain(spec, self.difficulty)
+        noise = np.radians(self.START_NOISE_DEG) * rng.uniform(-1.0, 1.0, size=5)
+        joints = np.clip(self._theta_nom + noise, self.params.joint_lower, self.params.joint_upper)
+        return terrain, joints
 
     def step(self, action):
         if self.terrain is None:
@@ -337,114 +393,76 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         if self._ended is not None:
             raise ended_episode_error(self._ended)
         a = checked_action(action, self.action_space)
-        idx = self.active
-        target = self._centre[idx] + a * self._half[idx]
-        move = np.clip(target - self.joints[idx], -self.max_step[idx], self.max_step[idx])
-        self.joints[idx] += move
-        self.x += self.STEP_LENGTH * math.cos(self.heading)
-        self.y += self.STEP_LENGTH * math.sin(self.heading)
+        targets = self.sim.joints.copy()
+        targets[0, self.active] = self._centre[self.active] + a * self._half[self.active]
+        self.sim.step(targets, self._commanded, self._rover)
         self.steps += 1
-        failure = self._settle()
+        failure = self.sim.failure_name(0)
         if failure is not None:
             self._ended = f"failure {failure!r}"
-        terms = self._reward_terms(move / self.max_step[idx], failure)
-        reward = float(sum(terms.values()))
-        obs = self._observation()
-        info = self._info(failure, terms)
+        self._refresh()
+        reward = float(self._terms[0, -1])
+        info = self._info(failure, self._terms[0, :-1])
         if self.render_mode == "human":
             self.render()
         # The time limit is the registry's TimeLimit wrapper's to report: never truncate here.
-        return obs, reward, failure is not None, False, info
+        return self._obs[0].copy(), reward, failure is not None, False, info
 
-    # ------------------------------------------------------------------ model
-    def _settle(self) -> str | None:
-        status, lifted, belly = settle_kernel(
-            self._p,
-            self._hm,
-            self.x,
-            self.y,
-            self.heading,
-            self.joints,
-            self._u,
-            self._delta_limit,
-            self._belly,
-            self._contacts,
-            self._centres,
-            self._com,
-            self._rot,
-            self._angles,
+    # ------------------------------------------------------------------ MDP over the sim
+    def _refresh(self) -> None:
+        """The observation and reward terms of the sim's current state, into ``_obs`` and ``_terms``."""
+        s = self.sim
+        observation_kernel(
+            self._rover,
+            s.pose,
+            s.joints,
+            s.contact_angles,
+            s.stability_angles,
+            s.lookahead,
+            self._obs_low,
+            self._obs_high,
+            self._obs,
         )
-        self._lifted = int(lifted)
-        stability_angles_kernel(self._contacts, self._com, self.force, self.moment, self._gamma)
-        if not (np.all(np.isfinite(self._u)) and np.all(np.isfinite(self._gamma))):
-            self._u[:] = np.nan_to_num(self._u)
-            self._gamma[:] = np.nan_to_num(self._gamma)
-            return "numerical"
-        if status == STATUS_OK and self._gamma.min() <= 0.0:
-            return "tipover"
-        if status == STATUS_WHEEL_LIFTED:
-            return "wheel_lifted"
-        if status != STATUS_OK:
-            return "numerical"
-        if belly:
-            return "body_contact"
-        return None
+        reward_terms_kernel(
+            self._rover,
+            s.failure,
+            s.stability_angles,
+            self._gamma_nom,
+            self._k_stab,
+            self.STABILITY_TERM_CAP,
+            s.joints,
+            self._theta_nom,
+            self._k_clear,
+            s.move,
+            self.max_step,
+            self.active,
+            self._weights,
+            self._terms,
+        )
 
-    def _reward_terms(self, normalized_move: np.ndarray, failure: str | None) -> dict[str, float]:
-        stability = -stability_terms(self._gamma, self._gamma_nom, self._k_stab, self.STABILITY_TERM_CAP)
-        dev = self.joints - self._theta_nom
-        return {
-            "alive": 0.0 if failure else self.ALIVE_BONUS,
-            "stability": float(stability),
-            "clearance": -float(np.dot(self._k_clear, dev * dev)),
-            "effort": -self.EFFORT_WEIGHT * float(np.dot(normalized_move, normalized_move)),
-            "failure": -self.FAILURE_PENALTY if failure else 0.0,
-        }
-
-    def _observation(self) -> np.ndarray:
-        obs = np.empty(OBS_SIZE, dtype=np.float64)
-        obs[OBS_ROLL] = self._u[1]
-        obs[OBS_PITCH] = self._u[2]
-        obs[OBS_DELTA] = self._u[3]
-        obs[OBS_JOINTS] = self.joints
-        obs[OBS_CONTACT_ANGLES] = self._angles
-        obs[OBS_STABILITY] = self._gamma
-        ref = float(self._contacts[:, 2].mean())
-        _lookahead(*self._hm, self.x, self.y, self.heading, self.params.half_width, ref, self._lookahead_buf)
-        obs[OBS_LOOKAHEAD] = self._lookahead_buf
-        return np.clip(obs, self._obs_low, self._obs_high).astype(np.float32)
-
-    def _info(self, failure: str | None, terms: dict[str, float]) -> dict[str, Any]:
+    def _info(self, failure: str | None, terms: np.ndarray) -> dict[str, Any]:
+        s = self.sim
+        lifted = int(s.lifted_wheel[0])
         info = {
             "x": self.x,
-            "roll": float(self._u[1]),
-            "pitch": float(self._u[2]),
-            "delta": float(self._u[3]),
-            "joints": self.joints.copy(),
-            "stability_angles": self._gamma.copy(),
-            "min_stability_deg": math.degrees(float(self._gamma.min())),
-            "lifted_wheel": None if self._lifted < 0 else self._lifted,
+            "roll": float(s.pose[0, 1]),
+            "pitch": float(s.pose[0, 2]),
+            "delta": float(s.pose[0, 3]),
+            "joints": s.joints[0].copy(),
+            "stability_angles": s.stability_angles[0].copy(),
+            "min_stability_deg": math.degrees(float(s.stability_angles[0].min())),
+            "lifted_wheel": None if lifted < 0 else lifted,
             "failure": failure,
             "terrain": self.terrain.name,
         }
-        for name, value in terms.items():
-            info[f"reward_{name}"] = value
+        for name, value in zip(REWARD_TERMS, terms):
+            info[f"reward_{name}"] = float(value)
         return info
 
     # ------------------------------------------------------------------ state for renderers and planners
     def pose(self) -> dict[str, Any]:
         """The current settled pose (world frame): for renderers, planners and tests."""
-        return {
-            "position": np.array([self.x, self.y, self._u[0]]),
-            "rotation": self._rot.copy(),
-            "contacts": self._contacts.copy(),
-            "wheel_centres": self._centres.copy(),
-            "com": self._com.copy(),
-            "joints": self.joints.copy(),
-            "stability_angles": self._gamma.copy(),
-            "delta": float(self._u[3]),
-            "lifted_wheel": None if self._lifted < 0 else self._lifted,
-        }
+        return self.sim.rover_pose(0)
 
     def render(self):
         if self.render_mode is None:
