@@ -59,7 +59,8 @@ def joints_to_action(params: RoverParams, mode: str, joints: np.ndarray) -> np.n
 
 @njit(cache=True)
 def observation_kernel(rovers, pose, joints, contact_angles, stability_angles, lookahead, low, high, out):
-    """Each listed rover's observation (the class docstring's table), clipped to the space, as float32."""
+    """Each listed rover's observation (the class docstring's table), clipped to the space, as float32,
+    into its row of ``out``."""
     for k in range(rovers.size):
         i = rovers[k]
         row = np.empty(OBS_SIZE)
@@ -74,14 +75,15 @@ def observation_kernel(rovers, pose, joints, contact_angles, stability_angles, l
         for j in range(N_LOOKAHEAD):
             row[_OBS_LOOKAHEAD_AT + j] = lookahead[i, j]
         for j in range(OBS_SIZE):
-            out[k, j] = np.float32(min(max(row[j], np.float64(low[j])), np.float64(high[j])))
+            out[i, j] = np.float32(min(max(row[j], np.float64(low[j])), np.float64(high[j])))
 
 
 @njit(cache=True)
 def reward_terms_kernel(
     rovers, failure, gamma, gamma_nom, k_stab, cap, joints, theta_nom, k_clear, move, max_step, active, weights, out
 ):
-    """Each listed rover's reward terms in :data:`REWARD_TERMS` order, and their sum in column 5.
+    """Each listed rover's reward terms in :data:`REWARD_TERMS` order, and their sum in column 5, into
+    its row of ``out``.
 
     ``weights`` = (alive bonus, effort weight, failure penalty); a failed rover earns no bonus.
     """
@@ -96,12 +98,12 @@ def reward_terms_kernel(
         for j in active:
             m = move[i, j] / max_step[j]
             effort += m * m
-        out[k, 0] = 0.0 if failed else weights[0]
-        out[k, 1] = -stability_terms(gamma[i], gamma_nom, k_stab, cap)
-        out[k, 2] = -clearance
-        out[k, 3] = -weights[1] * effort
-        out[k, 4] = -weights[2] if failed else 0.0
-        out[k, 5] = 0.0 + out[k, 0] + out[k, 1] + out[k, 2] + out[k, 3] + out[k, 4]
+        out[i, 0] = 0.0 if failed else weights[0]
+        out[i, 1] = -stability_terms(gamma[i], gamma_nom, k_stab, cap)
+        out[i, 2] = -clearance
+        out[i, 3] = -weights[1] * effort
+        out[i, 4] = -weights[2] if failed else 0.0
+        out[i, 5] = 0.0 + out[i, 0] + out[i, 1] + out[i, 2] + out[i, 3] + out[i, 4]
 
 
 def _is_random(spec: Any) -> bool:
