@@ -117,10 +117,15 @@ def terrain_height(heights, x0, y0, inv_res, x, y):
     return terrain_height_gradient(heights, x0, y0, inv_res, x, y)[0]
 
 
-def _grid(length: float) -> tuple[np.ndarray, np.ndarray]:
+def _axes(length: float) -> tuple[np.ndarray, np.ndarray]:
+    """The map's column x and row y coordinates, m."""
     xs = np.arange(-MARGIN, length + MARGIN + 0.5 * RESOLUTION, RESOLUTION)
     ys = np.arange(-HALF_WIDTH, HALF_WIDTH + 0.5 * RESOLUTION, RESOLUTION)
-    return np.meshgrid(xs, ys)
+    return xs, ys
+
+
+def _grid(length: float) -> tuple[np.ndarray, np.ndarray]:
+    return np.meshgrid(*_axes(length))
 
 
 def _smoothstep(t: np.ndarray) -> np.ndarray:
@@ -133,6 +138,14 @@ def _integrate_slope(xs: np.ndarray, slope_deg: np.ndarray) -> np.ndarray:
     grad = np.tan(np.radians(slope_deg))
     h = np.concatenate([[0.0], np.cumsum(0.5 * (grad[1:] + grad[:-1]) * np.diff(xs))])
     return h - np.interp(0.0, xs, h)
+
+
+@njit(cache=True)
+def _add_separable_bump(h, j0, i0, amplitude, gy, gx):
+    """``h[j0:, i0:] += amplitude * outer(gy, gx)`` in place, in the same floating-point operations."""
+    for j in range(gy.size):
+        for i in range(gx.size):
+            h[j0 + j, i0 + i] += amplitude * (gy[j] * gx[i])
 
 
 def _add_bumps(
@@ -155,14 +168,19 @@ def _add_bumps(
         cx = rng.uniform(-0.5, length + 0.5)
         cy = rng.uniform(-0.8, 0.8)
         s = rng.uniform(*sigma)
-        a = rng.uniform(*height) * rng.choice([-1.0, 1.0])
+        # ``(-1, 1)[integers(0, 2)]`` is the draw ``rng.choice([-1.0, 1.0])`` makes, at a
+        # twentieth of its cost.
+        a = rng.uniform(*height) * _SIGNS[rng.integers(0, 2, dtype=np.int64)]
         i0 = max(int((cx - 4 * s - xs[0]) / res), 0)
         i1 = min(int((cx + 4 * s - xs[0]) / res) + 2, xs.size)
         j0 = max(int((cy - 4 * s - ys[0]) / res), 0)
         j1 = min(int((cy + 4 * s - ys[0]) / res) + 2, ys.size)
         gx = np.exp(-((xs[i0:i1] - cx) ** 2) / (2.0 * s * s))
         gy = np.exp(-((ys[j0:j1] - cy) ** 2) / (2.0 * s * s))
-        h[j0:j1, i0:i1] += a * np.outer(gy, gx)
+        _add_separable_bump(h, j0, i0, a, gy, gx)
+
+
+_SIGNS = (-1.0, 1.0)
 
 
 def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> Heightmap:
@@ -176,9 +194,9 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
     d = checked_number("terrain difficulty", difficulty, 0.0, 1.0)
     length = checked_number("terrain length", length, MIN_LENGTH, MAX_LENGTH, unit="m")
     rng = np.random.default_rng(seed)
-    X, Y = _grid(length)
-    xs = X[0]
-    ys = Y[:, 0]
+    # Row and column vectors, not full grids: every full-grid operation below broadcasts them.
+    xs, ys = _axes(length)
+    Y = ys[:, None]
     # Cross-slope (hillside) and along-path slope, varying smoothly along the path.
     # Slopes keep one sign for a stretch and then may turn: hillsides, not noise.
     knots = np.linspace(-MARGIN, length + MARGIN, 6)
@@ -195,7 +213,7 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
         depth = rng.uniform(0.05, 0.05 + 0.15 * d)
         width = rng.uniform(0.3, 0.6)
         h -= depth * np.exp(-((xs - cx) ** 2) / (2.0 * (width / 2.0) ** 2))[None, :]
-    return Heightmap(h, float(xs[0]), float(Y[0, 0]), RESOLUTION, name=f"random:{seed}:{_label(d)}")
+    return Heightmap(h, float(xs[0]), float(ys[0]), RESOLUTION, name=f"random:{seed}:{_label(d)}")
 
 
 SCENARIOS = ("flat", "hillside", "ditch_hill", "forward_descent")
