@@ -272,7 +272,8 @@ class RoverSim:
 
         # Every rover's heightmap lives in one flat buffer, in a slot of ``_slot_cells`` cells, so
         # that the compiled loops take one array whatever the maps' sizes.
-        self.terrains: list[Heightmap | None] = [None] * n
+        self.terrain_names: list[str | None] = [None] * n
+        """Each rover's terrain's name (a spec that replays it), None before it is placed."""
         self._slot_cells = 0
         self._heights = np.zeros(0)
         self._offset = np.zeros(n, dtype=np.int64)
@@ -281,6 +282,7 @@ class RoverSim:
         self._x0 = np.zeros(n)
         self._y0 = np.zeros(n)
         self._inv_res = np.ones(n)
+        self._resolution = np.ones(n)
 
     # ------------------------------------------------------------------ terrain
     def _store_terrain(self, i: int, terrain: Heightmap) -> None:
@@ -302,7 +304,16 @@ class RoverSim:
         self._x0[i] = terrain.x0
         self._y0[i] = terrain.y0
         self._inv_res[i] = 1.0 / terrain.resolution
-        self.terrains[i] = terrain
+        self._resolution[i] = terrain.resolution
+        # Only the copy in the buffer is kept: a map is 0.73 MB, and a batch holds thousands.
+        self.terrain_names[i] = terrain.name
+
+    def terrain(self, i: int) -> Heightmap:
+        """Rover ``i``'s terrain, as a :class:`Heightmap` over the buffer's copy."""
+        if self.terrain_names[i] is None:
+            raise RuntimeError(f"rover {i} has not been placed on a terrain")
+        heights, x0, y0, _inv = self.ground(i)
+        return Heightmap(heights, x0, y0, float(self._resolution[i]), name=self.terrain_names[i])
 
     def ground(self, i: int) -> tuple[np.ndarray, float, float, float]:
         """Rover ``i``'s terrain as the compiled lookups take it: (heights, x0, y0, 1 / resolution)."""
@@ -353,7 +364,7 @@ class RoverSim:
                 f"step needs targets of shape ({idx.size}, 5) and commanded of shape (5,), "
                 f"got {targets.shape} and {commanded.shape}"
             )
-        if any(self.terrains[i] is None for i in idx):
+        if any(self.terrain_names[i] is None for i in idx):
             raise RuntimeError("place() every rover on a terrain before step()")
         state = (self.joints, self.move, self.x, self.y, self.heading)
         _move_kernel(idx, targets, commanded, self.max_step, *state, self.step_length)

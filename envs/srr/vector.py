@@ -311,7 +311,7 @@ class SRRReconfigVectorEnv(VectorEnv):
         if m._renderer is None:
             m._renderer = SRRRenderer(m.params, human=self.render_mode == "human", fps=self.metadata["render_fps"])
         which = range(self.num_envs) if self.render_envs is None else self.render_envs
-        frames = tuple(m._renderer.draw(self.sim.terrains[i], self.sim.rover_pose(i), m.force) for i in which)
+        frames = tuple(m._renderer.draw(self.sim.terrain(i), self.sim.rover_pose(i), m.force) for i in which)
         return frames if self.render_mode == "rgb_array" else None
 
     def close_extras(self, **kwargs: Any) -> None:
