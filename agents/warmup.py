@@ -18,12 +18,16 @@ KERNEL_MODULES = (
     "rough_terrain_gym.envs.srr.stability",
     "rough_terrain_gym.envs.srr.index",
     "rough_terrain_gym.envs.srr.settle",
+    "rough_terrain_gym.envs.srr.sim",
     "rough_terrain_gym.envs.srr.env",
     "rough_terrain_gym.envs.traverse.terrain",
     "rough_terrain_gym.envs.traverse.vehicle",
     "rough_terrain_gym.envs.traverse.env",
     "rough_terrain_gym.planners.lane_math",
-    "rough_terrain_gym.planners.reconfig",
+    "rough_terrain_gym.planners.reconfig.local_model",
+    "rough_terrain_gym.planners.reconfig.evaluator",
+    "rough_terrain_gym.planners.reconfig.cg",
+    "rough_terrain_gym.planners.reconfig.optimizer",
 )
 """Every module that defines cached numba kernels."""
 

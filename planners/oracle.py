@@ -257,7 +257,7 @@ class SRROracle:
         rng = np.random.default_rng(self.seed)
         shape = real.action_space.shape
         mean = np.zeros(shape)
-        obs = real._observation()
+        obs = real.observation()
         actions: list[list[float]] = []
         total, failure, terminated = 0.0, None, False
         for _ in range(max_steps):

@@ -229,6 +229,14 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     * The id is ``rough_terrain_gym:SRRReconfig-v0``, formerly ``envs:SRRReconfig-v0``:
       the package installs one import name, and the id carries it, so that ``gym.make``
       imports it in any process.
+    * v0, revised with a change to valid runs (2026-12-18, before any published result): the
+      arm is Appendix B's (its angles ``eta``, so the shoulder maps to 12.15–102.15 deg and the
+      elbow to 0–180 deg; its links and mass), and ``normalization`` was added. Runs on the
+      earlier arm do not replay: the shipped model was retrained and ``srr-test-v0``'s replay
+      fingerprints re-recorded (its terrains are unchanged). A further change of this kind
+      gets a new version.
+    * The native vector env (``gym.make_vec``, ``vector_entry_point``) is this env exactly:
+      no valid run changes.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -411,6 +419,10 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         return self._obs[0].copy(), reward, failure is not None, False, info
 
     # ------------------------------------------------------------------ MDP over the sim
+    def observation(self) -> np.ndarray:
+        """The observation of the current state (what the last ``reset`` or ``step`` returned)."""
+        return self._obs[0].copy()
+
     def _refresh(self) -> None:
         """The observation and reward terms of the sim's current state, into ``_obs`` and ``_terms``."""
         s = self.sim

@@ -20,7 +20,7 @@ def test_a_cold_cache_is_announced_before_the_work(monkeypatch, capsys):
     monkeypatch.setattr(os.path, "exists", lambda p: False if str(p).endswith(".nbi") else real_exists(p))
     assert warmup.cold_kernels() == len(list(warmup._dispatchers()))
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)  # said to a person, not to a log
-    assert main(["bench", "reconfig", "--poses", "4", "--json"]) == 0
+    assert main(["bench", "reconfig", "--poses", "4", "--vector-sizes", "none", "--json"]) == 0
     captured = capsys.readouterr()
     assert "compiling" in captured.err and "rtg warmup" in captured.err
     json.loads(captured.out)  # stdout still holds exactly the one JSON object

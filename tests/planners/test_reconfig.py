@@ -1,6 +1,5 @@
-"""The CG pose optimizer: its optimum, its gradient and its local model."""
-
-import math
+"""The CG pose optimizer: its optimum, its gradient, its batches and its flat layouts (its Phi
+and local model against a plain NumPy reference: ``test_reconfig_reference.py``)."""
 
 import gymnasium as gym
 import numpy as np
@@ -58,35 +57,6 @@ def test_gradient_matches_central_differences(setup):
         h = 1e-6
         fd = np.array([(opt.index(model, x + h * e) - opt.index(model, x - h * e)) / (2 * h) for e in np.eye(5)])
         np.testing.assert_allclose(opt.gradient(model, x), fd, rtol=1e-5, atol=1e-5)
-
-
-def test_local_model_predicts_the_settled_pose():
-    """The first-order contact model against a real re-settle after the optimizer's move."""
-    params = RoverParams.from_yaml()
-    terrain = scenario("hillside")
-    opt = PoseOptimizer(params, "shoulders")
-    pose = settle_on_terrain(params, terrain, 5.0, 0.0, 0.0, params.joint_nominal)
-    force = np.array([0.0, 0.0, -params.weight])
-    model = opt.local_model(params.joint_nominal, pose.roll, pose.pitch, pose.delta, pose.contact_angles, force)
-    moved = params.joint_nominal + np.radians([10.0, -10.0, 0.0, 0.0, 0.0])
-    predicted = opt.index(model, moved)
-    after = settle_on_terrain(
-        params, terrain, 5.0, 0.0, 0.0, moved, initial=(pose.position[2], pose.roll, pose.pitch, pose.delta)
-    )
-    from rough_terrain_gym.envs.srr.index import nominal_stability_angles, stability_terms
-    from rough_terrain_gym.envs.srr.stability import force_angle_stability
-
-    gamma = force_angle_stability(after.contacts, after.com, force)
-    dev = moved - params.joint_nominal
-    actual = stability_terms(gamma, nominal_stability_angles(params), np.ones(4), 1e300) + float(
-        params.clearance_weights @ (dev * dev)
-    )
-    before = opt.index(model, params.joint_nominal)
-    # Opening the uphill shoulder and closing the downhill one levels the body: both agree it helps,
-    # and the prediction lands within 5 % of the re-settled index.
-    assert predicted < before and actual < before
-    assert predicted == pytest.approx(actual, rel=0.05)
-    assert math.degrees(pose.roll - after.roll) > 3.0
 
 
 def test_appendix_b_normalization_runs_eq_12_with_its_constants():
@@ -159,3 +129,33 @@ def test_bad_batch_input_raises(setup):
         opt.optimize_batch(*args, np.array([0.0, np.inf, -1.0]))
     with pytest.raises(ValueError, match="joints must have shape"):
         opt.optimize(np.zeros(4), 0.0, 0.0, 0.0, np.zeros(4), force)
+
+
+def test_layout_constants_are_their_tables_offsets():
+    """Every field of every layout table is exported under its prefix, at the offset the table
+    gives it: a constant keyed to the wrong field would read another field's rows."""
+    from rough_terrain_gym.planners.reconfig import layout
+
+    for prefix, fields in layout.LAYOUTS.items():
+        offsets = layout.field_offsets(fields)
+        for name, offset in offsets.items():
+            assert getattr(layout, f"{prefix}_{name}") == offset, f"{prefix}_{name}"
+        exported = {n for n in vars(layout) if n.startswith(f"{prefix}_") and isinstance(getattr(layout, n), int)}
+        assert exported == {f"{prefix}_{name}" for name in offsets}
+    # The CG copies the evaluator's results as one block, rows R_B2 to the end of the scratch.
+    assert layout.R_B2 < layout.R_PHI < layout.R_GRAD < layout.R_JAC < layout.R_SIZE
+    assert layout.S_SIZE - layout.S_EVALUATED == layout.R_SIZE - layout.R_B2
+    assert layout.R_WHEEL + 4 * layout.W_SIZE == layout.R_COM
+    assert layout.ROW == layout.LANES + 4
+
+
+def test_field_offsets_refuses_a_bad_table():
+    from rough_terrain_gym.planners.reconfig.layout import field_offsets
+
+    assert field_offsets((("A", 2), ("B", 3))) == {"A": 0, "B": 2, "SIZE": 5}
+    with pytest.raises(ValueError, match="'A'"):
+        field_offsets((("A", 2), ("A", 3)))
+    with pytest.raises(ValueError, match="'SIZE'"):
+        field_offsets((("SIZE", 1),))
+    with pytest.raises(ValueError, match="size 0"):
+        field_offsets((("A", 0),))
