@@ -177,18 +177,27 @@ def _settle_kernel(
         _lookahead(ground, x0[i], y0[i], inv_res[i], x[i], y[i], heading[i], half_width, ref, lookahead[i])
 
 
+@njit(cache=True)
+def _valid_indices(idx, n):
+    """Whether every index lies in [0, n) and none repeats."""
+    seen = np.zeros(n, dtype=np.bool_)
+    for i in idx:
+        if i < 0 or i >= n or seen[i]:
+            return False
+        seen[i] = True
+    return True
+
+
 def _as_rovers(rovers: Any, n: int) -> np.ndarray:
-    """``rovers`` (None for all) as a sorted-free int64 index array, each in ``[0, n)``."""
+    """``rovers`` (None for all) as an int64 index array of distinct rovers in ``[0, n)``."""
     if rovers is None:
         return np.arange(n, dtype=np.int64)
-    idx = np.asarray(rovers)
-    if idx.dtype.kind not in "iu" or idx.ndim != 1:
+    idx = rovers if isinstance(rovers, np.ndarray) else np.asarray(rovers)
+    if idx.ndim != 1 or (idx.dtype.kind not in "iu" and idx.size):
         raise ValueError(f"rovers must be a 1-D sequence of integer indices, got {rovers!r}")
-    idx = idx.astype(np.int64)
-    if idx.size and (idx.min() < 0 or idx.max() >= n):
-        raise ValueError(f"rover indices must lie in [0, {n}), got {rovers!r}")
-    if np.unique(idx).size != idx.size:
-        raise ValueError(f"rover indices must not repeat, got {rovers!r}")
+    idx = idx.astype(np.int64, copy=False)
+    if not _valid_indices(idx, n):
+        raise ValueError(f"rover indices must be distinct and lie in [0, {n}), got {rovers!r}")
     return idx
 
 
@@ -272,6 +281,7 @@ class RoverSim:
 
         # Every rover's heightmap lives in one flat buffer, in a slot of ``_slot_cells`` cells, so
         # that the compiled loops take one array whatever the maps' sizes.
+        self._placed = np.zeros(n, dtype=np.bool_)
         self.terrain_names: list[str | None] = [None] * n
         """Each rover's terrain's name (a spec that replays it), None before it is placed."""
         self._slot_cells = 0
@@ -307,6 +317,7 @@ class RoverSim:
         self._resolution[i] = terrain.resolution
         # Only the copy in the buffer is kept: a map is 0.73 MB, and a batch holds thousands.
         self.terrain_names[i] = terrain.name
+        self._placed[i] = True
 
     def terrain(self, i: int) -> Heightmap:
         """Rover ``i``'s terrain, as a :class:`Heightmap` over the buffer's copy."""
@@ -364,7 +375,7 @@ class RoverSim:
                 f"step needs targets of shape ({idx.size}, 5) and commanded of shape (5,), "
                 f"got {targets.shape} and {commanded.shape}"
             )
-        if any(self.terrain_names[i] is None for i in idx):
+        if not self._placed[idx].all():
             raise RuntimeError("place() every rover on a terrain before step()")
         state = (self.joints, self.move, self.x, self.y, self.heading)
         _move_kernel(idx, targets, commanded, self.max_step, *state, self.step_length)
