@@ -78,6 +78,10 @@ MAX_BETWEEN = 200
 """``rtg plan --between`` at most: each profile is a full simulation of the traverse."""
 MAX_POSES = 100_000
 """``rtg bench reconfig --poses`` at most (the default is 1024; each pose is an env step)."""
+MAX_VECTOR_ENVS = 16_384
+"""``rtg bench reconfig --vector-sizes`` at most: each env holds its own 0.73 MB terrain."""
+MAX_VECTOR_STEPS = 10_000_000
+"""``rtg bench reconfig --vector-steps`` at most."""
 MAX_TRACE_EPISODES = 50
 """``rtg evaluate --plot-traces`` at most: one panel an episode, stacked (matplotlib's Agg refuses
 an image over 2**16 pixels a side, which 186 panels of the traverse's traces pass)."""
@@ -399,12 +403,31 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- bench
+def _vector_sizes(text: str) -> tuple[int, ...]:
+    """``--vector-sizes``: comma-separated numbers of envs, or ``none``."""
+    if text.strip().lower() == "none":
+        return ()
+    try:
+        sizes = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise CLIError(f"--vector-sizes must be numbers of envs joined by commas or 'none', got {text!r:.80}") from None
+    for size in sizes:
+        _check_int("--vector-sizes", size, 1, MAX_VECTOR_ENVS)
+    return sizes
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from rough_terrain_gym.agents import bench
 
     _check_int("--poses", args.poses, 1, MAX_POSES)  # every target: a bad flag is refused, never ignored
+    sizes = _vector_sizes(args.vector_sizes)
+    _check_int("--vector-steps", args.vector_steps, 1, MAX_VECTOR_STEPS)
     if args.target == "reconfig":
         result = bench.bench_reconfig(mode=args.mode, poses=args.poses)
+        if sizes:
+            from rough_terrain_gym.agents.bench_vector import bench_vector
+
+            result["vector_env"] = bench_vector(sizes, env_steps=args.vector_steps)
     elif args.target == "traverse":
         result = bench.bench_traverse()
     elif args.target == "plan":
@@ -1050,8 +1073,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--vec-env",
         default="dummy",
-        choices=["dummy", "subproc"],
-        help="dummy: the envs step in this process; subproc: one worker process each (default dummy)",
+        choices=["dummy", "subproc", "native"],
+        help="dummy: the envs step in this process; subproc: one worker process each; native: the env's own "
+        "vector env steps them all in one call, the same steps as dummy (SRRReconfig-v0 only) (default dummy)",
     )
     p.add_argument(
         "--start-method",
@@ -1082,6 +1106,18 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=1024,
         help=f"with reconfig: measured poses to optimize, 1 to {MAX_POSES} (default 1024)",
+    )
+    p.add_argument(
+        "--vector-sizes",
+        default="1,64,256,1024,4096",
+        help="with reconfig: numbers of envs of the native vector env, timed beside Gymnasium's CartPole vector "
+        "env at each, or 'none' (default 1,64,256,1024,4096)",
+    )
+    p.add_argument(
+        "--vector-steps",
+        type=int,
+        default=40_000,
+        help=f"with reconfig: env steps timed at each vector size, 1 to {MAX_VECTOR_STEPS} (default 40000)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_bench)
@@ -1256,7 +1292,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=["improve"], help="improve: try again, record only faster safe traversals")
     p.add_argument("name", help="the suite, e.g. traverse-test-v0")
     p.add_argument(
-        "--policy", action="append", help="what to try (repeatable; default: oracle, dfs, full_throttle, speed_hold)"
+        "--policy",
+        action="append",
+        help="what to try (repeatable; default: oracle, dfs, dfs_refined, full_throttle, speed_hold)",
     )
     p.add_argument("--episode", action="append", help="only these episode ids (repeatable; default: all)")
     p.add_argument("--seed", type=int, default=0, help="the oracle's sampling seed (default 0)")

@@ -96,7 +96,11 @@ MAX_ROLLOUT = 2**22
 """Most ``n_steps * n_envs``: the rollout buffer is allocated up front."""
 MAX_SEED = 2**32 - 1
 """numpy's and stable-baselines3's seeds are 32-bit."""
-VEC_ENVS = ("dummy", "subproc")
+VEC_ENVS = ("dummy", "subproc", "native")
+"""dummy: the envs step one after another in this process (stable-baselines3's DummyVecEnv);
+subproc: one worker process each (SubprocVecEnv); native: the id's own Gymnasium vector env, all
+envs in one call, through :class:`~rough_terrain_gym.agents.native_vec.NativeVecEnv` (ids with a
+``vector_entry_point`` only)."""
 START_METHODS = ("fork", "forkserver", "spawn")
 EXP_NAME = re.compile(r"[A-Za-z0-9._-]{1,64}")
 
@@ -440,6 +444,9 @@ def make_vec_env(
 ) -> Any:
     """``n_envs`` Monitor-wrapped copies of the env, seeded ``seed``, ``seed + 1``, ...
 
+    :param vec_env: one of :data:`VEC_ENVS`; ``native`` gives the same steps as ``dummy``
+        (the same observations, rewards, dones and infos for the same seed and actions) from
+        the id's vector env, its Monitor files ``0.monitor.csv``, ... in ``monitor_dir`` as well.
     :param start_method: SubprocVecEnv's (``fork``, ``forkserver``, ``spawn``; default
         stable-baselines3's).
     """
@@ -447,9 +454,14 @@ def make_vec_env(
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     classes = {"dummy": DummyVecEnv, "subproc": SubprocVecEnv}
-    if vec_env not in classes:
-        raise ValueError(f"vec_env must be 'dummy' or 'subproc', got {vec_env!r}")
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {list(VEC_ENVS)}, got {vec_env!r:.80}")
     check_env_kwargs(env_id, env_kwargs, f"{env_id}: env kwargs")
+    if vec_env == "native":
+        from rough_terrain_gym.agents.native_vec import make_native_vec_env
+
+        _check_native(env_id)
+        return make_native_vec_env(qualified_id(env_id), n_envs, seed, env_kwargs, monitor_dir)
     vec_env_kwargs = {"start_method": start_method} if vec_env == "subproc" and start_method else None
     return sb3_make_vec_env(
         qualified_id(env_id),
@@ -460,6 +472,20 @@ def make_vec_env(
         vec_env_kwargs=vec_env_kwargs,
         monitor_dir=None if monitor_dir is None else str(monitor_dir),
     )
+
+
+def native_vec_env_ids() -> tuple[str, ...]:
+    """Our ids whose registration names a native vector env (``vector_entry_point``)."""
+    return tuple(i for i in envs.ENV_IDS if gym.spec(i).vector_entry_point is not None)
+
+
+def _check_native(env_id: str) -> None:
+    """``vec_env="native"`` needs a native vector env: refused for ids without one."""
+    if envs.registered_id(env_id) not in native_vec_env_ids():
+        raise ValueError(
+            f"vec_env 'native' needs a native vector env, and {envs.registered_id(env_id)} has none "
+            f"(ids with one: {', '.join(native_vec_env_ids())}); use vec_env 'dummy' or 'subproc'"
+        )
 
 
 def _wrap_normalize(venv: Any, config: TrainConfig, training: bool) -> Any:
@@ -962,6 +988,8 @@ def _check_arguments(
     threads = _whole_number("threads", threads, 1, 1024)
     if vec_env not in VEC_ENVS:
         raise ValueError(f"vec_env must be one of {list(VEC_ENVS)}, got {vec_env!r:.80}")
+    if vec_env == "native":
+        _check_native(env_id)
     if start_method is not None:
         if start_method not in START_METHODS:
             raise ValueError(f"start_method must be one of {list(START_METHODS)}, got {start_method!r:.80}")
@@ -1008,6 +1036,8 @@ def train(
         or last model); training continues in that run's folder with its step count,
         settings and normalization (``config_path`` and ``n_envs`` do not apply).
     :param exp: the experiment's name in the run folder's name: letters, digits, ``._-``.
+    :param vec_env: how the training envs step, one of :data:`VEC_ENVS` (``native``: ids
+        with a native vector env only; evaluation always steps single envs in this process).
     :param start_method: SubprocVecEnv's start method (``vec_env="subproc"`` only).
     :param learn_hook: called with the model before ``learn`` (tests use it to interrupt).
     :raises TrainingStopped: (an OSError) when a file of the run could not be written.

@@ -84,10 +84,15 @@ def test_evaluate_json_is_one_object_with_the_documented_keys(capsys):
 
 
 def test_bench_json_keys(capsys):
-    assert main(["bench", "reconfig", "--poses", "16", "--json"]) == 0
+    assert main(["bench", "reconfig", "--poses", "16", "--vector-sizes", "2", "--vector-steps", "20", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert {"cg_single_us", "cg_batched_us_per_pose", "env_steps_per_s"} <= set(result)
     assert all(result[k] > 0 for k in ("cg_single_us", "cg_batched_us_per_pose", "env_steps_per_s"))
+    (row,) = result["vector_env"]["rows"]
+    assert row["num_envs"] == 2 and row["srr_env_steps_per_s"] > 0 and row["ratio_to_cartpole"] > 0
+    profile = result["vector_env"]["profile"]
+    parts = profile["physics_us_per_env_step"] + profile["starts_us_per_env_step"] + profile["rest_us_per_env_step"]
+    assert parts == pytest.approx(profile["us_per_env_step"], abs=0.05)
 
 
 def test_bench_train_times_ppo_and_the_env_alone_and_restores_torch_threads():
@@ -184,6 +189,9 @@ BAD_INPUT = [
     (["compare", "--robustness-episodes", "0"], "--robustness-episodes"),
     (["compare", "--robustness-episodes", "-1"], "--robustness-episodes"),
     (["bench", "reconfig", "--poses", "0"], "--poses"),
+    (["bench", "reconfig", "--vector-sizes", "4,x"], "--vector-sizes"),
+    (["bench", "reconfig", "--vector-sizes", "0"], "--vector-sizes"),
+    (["bench", "reconfig", "--vector-steps", "0"], "--vector-steps"),
     (["bench", "reconfig", "--poses", "-1"], "--poses"),
     (["bench", "reconfig", "--poses", str(10**9)], "--poses"),
     (["bench", "traverse", "--poses", "0"], "--poses"),  # checked though this target does not use it

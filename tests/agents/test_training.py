@@ -473,7 +473,14 @@ VEC_CONFIG = {"n_envs": 2, "n_steps": 16, "batch_size": 32, "n_timesteps": 32}
 
 @pytest.mark.parametrize(
     ("vec_env", "start_method"),
-    [("dummy", None), ("subproc", None), ("subproc", "fork"), ("subproc", "forkserver"), ("subproc", "spawn")],
+    [
+        ("dummy", None),
+        ("native", None),
+        ("subproc", None),
+        ("subproc", "fork"),
+        ("subproc", "forkserver"),
+        ("subproc", "spawn"),
+    ],
 )
 def test_every_vec_env_and_start_method_trains_through_the_cli(tmp_path, monkeypatch, capsys, vec_env, start_method):
     """forkserver and spawn workers start as fresh interpreters that never imported ``envs``:
