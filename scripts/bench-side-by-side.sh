@@ -3,7 +3,9 @@
 #   bash scripts/bench-side-by-side.sh OLD_COMMIT [TARGET ...]     (targets: rtg bench's, default train traverse plan)
 # The old commit is checked out in a temporary worktree and imported ahead of the installed
 # package (a folder of links laid out as the installed package is), with this venv's packages.
-# The old commit must have the targets (rtg bench train exists from 83518f7 on).
+# The old commit must have the targets (rtg bench train exists from 83518f7 on). NEW_ARGS, if
+# set, is added to this checkout's commands only, for flags the old code lacks, e.g.
+#   NEW_ARGS="--vector-sizes none" bash scripts/bench-side-by-side.sh eff3a8f reconfig
 set -euo pipefail
 old=${1:?usage: bench-side-by-side.sh OLD_COMMIT [TARGET ...]}
 shift
@@ -20,6 +22,6 @@ PYTHONPATH="$work/pkg" python -c "import rough_terrain_gym.envs as e, sys; sys.e
 for target in "${targets[@]}"; do
   for round in 1 2; do
     echo "old $old $target $round: $(PYTHONPATH="$work/pkg" python -m rough_terrain_gym.agents.cli bench "$target" --json)"
-    echo "new $(git -C "$repo" rev-parse --short HEAD) $target $round: $(python -m rough_terrain_gym.agents.cli bench "$target" --json)"
+    echo "new $(git -C "$repo" rev-parse --short HEAD) $target $round: $(python -m rough_terrain_gym.agents.cli bench "$target" ${NEW_ARGS:-} --json)"
   done
 done
