@@ -21,9 +21,11 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import VectorEnv
 from stable_baselines3.common.monitor import Monitor, ResultsWriter
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
+
+from rough_terrain_gym.envs.srr.vector import AutoresetMode
 
 _VECTOR_ONLY_KEYS = ("final_obs", "final_info")
 """Keys of a SAME_STEP step's info that are the vector env's, not a sub-env's."""

@@ -11,11 +11,12 @@ bit, resets included (``tests/envs/srr/test_vector.py``).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from enum import Enum
 from typing import Any
 
 import numpy as np
 from gymnasium.utils import seeding
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from rough_terrain_gym.envs.srr.env import (
@@ -27,6 +28,18 @@ from rough_terrain_gym.envs.srr.env import (
 )
 from rough_terrain_gym.envs.srr.sim import FAILURE_NAMES, MAX_ROVERS, RoverSim
 from rough_terrain_gym.envs.srr.terrain import Heightmap, make_terrain
+
+try:
+    from gymnasium.vector import AutoresetMode
+except ImportError:  # gymnasium 1.0, whose vector envs all reset on the next step: the modes came in 1.1
+
+    class AutoresetMode(Enum):  # type: ignore[no-redef]
+        """Gymnasium 1.1's autoreset modes, by the same names and values."""
+
+        NEXT_STEP = "NextStep"
+        SAME_STEP = "SameStep"
+        DISABLED = "Disabled"
+
 
 _FAILURES = np.array(FAILURE_NAMES, dtype=object)
 _LIFTED = np.array([None, 0, 1, 2, 3], dtype=object)  # indexed by lifted_wheel + 1

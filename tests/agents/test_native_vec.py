@@ -11,7 +11,6 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
-from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -21,6 +20,7 @@ from rough_terrain_gym.agents.native_vec import NativeVecEnv
 from rough_terrain_gym.agents.training import load_agent, make_vec_env, train
 from rough_terrain_gym.envs.srr.env import joints_to_action
 from rough_terrain_gym.envs.srr.rover import RoverParams
+from rough_terrain_gym.envs.srr.vector import AutoresetMode
 
 ENV_ID = envs.public_id("SRRReconfig-v0")
 

@@ -5,13 +5,12 @@ autoreset mode; and it refuses bad input by name."""
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode
 
 from rough_terrain_gym import envs
 from rough_terrain_gym.envs.srr.env import joints_to_action
 from rough_terrain_gym.envs.srr.rover import RoverParams
 from rough_terrain_gym.envs.srr.terrain import Heightmap, scenario
-from rough_terrain_gym.envs.srr.vector import SRRReconfigVectorEnv
+from rough_terrain_gym.envs.srr.vector import AutoresetMode, SRRReconfigVectorEnv
 
 ENV_ID = envs.public_id("SRRReconfig-v0")
 
@@ -30,6 +29,21 @@ def episode_actions(n, steps, mode="both", seed=0):
     return actions
 
 
+def gymnasium_time_limit():
+    """Gymnasium's own TimeLimit. rl_zoo3, once any test in the process has imported it, rebinds
+    gymnasium's names to a subclass that adds ``TimeLimit.truncated`` and reports a failure on the
+    last step as not truncated: the native env keeps Gymnasium's semantics, and so must its reference."""
+    return next(c for c in gym.wrappers.TimeLimit.__mro__ if c.__module__.startswith("gymnasium."))
+
+
+def make_single(**kwargs):
+    """The single env as ``gym.make`` builds it, with Gymnasium's own time limit."""
+    env = gym.make(ENV_ID, **kwargs)
+    time_limit = gymnasium_time_limit()
+    assert isinstance(env, time_limit)  # gym.make's outermost wrapper, patched or not
+    return time_limit(env.env, env.spec.max_episode_steps)
+
+
 def run_singles(n, seeds, actions, kwargs, autoreset=AutoresetMode.NEXT_STEP, terrains=None):
     """N gym.make envs stepped as SyncVectorEnv steps its envs; per step, one row per env of
     (obs, reward, terminated, truncated, info, final) with final = (obs, info) of an ending under SAME_STEP."""
@@ -38,7 +52,7 @@ def run_singles(n, seeds, actions, kwargs, autoreset=AutoresetMode.NEXT_STEP, te
         kw = dict(kwargs)
         if terrains is not None:
             kw["terrain"] = terrains[i]
-        singles.append(gym.make(ENV_ID, **kw))
+        singles.append(make_single(**kw))
     steps = [[(*env.reset(seed=s), None) for env, s in zip(singles, seeds)]]
     ended = [False] * n
     for a in actions:
@@ -218,7 +232,7 @@ def test_render_draws_the_chosen_envs_as_the_single_env_does():
     vec.reset(seed=5)
     frames = vec.render()
     assert len(frames) == 2
-    single = gym.make(ENV_ID, render_mode="rgb_array")
+    single = make_single(render_mode="rgb_array")
     single.reset(seed=7)  # env 2 of seed 5
     assert np.array_equal(frames[0], single.render())
     vec.close()
