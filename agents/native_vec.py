@@ -197,6 +197,11 @@ class NativeVecEnv(VecEnv):
         value = getattr(self.venv, _SINGLE_SPACES.get(attr_name, attr_name))
         return [value for _ in self._get_indices(indices)]
 
+    def has_attr(self, attr_name: str) -> bool:
+        """Whether the envs have ``attr_name``: newer stable-baselines3's ``VecEnv.has_attr``, here
+        for 2.4 too, which lacks it."""
+        return attr_name in _SINGLE_SPACES or hasattr(self.venv, attr_name)
+
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         raise NotImplementedError(
             f"set_attr({attr_name!r}): the envs are one vector env with no per-env attributes; set it on .venv"

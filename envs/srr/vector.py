@@ -328,7 +328,10 @@ class SRRReconfigVectorEnv(VectorEnv):
         return frames if self.render_mode == "rgb_array" else None
 
     def close_extras(self, **kwargs: Any) -> None:
-        self._mdp.close()
+        # gymnasium 1.0 closes from __del__ too, also after an __init__ that refused its arguments.
+        mdp = getattr(self, "_mdp", None)
+        if mdp is not None:
+            mdp.close()
 
 
 __all__ = ["SRRReconfigVectorEnv"]
