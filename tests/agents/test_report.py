@@ -138,6 +138,21 @@ def test_times_exist_only_where_crossed_and_are_paired_per_profile(sweep_dir):
     assert "HighSpeedTraverse-v0 on traverse-test-v0" in text and "0.406" not in text
 
 
+def test_times_over_the_best_known_are_each_runs_mean_over_profiles_with_a_best_time(sweep_dir, monkeypatch):
+    import rough_terrain_gym.agents.report as report_module
+
+    # Best-known times for two of the four profiles; p1 and p3 have none.
+    monkeypatch.setattr(report_module, "_best_times", lambda suite: {"p0": 8.0, "p2": 10.0})
+    ppo = group(build_report(sweep_dir), "HighSpeedTraverse-v0", "ppo", "default")
+    # Seed 0 crossed p0 in 10 s and p2 in 12 s: (10/8 + 12/10) / 2 = 1.225. Seed 1 crossed p0 in
+    # 11 s (and p1, which has no best time): 11/8 = 1.375. The IQM of two runs is their mean.
+    ratio = ppo["metrics"]["time_ratio_to_best"]
+    assert ratio["n"] == 2 and ratio["iqm"] == pytest.approx((1.225 + 1.375) / 2)
+    monkeypatch.setattr(report_module, "_best_times", lambda suite: {})
+    without = group(build_report(sweep_dir), "HighSpeedTraverse-v0", "ppo", "default")
+    assert "time_ratio_to_best" not in without["metrics"]
+
+
 def test_rtg_report_json_and_plots(sweep_dir, tmp_path, capsys):
     plots = tmp_path / "plots"
     assert main(["report", str(sweep_dir), "--json", "--plot-dir", str(plots)]) == 0

@@ -200,3 +200,24 @@ def test_without_ray_sweep_stops_with_one_line_naming_the_extra(tmp_path, monkey
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install 'rough-terrain-gym[ray]'" in err[0]
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("cpus", [1, 2])
+def test_a_job_runs_torch_with_its_own_cpus_as_threads(tmp_path, monkeypatch, cpus):
+    """Each job sets torch to ``cpus_per_job`` threads before its work, so that jobs side by side
+    on one machine never oversubscribe its cores."""
+    import torch
+
+    import rough_terrain_gym.agents.suites as suites
+    from rough_terrain_gym.agents.sweep import Job, run_job
+
+    seen = []
+    monkeypatch.setattr(suites, "run_suite", lambda name, policy: seen.append(torch.get_num_threads()) or [])
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(3)
+        job = Job("reference", "SRRReconfig-v0", "fixed", "-", None, None, {}, ("srr-test-v0",), cpus)
+        record = run_job(job, str(tmp_path))
+    finally:
+        torch.set_num_threads(before)
+    assert record["status"] == "done" and seen == [cpus]
