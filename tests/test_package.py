@@ -164,3 +164,23 @@ def test_rllib_env_runners_resolve_the_ids(tmp_path):
         print("ok")
     """
     assert run_python(code, cwd=tmp_path, timeout=600).stdout.strip().endswith("ok")
+
+
+def test_every_package_folder_is_listed_for_the_install():
+    """pyproject.toml lists the packages by name (the folders are mapped under one import name),
+    so a new package folder missing from the list installs nowhere but an editable checkout."""
+    from pathlib import Path
+
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    setuptools = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(setuptools["packages"])
+    found = set()
+    for name, folder in setuptools["package-dir"].items():
+        base = root / folder
+        for init in base.rglob("__init__.py"):
+            if "__pycache__" not in init.parts:
+                parts = init.parent.relative_to(base).parts
+                found.add(".".join((name, *parts)))
+    assert found <= listed, f"package folders missing from pyproject.toml's packages: {sorted(found - listed)}"
