@@ -106,7 +106,8 @@ def test_bench_train_times_ppo_and_the_env_alone_and_restores_torch_threads():
     assert result["timed_steps"] == 32
     for row in result["envs"].values():
         assert row["ppo_steps_per_s"] > 0 and row["env_steps_per_s"] > 0
-        assert row["env_share"] == round(row["ppo_steps_per_s"] / row["env_steps_per_s"], 3)
+        # From the unrounded rates, so within rounding of the ratio of the rounded ones.
+        assert row["env_share"] == pytest.approx(row["ppo_steps_per_s"] / row["env_steps_per_s"], abs=1e-3)
 
 
 def test_bench_refined_dfs_times_both_planners_on_the_suites_difficulty_half_profiles():
