@@ -47,6 +47,12 @@ _TOL = 1e-9  # m: residual at which Newton stops
 _ACCEPT = 1e-4  # m: residual still counted as touching when Newton cycles on a kink (the envelope's own sampling error)
 
 
+_SAMPLE_ANGLES = np.array(
+    [-RIM_HALF_ANGLE + k * (2.0 * RIM_HALF_ANGLE / (RIM_SAMPLES - 1)) for k in range(RIM_SAMPLES)]
+)
+"""The rim angles sampled, rad, as the search has always computed them."""
+
+
 @njit(cache=True)
 def _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, phi, point):
     """Height of the rim point at angle ``phi`` above the terrain; writes the point."""
@@ -58,21 +64,13 @@ def _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, phi, point):
 
 
 @njit(cache=True)
-def rim_clearance(heights, x0, y0, inv_res, c, ex, ez, r, contact):
-    """Smallest height of a wheel's rim above the terrain, and the rim angle where it occurs.
-
-    The wheel is the disk of radius ``r`` about ``c`` in the plane of the body's x and z axes
-    (``ex``, ``ez``, world frame): it tilts with the body's roll, so on a cross-slope its
-    contact moves uphill of the point below the centre. Rim angle 0 is straight down the
-    body's -z, positive toward +x. Writes the contact point (the lowest rim point).
-    """
+def _rim_clearance_into(heights, x0, y0, inv_res, c, ex, ez, r, contact, point, vals):
+    """:func:`rim_clearance` with its scratch (``point``: 3, ``vals``: :data:`RIM_SAMPLES`) given."""
     n = RIM_SAMPLES
     dphi = 2.0 * RIM_HALF_ANGLE / (n - 1)
-    point = np.empty(3)
-    vals = np.empty(n)
     raw_best = 1e300
     for k in range(n):
-        vals[k] = _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, -RIM_HALF_ANGLE + k * dphi, point)
+        vals[k] = _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, _SAMPLE_ANGLES[k], point)
         raw_best = min(raw_best, vals[k])
     # Refine every sampled local minimum near the lowest by golden-section search: the true
     # clearance is continuous, while refining only the raw argmin jumps when two bumps under
@@ -99,7 +97,7 @@ def rim_clearance(heights, x0, y0, inv_res, c, ex, ez, r, contact):
         value = _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, phi, point)
         if vals[k] < value:
             value = vals[k]
-            phi = -RIM_HALF_ANGLE + k * dphi
+            phi = _SAMPLE_ANGLES[k]
         if value < best:
             best = value
             phi_best = phi
@@ -108,37 +106,64 @@ def rim_clearance(heights, x0, y0, inv_res, c, ex, ez, r, contact):
 
 
 @njit(cache=True)
-def _residuals(p, ground, px, py, heading, joints, u, res, contacts_w, centres_w, com_w, angles, jac):
+def rim_clearance(heights, x0, y0, inv_res, c, ex, ez, r, contact):
+    """Smallest height of a wheel's rim above the terrain, and the rim angle where it occurs.
+
+    The wheel is the disk of radius ``r`` about ``c`` in the plane of the body's x and z axes
+    (``ex``, ``ez``, world frame): it tilts with the body's roll, so on a cross-slope its
+    contact moves uphill of the point below the centre. Rim angle 0 is straight down the
+    body's -z, positive toward +x. Writes the contact point (the lowest rim point).
+    """
+    return _rim_clearance_into(heights, x0, y0, inv_res, c, ex, ez, r, contact, np.empty(3), np.empty(RIM_SAMPLES))
+
+
+@njit(cache=True)
+def _scratch():
+    """The buffers one settle reuses across its evaluations (a settle evaluates the rims 5 to
+    40 times: allocating them per evaluation cost a sixth of its time)."""
+    return (
+        np.empty((3, 3)),  # 0 d rot / d roll
+        np.empty((3, 3)),  # 1 d rot / d pitch
+        np.empty((4, 3)),  # 2 wheel centres, body frame
+        np.empty((4, 2)),  # 3 d centres / d psi
+        np.empty((4, 2)),  # 4 d centres / d delta
+        np.empty(3),  # 5 CoM, body frame
+        np.empty((3, 6)),  # 6 d CoM / d joints
+        np.empty(3),  # 7 a contact point
+        np.empty(3),  # 8 a wheel centre
+        np.empty(3),  # 9 a contact, body frame
+        np.empty(3),  # 10 rim point
+        np.empty(RIM_SAMPLES),  # 11 rim samples
+        np.empty(3),  # 12 d contact / d roll
+        np.empty(3),  # 13 d contact / d pitch
+        np.empty(3),  # 14 d contact / d delta
+    )
+
+
+@njit(cache=True)
+def _residuals(p, ground, px, py, heading, joints, u, res, contacts_w, centres_w, com_w, angles, jac, rot, scratch):
     """Rim clearances of the four wheels at pose ``u`` = (z, roll, pitch, delta), and their Jacobian.
 
     ``jac[i, k]`` = d(clearance_i)/d(u_k), taken at the lowest rim point (the clearance is a
     minimum over the rim, so by the envelope theorem only the point's motion counts).
-    Returns the attitude (3, 3).
+    Writes the attitude into ``rot`` (3, 3); ``scratch`` is :func:`_scratch`'s.
     """
     z, roll, pitch, delta = u[0], u[1], u[2], u[3]
     heights, x0, y0, inv_res = ground
-    rot = np.empty((3, 3))
-    drr = np.empty((3, 3))
-    drp = np.empty((3, 3))
+    drr, drp, centres, dpsi, ddel, com, dcom = scratch[:7]
+    contact, centre, b, point, vals, d_roll, d_pitch, d_delta = scratch[7:]
     attitude_partials(roll, pitch, heading, rot, drr, drp)
-    centres = np.empty((4, 3))
-    dpsi = np.empty((4, 2))
-    ddel = np.empty((4, 2))
-    com = np.empty(3)
-    dcom = np.empty((3, 6))
     body_geometry_partials(p, joints, delta, centres, dpsi, ddel, com, dcom)
-    pos = np.array([px, py, z])
-    ex = np.array([rot[0, 0], rot[1, 0], rot[2, 0]])
-    ez = np.array([rot[0, 2], rot[1, 2], rot[2, 2]])
     r = p[P_R]
-    contact = np.empty(3)
-    centre = np.empty(3)
-    b = np.empty(3)
     for i in range(4):
         for a in range(3):
-            centre[a] = pos[a] + rot[a, 0] * centres[i, 0] + rot[a, 1] * centres[i, 1] + rot[a, 2] * centres[i, 2]
+            base = px if a == 0 else (py if a == 1 else z)
+            centre[a] = base + rot[a, 0] * centres[i, 0] + rot[a, 1] * centres[i, 1] + rot[a, 2] * centres[i, 2]
             centres_w[i, a] = centre[a]
-        res[i], angles[i] = rim_clearance(heights, x0, y0, inv_res, centre, ex, ez, r, contact)
+        # The body's x and z axes in the world are the attitude's first and third columns.
+        res[i], angles[i] = _rim_clearance_into(
+            heights, x0, y0, inv_res, centre, rot[:, 0], rot[:, 2], r, contact, point, vals
+        )
         contacts_w[i, 0] = contact[0]
         contacts_w[i, 1] = contact[1]
         contacts_w[i, 2] = contact[2]
@@ -148,9 +173,6 @@ def _residuals(p, ground, px, py, heading, joints, u, res, contacts_w, centres_w
         b[2] = centres[i, 2] - r * math.cos(angles[i])
         _h, hx, hy = terrain_height_gradient(heights, x0, y0, inv_res, contact[0], contact[1])
         jac[i, 0] = 1.0
-        d_roll = np.empty(3)
-        d_pitch = np.empty(3)
-        d_delta = np.empty(3)
         for a in range(3):
             d_roll[a] = drr[a, 0] * b[0] + drr[a, 1] * b[1] + drr[a, 2] * b[2]
             d_pitch[a] = drp[a, 0] * b[0] + drp[a, 1] * b[1] + drp[a, 2] * b[2]
@@ -158,29 +180,26 @@ def _residuals(p, ground, px, py, heading, joints, u, res, contacts_w, centres_w
         jac[i, 1] = d_roll[2] - hx * d_roll[0] - hy * d_roll[1]
         jac[i, 2] = d_pitch[2] - hx * d_pitch[0] - hy * d_pitch[1]
         jac[i, 3] = d_delta[2] - hx * d_delta[0] - hy * d_delta[1]
-    for a in range(3):
-        com_w[a] = pos[a] + rot[a, 0] * com[0] + rot[a, 1] * com[1] + rot[a, 2] * com[2]
-    return rot
+    com_w[0] = px + rot[0, 0] * com[0] + rot[0, 1] * com[1] + rot[0, 2] * com[2]
+    com_w[1] = py + rot[1, 0] * com[0] + rot[1, 1] * com[1] + rot[1, 2] * com[2]
+    com_w[2] = z + rot[2, 0] * com[0] + rot[2, 1] * com[1] + rot[2, 2] * com[2]
 
 
 @njit(cache=True)
-def _newton(p, ground, px, py, heading, joints, u, free, wheels, max_iter):
-    """Newton on the unknowns flagged in ``free`` (z, roll, pitch, delta) against ``wheels``."""
+def _newton(p, ground, px, py, heading, joints, u, free, wheels, max_iter, res, cw, ctr, com, ang, jac4, rot, scratch):
+    """Newton on the unknowns flagged in ``free`` (z, roll, pitch, delta) against ``wheels``.
+
+    Its last evaluation is at the ``u`` it leaves, so the residuals, contacts, centres, CoM,
+    contact angles, Jacobian and attitude it leaves in ``res`` to ``rot`` are the pose's own.
+    """
     n = 0
     for k in range(4):
         if free[k]:
             n += 1
-    res = np.empty(4)
-    res2 = np.empty(4)
-    cw = np.empty((4, 3))
-    ctr = np.empty((4, 3))
-    com = np.empty(3)
-    ang = np.empty(4)
-    jac4 = np.empty((4, 4))
     jac = np.empty((n, n))
     rhs = np.empty(n)
     trial = u.copy()
-    _residuals(p, ground, px, py, heading, joints, u, res, cw, ctr, com, ang, jac4)
+    _residuals(p, ground, px, py, heading, joints, u, res, cw, ctr, com, ang, jac4, rot, scratch)
     worst = 0.0
     for m in range(n):
         worst = max(worst, abs(res[wheels[m]]))
@@ -213,15 +232,14 @@ def _newton(p, ground, px, py, heading, joints, u, free, wheels, max_iter):
                 if free[k]:
                     trial[k] = u[k] + scale * step[col]
                     col += 1
-            _residuals(p, ground, px, py, heading, joints, trial, res2, cw, ctr, com, ang, jac4)
+            _residuals(p, ground, px, py, heading, joints, trial, res, cw, ctr, com, ang, jac4, rot, scratch)
             worst_new = 0.0
             for m in range(n):
-                worst_new = max(worst_new, abs(res2[wheels[m]]))
+                worst_new = max(worst_new, abs(res[wheels[m]]))
             if worst_new < worst:
                 break
             scale *= 0.5
         u[:] = trial
-        res[:] = res2
         worst = worst_new
     # Out of iterations: accept a pose whose wheels all lie within the contact tolerance.
     return worst < _ACCEPT
@@ -241,8 +259,11 @@ def settle_kernel(
     free = np.array([True, True, True, True])
     all_wheels = np.array([0, 1, 2, 3])
     jac4 = np.empty((4, 4))
+    res = np.empty(4)
+    scratch = _scratch()
     start = u.copy()
-    ok = _newton(p, ground, px, py, heading, joints, u, free, all_wheels, 40)
+    outputs = (res, out_contacts, out_centres, out_com, out_angles, jac4, out_rot, scratch)
+    ok = _newton(p, ground, px, py, heading, joints, u, free, all_wheels, 40, *outputs)
     status = STATUS_OK
     lifted = -1
     if not ok:
@@ -253,7 +274,6 @@ def settle_kernel(
         status = STATUS_WHEEL_LIFTED
         sign = 1.0 if u[3] > 0 else -1.0
         free3 = np.array([True, True, True, False])
-        res = np.empty(4)
         best_u = u.copy()
         best_score = -1e300
         for omit in range(4):
@@ -265,11 +285,8 @@ def settle_kernel(
                 if w != omit:
                     wheels[m] = w
                     m += 1
-            if not _newton(p, ground, px, py, heading, joints, trial, free3, wheels, 40):
+            if not _newton(p, ground, px, py, heading, joints, trial, free3, wheels, 40, *outputs):
                 continue
-            _residuals(
-                p, ground, px, py, heading, joints, trial, res, out_contacts, out_centres, out_com, out_angles, jac4
-            )
             if res[omit] < -_TOL:
                 continue  # the omitted wheel would be underground: not this triangle
             # Of the admissible triangles, the one whose edges the gravity line falls inside
@@ -290,9 +307,9 @@ def settle_kernel(
                 best_u[:] = trial
                 lifted = omit
         u[:] = best_u
-    res = np.empty(4)
-    rot = _residuals(p, ground, px, py, heading, joints, u, res, out_contacts, out_centres, out_com, out_angles, jac4)
-    out_rot[:, :] = rot
+        # The outputs hold the last triangle tried: evaluate the chosen pose again.
+        _residuals(p, ground, px, py, heading, joints, u, *outputs)
+    rot = out_rot
     belly_contact = False
     for k in range(belly.shape[0]):
         bx = px + rot[0, 0] * belly[k, 0] + rot[0, 1] * belly[k, 1] + rot[0, 2] * belly[k, 2]

@@ -88,10 +88,12 @@ class Heightmap:
         if h.dtype.kind not in "iuf":
             raise ValueError(f"terrain heights must be numbers, got {h.dtype.name} values")
         h = np.ascontiguousarray(h, dtype=np.float64)
-        if not np.all(np.isfinite(h)):
+        # Two reductions without a temporary: a NaN makes both NaN, and an infinity one of them.
+        lowest, highest = float(h.min()), float(h.max())
+        if not (math.isfinite(lowest) and math.isfinite(highest)):
             raise ValueError("terrain heights contain NaN or infinite values")
-        if np.abs(h).max() > MAX_HEIGHT:
-            raise ValueError(f"terrain height {float(np.abs(h).max()):.4g} m is out of range (|h| <= {MAX_HEIGHT:g} m)")
+        if max(-lowest, highest) > MAX_HEIGHT:
+            raise ValueError(f"terrain height {max(-lowest, highest):.4g} m is out of range (|h| <= {MAX_HEIGHT:g} m)")
         for field in ("x0", "y0"):
             value = checked_number(f"terrain {field}", getattr(self, field), -MAX_COORDINATE, MAX_COORDINATE, unit="m")
             object.__setattr__(self, field, value)
@@ -140,44 +142,68 @@ def _integrate_slope(xs: np.ndarray, slope_deg: np.ndarray) -> np.ndarray:
     return h - np.interp(0.0, xs, h)
 
 
-@njit(cache=True)
-def _add_separable_bump(h, j0, i0, amplitude, gy, gx):
-    """``h[j0:, i0:] += amplitude * outer(gy, gx)`` in place, in the same floating-point operations."""
-    for j in range(gy.size):
-        for i in range(gx.size):
-            h[j0 + j, i0 + i] += amplitude * (gy[j] * gx[i])
-
-
-def _add_bumps(
-    h: np.ndarray,
-    xs: np.ndarray,
-    ys: np.ndarray,
-    rng: np.random.Generator,
-    count: int,
-    height: tuple[float, float],
-    sigma: tuple[float, float],
-    length: float,
-) -> None:
-    """Add ``count`` Gaussian bumps (or hollows) to ``h`` in place.
-
-    Each is separable, exp(-dx²/2s²)·exp(-dy²/2s²), and cut off at 4 sigma (3e-4 of its
-    height), so a terrain costs a few outer products instead of a full-grid ``exp`` per bump.
-    """
-    res = xs[1] - xs[0]
+def _draw_bumps(
+    rng: np.random.Generator, count: int, height: tuple[float, float], sigma: tuple[float, float], length: float
+) -> np.ndarray:
+    """``count`` Gaussian bumps (or hollows), shape (count, 4): centre x and y (m), sigma (m) and
+    signed height (m), drawn one bump at a time in the order the maps have always drawn them."""
+    x_low, x_high, y_low, y_high = -0.5, length + 0.5, -0.8, 0.8
+    (s_low, s_high), (a_low, a_high) = sigma, height
+    bumps = []
     for _ in range(count):
-        cx = rng.uniform(-0.5, length + 0.5)
-        cy = rng.uniform(-0.8, 0.8)
-        s = rng.uniform(*sigma)
+        # ``low + (high - low) * random()`` is numpy's ``uniform(low, high)``, draw for draw and
+        # bit for bit; four in one call cost a fifth of four calls to ``uniform``.
+        ux, uy, us, ua = rng.random(4).tolist()
         # ``(-1, 1)[integers(0, 2)]`` is the draw ``rng.choice([-1.0, 1.0])`` makes, at a
         # twentieth of its cost.
-        a = rng.uniform(*height) * _SIGNS[rng.integers(0, 2, dtype=np.int64)]
+        sign = _SIGNS[rng.integers(0, 2, dtype=np.int64)]
+        bumps.append(
+            (
+                x_low + (x_high - x_low) * ux,
+                y_low + (y_high - y_low) * uy,
+                s_low + (s_high - s_low) * us,
+                (a_low + (a_high - a_low) * ua) * sign,
+            )
+        )
+    return np.array(bumps, dtype=np.float64).reshape(count, 4)
+
+
+@njit(cache=True)
+def _rough_field(xs, ys, base, cross_gradient, bumps, ditch):
+    """The rough field's heights, shape (ys.size, xs.size), m, in one compiled pass per feature.
+
+    ``base[i] + cross_gradient[i] * y`` (the slopes), plus each bump of :func:`_draw_bumps`,
+    minus ``ditch[i]`` (an empty ``ditch`` for none). Each bump is separable,
+    exp(-dx²/2s²)·exp(-dy²/2s²), cut off at 4 sigma (3e-4 of its height), so it costs its own
+    box instead of a full-grid ``exp``. Every cell sees the floating-point operations, in the
+    order, that numpy's array expressions gave it before this kernel, so maps are unchanged.
+    """
+    h = np.empty((ys.size, xs.size))
+    for j in range(ys.size):
+        for i in range(xs.size):
+            h[j, i] = base[i] + cross_gradient[i] * ys[j]
+    res = xs[1] - xs[0]
+    gx = np.empty(xs.size)
+    gy = np.empty(ys.size)
+    for b in range(bumps.shape[0]):
+        cx, cy, s, amplitude = bumps[b, 0], bumps[b, 1], bumps[b, 2], bumps[b, 3]
         i0 = max(int((cx - 4 * s - xs[0]) / res), 0)
         i1 = min(int((cx + 4 * s - xs[0]) / res) + 2, xs.size)
         j0 = max(int((cy - 4 * s - ys[0]) / res), 0)
         j1 = min(int((cy + 4 * s - ys[0]) / res) + 2, ys.size)
-        gx = np.exp(-((xs[i0:i1] - cx) ** 2) / (2.0 * s * s))
-        gy = np.exp(-((ys[j0:j1] - cy) ** 2) / (2.0 * s * s))
-        _add_separable_bump(h, j0, i0, a, gy, gx)
+        two_var = 2.0 * s * s
+        for i in range(i0, i1):
+            gx[i - i0] = math.exp(-((xs[i] - cx) ** 2) / two_var)
+        for j in range(j0, j1):
+            gy[j - j0] = math.exp(-((ys[j] - cy) ** 2) / two_var)
+        for j in range(j1 - j0):
+            for i in range(i1 - i0):
+                h[j0 + j, i0 + i] += amplitude * (gy[j] * gx[i])
+    if ditch.size:
+        for j in range(ys.size):
+            for i in range(xs.size):
+                h[j, i] -= ditch[i]
+    return h
 
 
 _SIGNS = (-1.0, 1.0)
@@ -194,25 +220,25 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
     d = checked_number("terrain difficulty", difficulty, 0.0, 1.0)
     length = checked_number("terrain length", length, MIN_LENGTH, MAX_LENGTH, unit="m")
     rng = np.random.default_rng(seed)
-    # Row and column vectors, not full grids: every full-grid operation below broadcasts them.
     xs, ys = _axes(length)
-    Y = ys[:, None]
     # Cross-slope (hillside) and along-path slope, varying smoothly along the path.
     # Slopes keep one sign for a stretch and then may turn: hillsides, not noise.
     knots = np.linspace(-MARGIN, length + MARGIN, 6)
     signs = np.where(rng.uniform(size=knots.size) < 0.75, 1.0, -1.0).cumprod() * rng.choice([-1.0, 1.0])
     cross = np.interp(xs, knots, signs * rng.uniform(0.6, 1.0, knots.size) * (5.0 + 25.0 * d))
     along = np.interp(xs, knots, rng.uniform(-1.0, 1.0, knots.size) * (4.0 + 14.0 * d))
-    h = _integrate_slope(xs, along)[None, :] + np.tan(np.radians(cross))[None, :] * Y
     # Mounds and hollows the size of the rover, then rocks the size of a wheel.
-    _add_bumps(h, xs, ys, rng, int(8 + 12 * d), (0.02, 0.04 + 0.10 * d), (0.25, 0.6), length)
-    _add_bumps(h, xs, ys, rng, int(30 * d), (0.01, 0.02 + 0.05 * d), (0.04, 0.08), length)
+    mounds = _draw_bumps(rng, int(8 + 12 * d), (0.02, 0.04 + 0.10 * d), (0.25, 0.6), length)
+    rocks = _draw_bumps(rng, int(30 * d), (0.01, 0.02 + 0.05 * d), (0.04, 0.08), length)
     # A transverse ditch across the path, more likely and deeper the harder the terrain.
+    ditch = np.empty(0)
     if rng.uniform() < d:
         cx = rng.uniform(1.5, length - 1.5)
         depth = rng.uniform(0.05, 0.05 + 0.15 * d)
         width = rng.uniform(0.3, 0.6)
-        h -= depth * np.exp(-((xs - cx) ** 2) / (2.0 * (width / 2.0) ** 2))[None, :]
+        ditch = depth * np.exp(-((xs - cx) ** 2) / (2.0 * (width / 2.0) ** 2))
+    slope_y = np.tan(np.radians(cross))
+    h = _rough_field(xs, ys, _integrate_slope(xs, along), slope_y, np.concatenate([mounds, rocks]), ditch)
     return Heightmap(h, float(xs[0]), float(ys[0]), RESOLUTION, name=f"random:{seed}:{_label(d)}")
 
 

@@ -89,10 +89,56 @@ def test_bad_specs_raise_value_error_naming_the_problem(spec, message):
 def test_heightmap_refuses_nan_and_bad_shapes():
     with pytest.raises(ValueError, match="NaN"):
         Heightmap(np.array([[0.0, np.nan], [0.0, 0.0]]), 0.0, 0.0, 0.1)
+    for bad in (np.inf, -np.inf):  # the check reads only the map's extremes
+        with pytest.raises(ValueError, match="infinite"):
+            Heightmap(np.array([[0.0, bad], [0.0, 0.0]]), 0.0, 0.0, 0.1)
+    with pytest.raises(ValueError, match="out of range"):
+        Heightmap(np.array([[0.0, -2000.0], [0.0, 0.0]]), 0.0, 0.0, 0.1)
     with pytest.raises(ValueError, match="2D grid"):
         Heightmap(np.zeros(5), 0.0, 0.0, 0.1)
     with pytest.raises(ValueError, match="resolution"):
         Heightmap(np.zeros((3, 3)), 0.0, 0.0, 0.0)
+
+
+def _numpy_rough_terrain(seed, d, length):
+    """The rough field as plain numpy array expressions and scalar ``uniform`` draws: the
+    generator as it was before its compiled kernel, kept as the kernel's reference."""
+    rng = np.random.default_rng(seed)
+    xs = np.arange(-1.0, length + 1.0 + 0.5 * RESOLUTION, RESOLUTION)
+    ys = np.arange(-1.5, 1.5 + 0.5 * RESOLUTION, RESOLUTION)
+    Y = np.meshgrid(xs, ys)[1]
+    knots = np.linspace(-1.0, length + 1.0, 6)
+    signs = np.where(rng.uniform(size=knots.size) < 0.75, 1.0, -1.0).cumprod() * rng.choice([-1.0, 1.0])
+    cross = np.interp(xs, knots, signs * rng.uniform(0.6, 1.0, knots.size) * (5.0 + 25.0 * d))
+    along = np.interp(xs, knots, rng.uniform(-1.0, 1.0, knots.size) * (4.0 + 14.0 * d))
+    grad = np.tan(np.radians(along))
+    base = np.concatenate([[0.0], np.cumsum(0.5 * (grad[1:] + grad[:-1]) * np.diff(xs))])
+    h = (base - np.interp(0.0, xs, base))[None, :] + np.tan(np.radians(cross))[None, :] * Y
+    for count, height, sigma in (
+        (int(8 + 12 * d), (0.02, 0.04 + 0.10 * d), (0.25, 0.6)),
+        (int(30 * d), (0.01, 0.02 + 0.05 * d), (0.04, 0.08)),
+    ):
+        for _ in range(count):
+            cx, cy, s = rng.uniform(-0.5, length + 0.5), rng.uniform(-0.8, 0.8), rng.uniform(*sigma)
+            a = rng.uniform(*height) * rng.choice([-1.0, 1.0])
+            i0, i1 = max(int((cx - 4 * s - xs[0]) / RESOLUTION), 0), int((cx + 4 * s - xs[0]) / RESOLUTION) + 2
+            j0, j1 = max(int((cy - 4 * s - ys[0]) / RESOLUTION), 0), int((cy + 4 * s - ys[0]) / RESOLUTION) + 2
+            gy = np.exp(-((ys[j0:j1] - cy) ** 2) / (2.0 * s * s))
+            gx = np.exp(-((xs[i0:i1] - cx) ** 2) / (2.0 * s * s))
+            h[j0:j1, i0:i1] += a * (gy[:, None] * gx[None, :])
+    if rng.uniform() < d:
+        cx, depth, width = rng.uniform(1.5, length - 1.5), rng.uniform(0.05, 0.05 + 0.15 * d), rng.uniform(0.3, 0.6)
+        h -= depth * np.exp(-((xs - cx) ** 2) / (2.0 * (width / 2.0) ** 2))[None, :]
+    return h
+
+
+@pytest.mark.parametrize("difficulty", [0.0, 0.3, 0.5, 0.85, 1.0])
+@pytest.mark.parametrize("length", [3.0, 10.0, 23.7])
+def test_the_compiled_generator_makes_the_numpy_expressions_maps_bit_for_bit(difficulty, length):
+    """Random terrains replay by name across versions: the kernel must not move a single bit."""
+    for seed in (0, 1, 41, 999_999, 1_234_567, 2**63 - 1):
+        expected = _numpy_rough_terrain(seed, difficulty, length)
+        np.testing.assert_array_equal(rough_terrain(seed, difficulty, length).heights, expected, strict=True)
 
 
 # ---------------------------------------------------------------- hardening
