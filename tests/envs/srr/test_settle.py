@@ -93,3 +93,49 @@ def test_bad_input_raises(params):
         settle_on_terrain(params, plane(), 0.5, 0.0, 0.0, np.zeros(3))
     with pytest.raises(ValueError, match="x must be finite"):
         settle_on_terrain(params, plane(), float("nan"), 0.0, 0.0, params.joint_nominal)
+
+
+@pytest.mark.parametrize("case", ["rough", "step", "lifted"])
+def test_the_settled_outputs_are_those_of_a_fresh_evaluation_at_the_settled_pose(params, case):
+    """The settle keeps Newton's last evaluation as the pose's outputs instead of evaluating
+    again: that is only right while that evaluation is at the pose it returns."""
+    from rough_terrain_gym.envs.srr.settle import _residuals, _scratch
+    from rough_terrain_gym.envs.srr.terrain import rough_terrain
+
+    rover, ground, x = params, rough_terrain(11, 1.0), 2.3
+    if case == "step":
+        ground, x = plane(extra=lambda X, Y: 0.08 * ((X > 0.6) & (Y > 0.0))), 0.5
+    elif case == "lifted":
+        rover = params.replace(differential_limit_deg=2.0)
+        # A step under the rear left: wheel 0 lifts, the first of the four triangles tried, so
+        # the last one tried is not the pose's.
+        ground, x = plane(extra=lambda X, Y: 0.12 * ((X < 0.4) & (Y > 0.0))), 0.5
+    pose = settle_on_terrain(rover, ground, x, 0.1, 0.05, rover.joint_nominal)
+    assert pose.status == ("wheel_lifted" if case == "lifted" else "ok")
+    assert case != "lifted" or pose.lifted_wheel == 0
+    u = np.array([pose.position[2], pose.roll, pose.pitch, pose.delta])
+    res, contacts, centres, com = np.empty(4), np.empty((4, 3)), np.empty((4, 3)), np.empty(3)
+    angles, jac, rot = np.empty(4), np.empty((4, 4)), np.empty((3, 3))
+    heights = (ground.heights, ground.x0, ground.y0, 1.0 / ground.resolution)
+    scratch = _scratch()
+    _residuals(
+        rover.as_array(),
+        heights,
+        x,
+        0.1,
+        0.05,
+        rover.joint_nominal,
+        u,
+        res,
+        contacts,
+        centres,
+        com,
+        angles,
+        jac,
+        rot,
+        scratch,
+    )
+    np.testing.assert_array_equal(pose.contacts, contacts)
+    np.testing.assert_array_equal(pose.wheel_centres, centres)
+    np.testing.assert_array_equal(pose.com, com)
+    np.testing.assert_array_equal(pose.contact_angles, angles)
