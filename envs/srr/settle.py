@@ -51,13 +51,20 @@ _SAMPLE_ANGLES = np.array(
     [-RIM_HALF_ANGLE + k * (2.0 * RIM_HALF_ANGLE / (RIM_SAMPLES - 1)) for k in range(RIM_SAMPLES)]
 )
 """The rim angles sampled, rad, as the search has always computed them."""
+_SAMPLE_SIN = np.sin(_SAMPLE_ANGLES)
+_SAMPLE_COS = np.cos(_SAMPLE_ANGLES)
+"""Their sines and cosines, computed once: half the settle's trigonometry was these 25."""
 
 
 @njit(cache=True)
 def _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, phi, point):
     """Height of the rim point at angle ``phi`` above the terrain; writes the point."""
-    s = math.sin(phi)
-    k = math.cos(phi)
+    return _rim_point_gap_at(heights, x0, y0, inv_res, c, ex, ez, r, math.sin(phi), math.cos(phi), point)
+
+
+@njit(cache=True, inline="always")
+def _rim_point_gap_at(heights, x0, y0, inv_res, c, ex, ez, r, s, k, point):
+    """:func:`_rim_point_gap` at the rim angle whose sine is ``s`` and cosine ``k``."""
     for a in range(3):
         point[a] = c[a] + r * (s * ex[a] - k * ez[a])
     return point[2] - terrain_height(heights, x0, y0, inv_res, point[0], point[1])
@@ -70,7 +77,7 @@ def _rim_clearance_into(heights, x0, y0, inv_res, c, ex, ez, r, contact, point, 
     dphi = 2.0 * RIM_HALF_ANGLE / (n - 1)
     raw_best = 1e300
     for k in range(n):
-        vals[k] = _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, _SAMPLE_ANGLES[k], point)
+        vals[k] = _rim_point_gap_at(heights, x0, y0, inv_res, c, ex, ez, r, _SAMPLE_SIN[k], _SAMPLE_COS[k], point)
         raw_best = min(raw_best, vals[k])
     # Refine every sampled local minimum near the lowest by golden-section search: the true
     # clearance is continuous, while refining only the raw argmin jumps when two bumps under
