@@ -6,6 +6,11 @@ process, so the public ids carry its name: nothing need be imported first.
 
 from gymnasium.envs.registration import register, registry
 
+from rough_terrain_gym.envs.kernel_cache import drop_stale_kernels
+
+# Before any kernel is loaded: a cached kernel may hold another file's old code (kernel_cache.py).
+drop_stale_kernels()
+
 PACKAGE = "rough_terrain_gym"
 """The one top-level name the project installs."""
 ENV_IDS = ("SRRReconfig-v0", "HighSpeedTraverse-v0")
