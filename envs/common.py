@@ -11,7 +11,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def _clip_finite(a, low, high, out):
+def clip_finite_into(a, low, high, out):
     """``out = clip(a, low, high)`` (float64) unless some ``a`` is not finite; whether all were."""
     for k in range(a.size):
         v = np.float64(a[k])
@@ -28,7 +28,7 @@ def checked_action(action: Any, space: spaces.Box) -> np.ndarray:
         raise ValueError(f"action must have shape {space.shape}, got {a.shape}")
     # One compiled pass instead of isfinite, all and clip: a quarter of a step's Python time.
     out = np.empty(a.shape)
-    if not _clip_finite(a.reshape(-1), space.low.reshape(-1), space.high.reshape(-1), out.reshape(-1)):
+    if not clip_finite_into(a.reshape(-1), space.low.reshape(-1), space.high.reshape(-1), out.reshape(-1)):
         raise ValueError(f"action must be finite, got {np.asarray(action)!r}")
     return out
 

@@ -19,6 +19,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from rough_terrain_gym.envs.common import clip_finite_into
 from rough_terrain_gym.envs.srr.env import (
     OBS_SIZE,
     REWARD_TERMS,
@@ -134,6 +135,9 @@ class SRRReconfigVectorEnv(VectorEnv):
         self.single_action_space = self._mdp.action_space
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
+        # The batch's bounds, flat, for the compiled clip of every step's actions.
+        self._action_low = np.tile(self.single_action_space.low, n).astype(np.float64)
+        self._action_high = np.tile(self.single_action_space.high, n).astype(np.float64)
 
         m = self._mdp
         self.sim = RoverSim(m.params, n, max_step=m.max_step, step_length=m.STEP_LENGTH, force=m.force, moment=m.moment)
@@ -205,9 +209,10 @@ class SRRReconfigVectorEnv(VectorEnv):
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        clipped = np.empty(a.shape)
+        if not clip_finite_into(a.reshape(-1), self._action_low, self._action_high, clipped.reshape(-1)):
             raise ValueError("actions must be finite")
-        a = np.clip(a, self.single_action_space.low, self.single_action_space.high)
+        a = clipped
         if self.autoreset_mode == AutoresetMode.DISABLED and self._autoreset.any():
             raise RuntimeError(
                 f"envs {np.flatnonzero(self._autoreset).tolist()} have ended: reset them with "
@@ -295,8 +300,9 @@ class SRRReconfigVectorEnv(VectorEnv):
             infos[f"reward_{name}"] = self._terms[:, k].copy()
         if idx.size < n:
             return self._subset(infos, idx)
+        every = np.ones(n, dtype=np.bool_)
         for key in list(infos):
-            infos[f"_{key}"] = np.ones(n, dtype=np.bool_)
+            infos[f"_{key}"] = every.copy()  # a mask of its own each, as _add_info gives
         return infos
 
     def _subset(self, infos: dict[str, Any], idx: np.ndarray) -> dict[str, Any]:
