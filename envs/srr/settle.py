@@ -55,6 +55,34 @@ _SAMPLE_SIN = np.sin(_SAMPLE_ANGLES)
 _SAMPLE_COS = np.cos(_SAMPLE_ANGLES)
 """Their sines and cosines, computed once: half the settle's trigonometry was these 25."""
 
+_GOLDEN_TABLE_STEPS = 6
+"""Golden-section steps whose points' sines and cosines are tabulated (a 50 KB table)."""
+
+
+def _golden_table() -> np.ndarray:
+    """Sine and cosine of both points of every bracket the first :data:`_GOLDEN_TABLE_STEPS`
+    golden-section steps can reach from each sample's bracket, shape (samples, nodes, 4):
+    (sin m1, cos m1, sin m2, cos m2). Node 0 is the first bracket; node i's children are
+    2i + 1 (``hi = m2``) and 2i + 2 (``lo = m1``). The points are computed in the kernel's
+    floating-point operations and order, so every tabulated value is the one it would compute.
+    """
+    n = RIM_SAMPLES
+    dphi = 2.0 * RIM_HALF_ANGLE / (n - 1)
+    table = np.empty((n, 2**_GOLDEN_TABLE_STEPS - 1, 4))
+    for k in range(n):
+        brackets = [(0, -RIM_HALF_ANGLE + max(k - 1, 0) * dphi, -RIM_HALF_ANGLE + min(k + 1, n - 1) * dphi, 0)]
+        while brackets:
+            node, lo, hi, depth = brackets.pop()
+            m1 = hi - _GOLDEN * (hi - lo)
+            m2 = lo + _GOLDEN * (hi - lo)
+            table[k, node] = math.sin(m1), math.cos(m1), math.sin(m2), math.cos(m2)
+            if depth + 1 < _GOLDEN_TABLE_STEPS:
+                brackets += [(2 * node + 1, lo, m2, depth + 1), (2 * node + 2, m1, hi, depth + 1)]
+    return table
+
+
+_GOLDEN_TABLE = _golden_table()
+
 
 @njit(cache=True)
 def _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, phi, point):
@@ -91,15 +119,23 @@ def _rim_clearance_into(heights, x0, y0, inv_res, c, ex, ez, r, contact, point, 
             continue
         lo = -RIM_HALF_ANGLE + max(k - 1, 0) * dphi
         hi = -RIM_HALF_ANGLE + min(k + 1, n - 1) * dphi
-        for _ in range(_GOLDEN_STEPS):
+        node = 0
+        for step in range(_GOLDEN_STEPS):
             m1 = hi - _GOLDEN * (hi - lo)
             m2 = lo + _GOLDEN * (hi - lo)
-            if _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, m1, point) <= _rim_point_gap(
-                heights, x0, y0, inv_res, c, ex, ez, r, m2, point
-            ):
+            if step < _GOLDEN_TABLE_STEPS:
+                sc = _GOLDEN_TABLE[k, node]
+                gap1 = _rim_point_gap_at(heights, x0, y0, inv_res, c, ex, ez, r, sc[0], sc[1], point)
+                gap2 = _rim_point_gap_at(heights, x0, y0, inv_res, c, ex, ez, r, sc[2], sc[3], point)
+            else:
+                gap1 = _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, m1, point)
+                gap2 = _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, m2, point)
+            if gap1 <= gap2:
                 hi = m2
+                node = 2 * node + 1
             else:
                 lo = m1
+                node = 2 * node + 2
         phi = 0.5 * (lo + hi)
         value = _rim_point_gap(heights, x0, y0, inv_res, c, ex, ez, r, phi, point)
         if vals[k] < value:
