@@ -6,6 +6,8 @@
 # The old commit must have the targets (rtg bench train exists from 83518f7 on). NEW_ARGS, if
 # set, is added to this checkout's commands only, for flags the old code lacks, e.g.
 #   NEW_ARGS="--vector-sizes none" bash scripts/bench-side-by-side.sh eff3a8f reconfig
+# and OLD_ARGS to the old commit's, for flags both have:
+#   OLD_ARGS="--vector-sizes none" NEW_ARGS="--vector-sizes none" bash scripts/bench-side-by-side.sh 90b1847 reconfig
 set -euo pipefail
 old=${1:?usage: bench-side-by-side.sh OLD_COMMIT [TARGET ...]}
 shift
@@ -21,7 +23,7 @@ for part in envs agents planners configs; do ln -s "$work/tree/$part" "$work/pkg
 PYTHONPATH="$work/pkg" python -c "import rough_terrain_gym.envs as e, sys; sys.exit(0 if '$work' in e.__file__ else 'old code not imported')"
 for target in "${targets[@]}"; do
   for round in 1 2; do
-    echo "old $old $target $round: $(PYTHONPATH="$work/pkg" python -m rough_terrain_gym.agents.cli bench "$target" --json)"
+    echo "old $old $target $round: $(PYTHONPATH="$work/pkg" python -m rough_terrain_gym.agents.cli bench "$target" ${OLD_ARGS:-} --json)"
     echo "new $(git -C "$repo" rev-parse --short HEAD) $target $round: $(python -m rough_terrain_gym.agents.cli bench "$target" ${NEW_ARGS:-} --json)"
   done
 done
