@@ -139,3 +139,54 @@ def test_the_settled_outputs_are_those_of_a_fresh_evaluation_at_the_settled_pose
     np.testing.assert_array_equal(pose.wheel_centres, centres)
     np.testing.assert_array_equal(pose.com, com)
     np.testing.assert_array_equal(pose.contact_angles, angles)
+
+
+def _rim_clearance_reference(heights, x0, y0, inv_res, c, ex, ez, r):
+    """The rim search in plain Python, every sine and cosine computed where it is used: the
+    compiled search's tabulated ones must give exactly this."""
+    from rough_terrain_gym.envs.srr.settle import RIM_HALF_ANGLE, RIM_SAMPLES
+    from rough_terrain_gym.envs.srr.terrain import terrain_height
+
+    def gap(phi):
+        s, k = math.sin(phi), math.cos(phi)
+        p = [c[a] + r * (s * ex[a] - k * ez[a]) for a in range(3)]
+        return p[2] - terrain_height.py_func(heights, x0, y0, inv_res, p[0], p[1])
+
+    n, golden = RIM_SAMPLES, 0.6180339887498949
+    dphi = 2.0 * RIM_HALF_ANGLE / (n - 1)
+    vals = [gap(-RIM_HALF_ANGLE + k * dphi) for k in range(n)]
+    best, phi_best = 1e300, 0.0
+    for k in range(n):
+        if vals[k] > min(vals) + 2e-3 or (k > 0 and vals[k - 1] < vals[k]) or (k < n - 1 and vals[k + 1] < vals[k]):
+            continue
+        lo, hi = -RIM_HALF_ANGLE + max(k - 1, 0) * dphi, -RIM_HALF_ANGLE + min(k + 1, n - 1) * dphi
+        for _ in range(12):
+            m1, m2 = hi - golden * (hi - lo), lo + golden * (hi - lo)
+            if gap(m1) <= gap(m2):
+                hi = m2
+            else:
+                lo = m1
+        phi = 0.5 * (lo + hi)
+        value = gap(phi)
+        if vals[k] < value:
+            value, phi = vals[k], -RIM_HALF_ANGLE + k * dphi
+        if value < best:
+            best, phi_best = value, phi
+    return best, phi_best
+
+
+def test_the_rim_search_with_its_trigonometry_tables_equals_the_plain_search_bit_for_bit():
+    from rough_terrain_gym.envs.srr.settle import rim_clearance
+    from rough_terrain_gym.envs.srr.terrain import rough_terrain
+
+    ground = rough_terrain(5, 1.0)
+    heights, x0, y0, inv_res = ground.heights, ground.x0, ground.y0, 1.0 / ground.resolution
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        roll, pitch = rng.uniform(-0.5, 0.5, 2)
+        ex = np.array([math.cos(pitch), 0.0, -math.sin(pitch)])
+        ez = np.array([math.sin(pitch) * math.cos(roll), -math.sin(roll), math.cos(pitch) * math.cos(roll)])
+        x, y = rng.uniform(0.0, 9.0), rng.uniform(-1.0, 1.0)
+        c = np.array([x, y, ground.height(x, y) + rng.uniform(0.05, 0.2)])
+        got = rim_clearance(heights, x0, y0, inv_res, c, ex, ez, 0.1008, np.empty(3))
+        assert got == _rim_clearance_reference(heights, x0, y0, inv_res, c, ex, ez, 0.1008)
