@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from typing import Any
 
 KERNEL_MODULES = (
+    "rough_terrain_gym.envs.common",
     "rough_terrain_gym.envs.srr.terrain",
     "rough_terrain_gym.envs.srr.rover",
     "rough_terrain_gym.envs.srr.stability",
@@ -84,6 +85,10 @@ def warm_up() -> dict[str, Any]:
     planner.cross(planner.initial_state, 0.0, 1.0)
     env.close()
     from rough_terrain_gym.envs.srr.rover import rotation_matrix
+    from rough_terrain_gym.envs.srr.settle import rim_clearance
 
     rotation_matrix(0.0, 0.0, 0.0, np.empty((3, 3)))  # called from Python by renderers only
+    ground = np.zeros((2, 2))
+    axes = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+    rim_clearance(ground, 0.0, 0.0, 1.0, np.array([0.5, 0.5, 0.2]), *axes, 0.1, np.empty(3))  # by planners and tests
     return {"kernels": sum(1 for _ in _dispatchers()), "compiled": cold, "wall_time_s": time.perf_counter() - start}

@@ -64,5 +64,5 @@ def drop_stale_kernels(root: Path | None = None) -> bool:
         partial.write_text(fingerprint + "\n")
         partial.replace(stamp)
         return dropped
-    except OSError:  # a read-only install: numba caches elsewhere, and nothing here changes
+    except (OSError, ValueError):  # read-only, or an unreadable stamp or name: leave the cache to numba
         return False

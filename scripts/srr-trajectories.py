@@ -56,7 +56,7 @@ def compare(old: str, new: str) -> int:
     a, b = np.load(old), np.load(new)
     same = sorted(a.files) == sorted(b.files)
     for key in a.files:
-        equal = key in b.files and a[key].shape == b[key].shape and np.array_equal(a[key], b[key])
+        equal = key in b.files and a[key].shape == b[key].shape and np.array_equal(a[key], b[key], equal_nan=True)
         print(f"{key} {KWARG_SETS[int(key[3:])]}: {'identical' if equal else 'DIFFERENT'}")
         same = same and equal
     return 0 if same else 1

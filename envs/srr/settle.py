@@ -51,8 +51,10 @@ _SAMPLE_ANGLES = np.array(
     [-RIM_HALF_ANGLE + k * (2.0 * RIM_HALF_ANGLE / (RIM_SAMPLES - 1)) for k in range(RIM_SAMPLES)]
 )
 """The rim angles sampled, rad, as the search has always computed them."""
-_SAMPLE_SIN = np.sin(_SAMPLE_ANGLES)
-_SAMPLE_COS = np.cos(_SAMPLE_ANGLES)
+# The C library's sine and cosine, as the kernels call them: numpy's own can differ in the last
+# bit on some CPUs (AVX-512), and a table must hold what the kernel would have computed.
+_SAMPLE_SIN = np.array([math.sin(a) for a in _SAMPLE_ANGLES])
+_SAMPLE_COS = np.array([math.cos(a) for a in _SAMPLE_ANGLES])
 """Their sines and cosines, computed once: half the settle's trigonometry was these 25."""
 
 _GOLDEN_TABLE_STEPS = 6

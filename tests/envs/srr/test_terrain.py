@@ -121,8 +121,9 @@ def _numpy_rough_terrain(seed, d, length):
         for _ in range(count):
             cx, cy, s = rng.uniform(-0.5, length + 0.5), rng.uniform(-0.8, 0.8), rng.uniform(*sigma)
             a = rng.uniform(*height) * rng.choice([-1.0, 1.0])
-            i0, i1 = max(int((cx - 4 * s - xs[0]) / RESOLUTION), 0), int((cx + 4 * s - xs[0]) / RESOLUTION) + 2
-            j0, j1 = max(int((cy - 4 * s - ys[0]) / RESOLUTION), 0), int((cy + 4 * s - ys[0]) / RESOLUTION) + 2
+            res = xs[1] - xs[0]  # what the generator has always divided by (not exactly RESOLUTION)
+            i0, i1 = max(int((cx - 4 * s - xs[0]) / res), 0), int((cx + 4 * s - xs[0]) / res) + 2
+            j0, j1 = max(int((cy - 4 * s - ys[0]) / res), 0), int((cy + 4 * s - ys[0]) / res) + 2
             gy = np.exp(-((ys[j0:j1] - cy) ** 2) / (2.0 * s * s))
             gx = np.exp(-((xs[i0:i1] - cx) ** 2) / (2.0 * s * s))
             h[j0:j1, i0:i1] += a * (gy[:, None] * gx[None, :])
