@@ -168,62 +168,40 @@ def _draw_bumps(
     return np.array(bumps, dtype=np.float64).reshape(count, 4)
 
 
-def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """``concatenate([arange(a, a + n) for a, n in zip(starts, counts)])``, without the loop."""
-    offsets = np.cumsum(counts) - counts
-    return np.arange(int(counts.sum())) - np.repeat(offsets - starts, counts)
-
-
-def _bump_profiles(bumps: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Each bump's box on the map and its Gaussian profiles along x and y.
-
-    A bump is separable, exp(-dx²/2s²)·exp(-dy²/2s²), and cut off at 4 sigma (3e-4 of its
-    height), so it costs its own box instead of a full-grid ``exp``. The profiles are numpy's
-    ``exp``, as the maps have always used: on some CPUs it differs from the C library's in the
-    last bit, and a map must not change with the code that computes it.
-
-    :return: ``boxes``, shape (n, 4), int: first column, end column, first row, end row; ``gx``
-        and ``gy``: every bump's profile over its columns, then rows, one after another.
-    """
-    res = xs[1] - xs[0]
-    cx, cy, s = bumps[:, 0], bumps[:, 1], bumps[:, 2]
-    boxes = np.empty((bumps.shape[0], 4), dtype=np.int64)
-    # ``astype`` truncates toward zero, as ``int()`` of each bump's edge always has.
-    boxes[:, 0] = np.maximum(((cx - 4 * s - xs[0]) / res).astype(np.int64), 0)
-    boxes[:, 1] = np.minimum(((cx + 4 * s - xs[0]) / res).astype(np.int64) + 2, xs.size)
-    boxes[:, 2] = np.maximum(((cy - 4 * s - ys[0]) / res).astype(np.int64), 0)
-    boxes[:, 3] = np.minimum(((cy + 4 * s - ys[0]) / res).astype(np.int64) + 2, ys.size)
-    widths = np.maximum(boxes[:, 1] - boxes[:, 0], 0)
-    rows = np.maximum(boxes[:, 3] - boxes[:, 2], 0)
-    two_var = 2.0 * s * s
-    gx = np.exp(-((xs[_ranges(boxes[:, 0], widths)] - np.repeat(cx, widths)) ** 2) / np.repeat(two_var, widths))
-    gy = np.exp(-((ys[_ranges(boxes[:, 2], rows)] - np.repeat(cy, rows)) ** 2) / np.repeat(two_var, rows))
-    return boxes, gx, gy
-
-
 @njit(cache=True)
-def _rough_field(xs, ys, base, cross_gradient, amplitudes, boxes, gx, gy, ditch):
+def _rough_field(xs, ys, base, cross_gradient, bumps, ditch):
     """The rough field's heights, shape (ys.size, xs.size), m, in one compiled pass per feature.
 
-    ``base[i] + cross_gradient[i] * y`` (the slopes), plus each bump of :func:`_bump_profiles`
-    (``amplitudes[b] * gy * gx`` over its box), minus ``ditch[i]`` (an empty ``ditch`` for
-    none). Every cell sees the floating-point operations, in the order, that numpy's array
-    expressions gave it before this kernel, so maps are unchanged.
+    ``base[i] + cross_gradient[i] * y`` (the slopes), plus each bump of :func:`_draw_bumps`,
+    minus ``ditch[i]`` (an empty ``ditch`` for none). Each bump is separable,
+    exp(-dx²/2s²)·exp(-dy²/2s²), cut off at 4 sigma (3e-4 of its height), so it costs its own
+    box instead of a full-grid ``exp``. Every cell sees the floating-point operations, in the
+    order, that numpy's array expressions gave it before this kernel, so maps are unchanged.
+    The exponentials are the C library's, as every kernel's are: numpy's own ``exp`` is the
+    same function on most CPUs, but on AVX-512 ones its vector code can differ in the last bit,
+    and a map must be the same on every machine (the suites were recorded on one without).
     """
     h = np.empty((ys.size, xs.size))
     for j in range(ys.size):
         for i in range(xs.size):
             h[j, i] = base[i] + cross_gradient[i] * ys[j]
-    at_x = 0
-    at_y = 0
-    for b in range(amplitudes.size):
-        i0, i1, j0, j1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
-        amplitude = amplitudes[b]
+    res = xs[1] - xs[0]
+    gx = np.empty(xs.size)
+    gy = np.empty(ys.size)
+    for b in range(bumps.shape[0]):
+        cx, cy, s, amplitude = bumps[b, 0], bumps[b, 1], bumps[b, 2], bumps[b, 3]
+        i0 = max(int((cx - 4 * s - xs[0]) / res), 0)
+        i1 = min(int((cx + 4 * s - xs[0]) / res) + 2, xs.size)
+        j0 = max(int((cy - 4 * s - ys[0]) / res), 0)
+        j1 = min(int((cy + 4 * s - ys[0]) / res) + 2, ys.size)
+        two_var = 2.0 * s * s
+        for i in range(i0, i1):
+            gx[i - i0] = math.exp(-((xs[i] - cx) ** 2) / two_var)
+        for j in range(j0, j1):
+            gy[j - j0] = math.exp(-((ys[j] - cy) ** 2) / two_var)
         for j in range(j1 - j0):
             for i in range(i1 - i0):
-                h[j0 + j, i0 + i] += amplitude * (gy[at_y + j] * gx[at_x + i])
-        at_x += max(i1 - i0, 0)
-        at_y += max(j1 - j0, 0)
+                h[j0 + j, i0 + i] += amplitude * (gy[j] * gx[i])
     if ditch.size:
         for j in range(ys.size):
             for i in range(xs.size):
@@ -263,9 +241,7 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
         width = rng.uniform(0.3, 0.6)
         ditch = depth * np.exp(-((xs - cx) ** 2) / (2.0 * (width / 2.0) ** 2))
     slope_y = np.tan(np.radians(cross))
-    bumps = np.concatenate([mounds, rocks])
-    boxes, gx, gy = _bump_profiles(bumps, xs, ys)
-    h = _rough_field(xs, ys, _integrate_slope(xs, along), slope_y, bumps[:, 3].copy(), boxes, gx, gy, ditch)
+    h = _rough_field(xs, ys, _integrate_slope(xs, along), slope_y, np.concatenate([mounds, rocks]), ditch)
     return Heightmap(h, float(xs[0]), float(ys[0]), RESOLUTION, name=f"random:{seed}:{_label(d)}")
 
 

@@ -102,7 +102,9 @@ def test_heightmap_refuses_nan_and_bad_shapes():
 
 def _numpy_rough_terrain(seed, d, length):
     """The rough field as plain numpy array expressions and scalar ``uniform`` draws: the
-    generator as it was before its compiled kernel, kept as the kernel's reference."""
+    generator as it was before its compiled kernel, kept as the kernel's reference. Its bumps'
+    exponentials are the C library's (numpy's were the same on the machine the suites were
+    recorded on)."""
     rng = np.random.default_rng(seed)
     xs = np.arange(-1.0, length + 1.0 + 0.5 * RESOLUTION, RESOLUTION)
     ys = np.arange(-1.5, 1.5 + 0.5 * RESOLUTION, RESOLUTION)
@@ -124,8 +126,9 @@ def _numpy_rough_terrain(seed, d, length):
             res = xs[1] - xs[0]  # what the generator has always divided by (not exactly RESOLUTION)
             i0, i1 = max(int((cx - 4 * s - xs[0]) / res), 0), int((cx + 4 * s - xs[0]) / res) + 2
             j0, j1 = max(int((cy - 4 * s - ys[0]) / res), 0), int((cy + 4 * s - ys[0]) / res) + 2
-            gy = np.exp(-((ys[j0:j1] - cy) ** 2) / (2.0 * s * s))
-            gx = np.exp(-((xs[i0:i1] - cx) ** 2) / (2.0 * s * s))
+            # The C library's exp, element by element: numpy's can differ in the last bit on AVX-512.
+            gy = np.array([math.exp(v) for v in -((ys[j0:j1] - cy) ** 2) / (2.0 * s * s)])
+            gx = np.array([math.exp(v) for v in -((xs[i0:i1] - cx) ** 2) / (2.0 * s * s)])
             h[j0:j1, i0:i1] += a * (gy[:, None] * gx[None, :])
     if rng.uniform() < d:
         cx, depth, width = rng.uniform(1.5, length - 1.5), rng.uniform(0.05, 0.05 + 0.15 * d), rng.uniform(0.3, 0.6)
