@@ -209,8 +209,8 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     | ``rover`` | dict or None | None | overrides of ``configs/srr_rover.yml`` values |
     | ``manipulation_force`` | 3 floats or None | None | external force, world frame, N (eq 8), each within +-1e4 |
     | ``manipulation_moment`` | 3 floats or None | None | moment about the CoM, N m (eqs 9–10), each within +-1e4 |
-    | ``shoulder_rate_deg_s`` | float | 6.0 | shoulder rate limit, deg/s (10 deg per 10 cm step), in (0, 216] |
-    | ``arm_rate_deg_s`` | float | 12.0 | manipulator rate limit, deg/s (20 deg per step), in (0, 216] |
+    | ``shoulder_rate_deg_s`` | float | 6.0 | shoulder rate limit, deg/s (10 deg per 10 cm step), in [1e-6, 216] |
+    | ``arm_rate_deg_s`` | float | 12.0 | manipulator rate limit, deg/s (20 deg per step), in [1e-6, 216] |
     | ``normalization`` | str | ``"nominal"`` | eq 12's gamma'_j: ``"nominal"`` or ``"appendix_b"`` (see Rewards) |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
@@ -225,7 +225,8 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     ## Version History
 
     * v0: initial release. Revised without a new version, since no valid run changes: stepping
-      an ended episode raises, and out-of-range loads and rates are refused.
+      an ended episode raises, and out-of-range loads and rates are refused (rates below
+      1e-6 deg/s too: a joint that slow is locked, and a subnormal rate's step was zero).
     * The id is ``rough_terrain_gym:SRRReconfig-v0``, formerly ``envs:SRRReconfig-v0``:
       the package installs one import name, and the id carries it, so that ``gym.make``
       imports it in any process.
@@ -278,10 +279,11 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         # A joint may sweep its whole range in one step at most (360 deg in 1.67 s): faster
-        # is no rate limit, and 1e300 deg/s would overflow the effort term.
-        rate = {"lo_open": True, "unit": "deg/s"}
-        shoulder_rate_deg_s = checked_number("shoulder_rate_deg_s", shoulder_rate_deg_s, 0.0, 216.0, **rate)
-        arm_rate_deg_s = checked_number("arm_rate_deg_s", arm_rate_deg_s, 0.0, 216.0, **rate)
+        # is no rate limit, and 1e300 deg/s would overflow the effort term. At the slow end,
+        # 1e-6 deg/s is already a locked joint, and a subnormal rate rounds its step to zero.
+        rate = {"unit": "deg/s"}
+        shoulder_rate_deg_s = checked_number("shoulder_rate_deg_s", shoulder_rate_deg_s, 1e-6, 216.0, **rate)
+        arm_rate_deg_s = checked_number("arm_rate_deg_s", arm_rate_deg_s, 1e-6, 216.0, **rate)
         if normalization not in NORMALIZATIONS:
             raise ValueError(f"normalization must be one of {list(NORMALIZATIONS)}, got {normalization!r}")
         if rover is not None and not isinstance(rover, dict):

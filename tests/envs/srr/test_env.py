@@ -153,6 +153,8 @@ def test_bad_actions_raise_value_error(bad):
         ({"rover": {"wheels": 6}}, "wheels"),
         ({"manipulation_force": [1.0, 2.0]}, "manipulation_force"),
         ({"shoulder_rate_deg_s": 0.0}, "shoulder_rate_deg_s"),
+        ({"shoulder_rate_deg_s": 5e-324}, "shoulder_rate_deg_s"),  # a subnormal rate's step rounds to 0
+        ({"arm_rate_deg_s": 1e-7}, "arm_rate_deg_s"),
         ({"render_mode": "ascii"}, "render_mode"),
         ({"normalization": "thesis"}, "normalization"),
     ],
