@@ -164,8 +164,8 @@ def rim_clearance(heights, x0, y0, inv_res, c, ex, ez, r, contact):
 
 @njit(cache=True)
 def _scratch():
-    """The buffers one settle reuses across its evaluations (a settle evaluates the rims 5 to
-    40 times: allocating them per evaluation cost a sixth of its time)."""
+    """The buffers one settle reuses across its evaluations of the rims (about 4 in a step,
+    up to hundreds when Newton backtracks), instead of allocating them at every evaluation."""
     return (
         np.empty((3, 3)),  # 0 d rot / d roll
         np.empty((3, 3)),  # 1 d rot / d pitch
