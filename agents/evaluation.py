@@ -144,7 +144,8 @@ def make_policy(name: str, env: gym.Env) -> Any:
 @dataclasses.dataclass
 class EpisodeResult:
     """One episode: its return, length, failure, success, duration (s), and per step the
-    minimum stability angle (deg, SRR), the body's x (m) and forward speed (m/s, traverse)."""
+    minimum stability angle (deg, SRR), the joints' motion (deg, SRR: the mean over the five
+    joints of each one's change in the step), the body's x (m) and forward speed (m/s, traverse)."""
 
     episode_return: float
     length: int
@@ -154,6 +155,7 @@ class EpisodeResult:
     duration_s: float = 0.0
     x: list[float] = dataclasses.field(default_factory=list)
     vx: list[float] = dataclasses.field(default_factory=list)
+    joint_change_deg: list[float] = dataclasses.field(default_factory=list)
 
 
 def run_episode(env: gym.Env, policy: Any, seed: int, *, options: dict[str, Any] | None = None) -> EpisodeResult:
@@ -169,6 +171,8 @@ def run_episode(env: gym.Env, policy: Any, seed: int, *, options: dict[str, Any]
     stability: list[float] = []
     xs: list[float] = []
     vxs: list[float] = []
+    joint_change: list[float] = []
+    joints = info.get("joints")
     length = 0
     while True:
         action, _ = policy.predict(obs, deterministic=True)
@@ -180,6 +184,9 @@ def run_episode(env: gym.Env, policy: Any, seed: int, *, options: dict[str, Any]
         if "vx" in info:
             xs.append(float(info["x"]))
             vxs.append(float(info["vx"]))
+        if joints is not None:
+            joint_change.append(math.degrees(float(np.mean(np.abs(info["joints"] - joints)))))
+            joints = info["joints"]
         if terminated or truncated:
             return EpisodeResult(
                 total,
@@ -190,6 +197,7 @@ def run_episode(env: gym.Env, policy: Any, seed: int, *, options: dict[str, Any]
                 float(info.get("t", 0.0)),
                 xs,
                 vxs,
+                joint_change,
             )
 
 

@@ -7,7 +7,8 @@ performance profile, and the probability that a learned policy beats each refere
 an episode (:mod:`agents.stats`).
 
 Per-episode metrics: ``return`` everywhere; for the SRR ``mean_stability_deg``,
-``episode_min_stability_deg`` and ``tipovers`` (1 for an episode that tipped over); for the
+``episode_min_stability_deg``, ``tipovers`` (1 for an episode that tipped over) and
+``mean_joint_change_deg`` (how far the joints move in a step, deg: lower is smoother); for the
 traverse ``success_rate`` (1 for a success), ``time_to_goal_s``, ``time_ratio_to_dfs`` (time
 over the DFS plan's, paired per profile) and ``time_ratio_to_best`` (over the suite's best-known
 time, :mod:`agents.best_known`). The times exist only where the episode was crossed, so their
@@ -32,7 +33,13 @@ from rough_terrain_gym.agents import stats
 from rough_terrain_gym.agents.sweep import SweepError, latest_records, read_results
 
 METRICS = {
-    "SRRReconfig-v0": ("return", "mean_stability_deg", "episode_min_stability_deg", "tipovers"),
+    "SRRReconfig-v0": (
+        "return",
+        "mean_stability_deg",
+        "episode_min_stability_deg",
+        "tipovers",
+        "mean_joint_change_deg",
+    ),
     "HighSpeedTraverse-v0": ("return", "success_rate", "time_to_goal_s", "time_ratio_to_dfs", "time_ratio_to_best"),
 }
 """The metrics reported per env, each a per-episode value (or None where it does not exist)."""
@@ -43,6 +50,7 @@ _FIELDS = {
     "mean_stability_deg": "mean_stability_deg",
     "episode_min_stability_deg": "episode_min_stability_deg",
     "tipovers": "tipover",
+    "mean_joint_change_deg": "mean_joint_change_deg",
     "success_rate": "success",
     "time_to_goal_s": "time_s",
     "time_ratio_to_dfs": "time_ratio_to_dfs",

@@ -323,11 +323,13 @@ def run_suite(
     :return: one record per episode, in the suite's order: ``id``, ``feature``, ``difficulty``,
         ``return``, ``length``, ``failure``, ``success``; for the SRR also
         ``mean_stability_deg`` (the mean over steps of the minimum stability angle, deg),
-        ``episode_min_stability_deg`` and ``tipover`` (success: the path ended without a
-        failure); for the traverse ``time_s`` (to the goal, s; None unless success),
-        ``dfs_feasible``, ``dfs_time_s`` and ``time_ratio_to_dfs`` (``time_s / dfs_time_s``
-        where both crossed, else None). A traverse episode that the time limit ended short of
-        the goal has the failure ``"time_limit"``.
+        ``episode_min_stability_deg``, ``tipover`` (success: the path ended without a
+        failure) and ``mean_joint_change_deg`` (the mean over steps and joints of a joint's
+        change in one step, deg: how much the policy moves the rover); for the traverse
+        ``time_s`` (to the goal, s; None unless success), ``dfs_feasible``, ``dfs_time_s`` and
+        ``time_ratio_to_dfs`` (``time_s / dfs_time_s`` where both crossed, else None). A
+        traverse episode that the time limit ended short of the goal has the failure
+        ``"time_limit"``.
     """
     if isinstance(suite, str):
         suite = load_suite(suite)
@@ -352,6 +354,7 @@ def run_suite(
             record["mean_stability_deg"] = math.fsum(stability) / len(stability)
             record["episode_min_stability_deg"] = min(stability)
             record["tipover"] = result.failure == "tipover"
+            record["mean_joint_change_deg"] = math.fsum(result.joint_change_deg) / len(result.joint_change_deg)
         else:
             record["success"] = result.success
             if result.failure is None and not result.success:
@@ -390,6 +393,7 @@ def summarize_records(env_id: str, records: Sequence[dict[str, Any]]) -> dict[st
         out["mean_episode_min_stability_deg"] = _mean([r["episode_min_stability_deg"] for r in records])
         out["lowest_stability_deg"] = min(r["episode_min_stability_deg"] for r in records)
         out["tipovers"] = sum(r["tipover"] for r in records)
+        out["mean_joint_change_deg"] = _mean([r["mean_joint_change_deg"] for r in records])
         metrics = ("mean_stability_deg", "episode_min_stability_deg", "return")
     else:
         feasible = [r for r in records if r["dfs_feasible"]]

@@ -54,8 +54,10 @@ from rough_terrain_gym.agents.artifacts import (
     read_torch_member,
     save_bundle,
 )
+from rough_terrain_gym.agents.imitation import check_pretrain
+from rough_terrain_gym.agents.wrappers import action_map, check_env_wrapper, wrap_vec_env
 
-ZOO_KEYS = {"policy", "n_envs", "n_timesteps", "normalize", "policy_kwargs"}
+ZOO_KEYS = {"policy", "n_envs", "n_timesteps", "normalize", "policy_kwargs", "env_wrapper"}
 """rl-baselines3-zoo keys that are not PPO constructor arguments."""
 PPO_KEYS = {
     "learning_rate",
@@ -80,7 +82,7 @@ NUMBER_KEYS = ("gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm")
 NORMALIZE_KEYS = {"norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"}
 POLICY_KWARGS_KEYS = {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", "full_std"}
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
-RTG_KEYS = {"env_kwargs", "eval_env_kwargs", "eval_freq", "eval_episodes", "checkpoint_freq"}
+RTG_KEYS = {"env_kwargs", "eval_env_kwargs", "eval_freq", "eval_episodes", "checkpoint_freq", "pretrain"}
 EVAL_SEED_OFFSET = 10_000
 """The EvalCallback's episodes start from ``seed + EVAL_SEED_OFFSET``; ``rtg evaluate`` scores from
 seed 0 up, so choosing the best model never sees a scored terrain."""
@@ -191,6 +193,11 @@ class TrainConfig:
         return dict(self.rtg.get("env_kwargs", {}))
 
     @property
+    def env_wrapper(self) -> str | None:
+        """The wrapper the policy acts through (:data:`~rough_terrain_gym.agents.wrappers.ENV_WRAPPERS`), or None."""
+        return self.entry.get("env_wrapper")
+
+    @property
     def eval_env_kwargs(self) -> dict[str, Any]:
         return {**self.env_kwargs, **self.rtg.get("eval_env_kwargs", {})}
 
@@ -265,6 +272,7 @@ def _check_entry(env_id: str, entry: dict[str, Any]) -> None:
         raise ValueError(f"{env_id}: unknown hyperparameter {unknown[0]!r}")
     if entry.get("policy", "MlpPolicy") != "MlpPolicy":
         raise ValueError(f"{env_id}: policy must be 'MlpPolicy', got {entry['policy']!r:.80}")
+    check_env_wrapper(env_id, entry.get("env_wrapper"))
     _check_whole(env_id, entry, "n_envs", 1, 1, MAX_N_ENVS)
     _check_whole(env_id, entry, "n_timesteps", 1, 1, 1e15)
     _check_whole(env_id, entry, "n_steps", 2048, 1, MAX_ROLLOUT)
@@ -321,6 +329,7 @@ def _check_rtg(env_id: str, rtg: dict[str, Any]) -> None:
         raise ValueError(f"{env_id}: unknown rtg setting {unknown[0]!r}; choose from {sorted(RTG_KEYS)}")
     for key in ("env_kwargs", "eval_env_kwargs"):
         check_env_kwargs(env_id, rtg.get(key, {}), f"{env_id}: rtg.{key}")
+    check_pretrain(env_id, rtg.get("pretrain"))
     for key in ("eval_freq", "eval_episodes", "checkpoint_freq"):
         value = rtg.get(key, 1)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -441,6 +450,7 @@ def make_vec_env(
     vec_env: str = "dummy",
     monitor_dir: Any = None,
     start_method: str | None = None,
+    env_wrapper: str | None = None,
 ) -> Any:
     """``n_envs`` Monitor-wrapped copies of the env, seeded ``seed``, ``seed + 1``, ...
 
@@ -449,7 +459,30 @@ def make_vec_env(
         the id's vector env, its Monitor files ``0.monitor.csv``, ... in ``monitor_dir`` as well.
     :param start_method: SubprocVecEnv's (``fork``, ``forkserver``, ``spawn``; default
         stable-baselines3's).
+    :param env_wrapper: a name of :data:`~rough_terrain_gym.agents.wrappers.ENV_WRAPPERS` the
+        policy acts through, applied to the whole vector env, or None.
     """
+    venv = _make_plain_vec_env(env_id, n_envs, seed, env_kwargs, vec_env, monitor_dir, start_method)
+    if env_wrapper is None:
+        return venv
+    check_env_wrapper(env_id, env_wrapper)
+    one = make_env(env_id, env_kwargs)
+    try:
+        return wrap_vec_env(venv, env_wrapper, one)
+    finally:
+        one.close()
+
+
+def _make_plain_vec_env(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    vec_env: str,
+    monitor_dir: Any,
+    start_method: str | None,
+) -> Any:
+    """:func:`make_vec_env` without a wrapper."""
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -704,7 +737,11 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
 
     evaluation = AtomicEvalCallback(
         _wrap_normalize(
-            make_vec_env(config.env_id, 1, seed + EVAL_SEED_OFFSET, config.eval_env_kwargs), config, training=False
+            make_vec_env(
+                config.env_id, 1, seed + EVAL_SEED_OFFSET, config.eval_env_kwargs, env_wrapper=config.env_wrapper
+            ),
+            config,
+            training=False,
         ),
         evaluations_path=run_dir / "eval" / "evaluations.npz",
         callback_on_new_best=SaveBundle(run_dir / "best"),
@@ -1154,9 +1191,17 @@ def _session(
             vec_env,
             run_dir / "monitor" / f"session-{session}",  # Monitor opens its files "w": one folder a session
             start_method,
+            config.env_wrapper,
         )
         venv = _wrap_normalize(venv, config, training=True)
         model = build_model(config, venv, (seed + done_steps) % (MAX_SEED + 1))
+        if state is None and config.rtg.get("pretrain") is not None:
+            from rough_terrain_gym.agents.imitation import pretrain
+
+            # A fresh run only: a resumed one goes on from its checkpoint, cloned or not.
+            record = _read_run_record(run_dir / "run.json")
+            record["pretrain"] = pretrain(model, config, seed)
+            artifacts.atomic_write_bytes(run_dir / "run.json", (json.dumps(record, indent=2) + "\n").encode())
         if state is not None:
             model.set_parameters(state.params, exact_match=True, device="cpu")
             model.num_timesteps = done_steps
@@ -1408,12 +1453,21 @@ def _write_run_json(
 # ---------------------------------------------------------------------- inference
 class PPOAgent:
     """A trained policy with stable-baselines3's ``predict`` interface, its observation
-    normalization built in. Load with :func:`load_agent`."""
+    normalization built in, and so its action map: a policy trained through an
+    ``env_wrapper`` acts on the plain env (what a suite scores), its actions turned into the
+    env's by the wrapper's map. Load with :func:`load_agent`."""
 
-    def __init__(self, policy: Any, normalization: dict[str, np.ndarray] | None, sidecar: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        policy: Any,
+        normalization: dict[str, np.ndarray] | None,
+        sidecar: dict[str, Any],
+        action_map: Any = None,
+    ) -> None:
         self.policy = policy
         self.sidecar = sidecar
         self.normalization = normalization
+        self.action_map = action_map
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         n = self.normalization
@@ -1425,8 +1479,10 @@ class PPOAgent:
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[np.ndarray, None]:
-        obs = self.normalize(np.asarray(observation, dtype=np.float32))
-        action, _ = self.policy.predict(obs, deterministic=deterministic)
+        raw = np.asarray(observation, dtype=np.float32)
+        action, _ = self.policy.predict(self.normalize(raw), deterministic=deterministic)
+        if self.action_map is not None:
+            action = self.action_map.targets(raw, action)
         return action, None
 
 
@@ -1457,7 +1513,15 @@ def load_agent(path: str | Path, env: gym.Env | None = None, expected_sha256: di
     except ValueError as err:
         raise ModelFileError(f"sidecar {json_path}: {err}") from None
     observation_space, action_space = trained_on.observation_space, trained_on.action_space
-    trained_on.close()
+    try:
+        check_env_wrapper(env_id, sidecar["hyperparams"].get("env_wrapper"))
+        # The wrapper's map is the trained-on rover's: a move is a fraction of the rate step the
+        # policy learned with, and a slower env's rate limit clips it as it clips any target.
+        mapping = action_map(sidecar["hyperparams"].get("env_wrapper"), trained_on)
+    except ValueError as err:
+        raise ModelFileError(f"sidecar {json_path}: {err}") from None
+    finally:
+        trained_on.close()
     if env is not None:
         for name, theirs in (("observation_space", observation_space), ("action_space", action_space)):
             ours = getattr(env, name)
@@ -1477,4 +1541,4 @@ def load_agent(path: str | Path, env: gym.Env | None = None, expected_sha256: di
     policy.load_state_dict(params["policy"], strict=True)
     policy.set_training_mode(False)
     normalization = None if norm_path is None else load_normalization_arrays(norm_path, observation_space.shape)
-    return PPOAgent(policy, normalization, copy.deepcopy(sidecar))
+    return PPOAgent(policy, normalization, copy.deepcopy(sidecar), mapping)

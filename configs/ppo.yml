@@ -46,8 +46,17 @@ default: &default
 
 SRRReconfig-v0:
   <<: *default
-  n_timesteps: !!float 1e6
+  # Behaviour cloning of CG first (rtg's pretrain below), then PPO at a low learning rate and
+  # little exploration noise: see the README's "The SRR recipe" for what each part does.
+  n_timesteps: !!float 1e5
   gamma: 0.95
+  learning_rate: lin_5e-5
+  # The policy moves the joints (fractions of their rate steps) instead of setting targets over
+  # their whole ranges. The zoo imports the wrapper by this path.
+  env_wrapper: rough_terrain_gym.envs.srr.wrappers.JointDeltaAction
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -2.5
 
 HighSpeedTraverse-v0:
   <<: *default
@@ -62,6 +71,9 @@ rtg:
     checkpoint_freq: 50000
   SRRReconfig-v0:
     env_kwargs: {reconfigure: both}
+    # 200,000 states of CG with noise on its moves, labelled with CG's moves (agents/imitation.py).
+    # The zoo has no such step: its trainer starts from a random policy.
+    pretrain: {reference: cg, samples: 200000, epochs: 30, noise: 0.3}
   HighSpeedTraverse-v0:
     # The held-out comparison's terrain (agents/compare.py): rough profiles that the DFS
     # planner can cross; the default reward's price of time.

@@ -118,6 +118,7 @@ def test_real_zoo_preprocesses_the_config_if_installed():
         ("SRRReconfig-v0: {n_envs: 0}", "n_envs must be a positive whole number"),
         ("SRRReconfig-v0: {policy_kwargs: {net_arch: [8], activation_fn: gelu}}", "activation_fn"),
         ("rtg: {SRRReconfig-v0: {env_kwarg: {}}}\nSRRReconfig-v0: {}", "unknown rtg setting 'env_kwarg'"),
+        ("SRRReconfig-v0: {env_wrapper: os.system}", "env_wrapper must be one of"),
         ("[1, 2]", "must map env ids"),
         ("SRRReconfig-v0: {n_envs: [", "not valid YAML"),
     ],
@@ -127,6 +128,13 @@ def test_bad_config_raises_naming_the_problem(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(ValueError, match=re.escape(message)):
         load_config("SRRReconfig-v0", path)
+
+
+def test_a_wrapper_is_refused_for_an_env_it_does_not_wrap(tmp_path):
+    path = tmp_path / "ppo.yml"
+    path.write_text("HighSpeedTraverse-v0: {env_wrapper: rough_terrain_gym.envs.srr.wrappers.JointDeltaAction}")
+    with pytest.raises(ValueError, match="wraps only SRRReconfig-v0"):
+        load_config("HighSpeedTraverse-v0", path)
 
 
 # ---------------------------------------------------------------------- the run folder
@@ -158,11 +166,12 @@ def test_loaded_agent_acts_as_the_trained_model(srr_run):
     reference = PPO.load(srr_run / "model.zip", device="cpu")  # our own fresh file: trusted here
     vec = VecNormalize(DummyVecEnv([lambda: gym.make("SRRReconfig-v0")]), training=False)
     apply_normalization(vec, load_normalization_arrays(srr_run / "model.vecnormalize.npz"))
+    assert agent.action_map is not None  # the shipped config's policy moves the joints
     obs, _ = env.reset(seed=3)
     for _ in range(30):
         ours, _ = agent.predict(obs, deterministic=True)
         theirs, _ = reference.predict(vec.normalize_obs(obs[None]), deterministic=True)
-        np.testing.assert_allclose(ours, theirs[0], atol=1e-4)
+        np.testing.assert_allclose(ours, agent.action_map.targets(obs, theirs[0]), atol=1e-4)
         obs, _, terminated, truncated, _ = env.step(ours)
         if terminated or truncated:
             obs, _ = env.reset()

@@ -1,0 +1,157 @@
+"""Behaviour cloning from a reference policy, as ``rtg train``'s optional pre-training step.
+
+A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
+
+* ``reference``: the policy to imitate (``cg``: the thesis's pose optimizer, SRR only);
+* ``samples``: how many labelled states to collect (env steps, over ``envs`` envs at once);
+* ``noise``: the standard deviation of the noise added to the executed action, in the policy's
+  action units; each env draws its own scale uniformly from [0, ``noise``]. The label is
+  always the reference's action in the state reached, so the data covers the states a learner's
+  errors lead to, and how the reference recovers from them (Laskey et al. 2017, "DART");
+* ``epochs``, ``batch_size``, ``learning_rate``: the regression of the policy's mean action on
+  the labels (mean squared error, Adam).
+
+The labels are in the policy's own action coordinates: through a config's ``env_wrapper``
+(:mod:`agents.wrappers`) the reference's target becomes the joint move that reaches it.
+Observation normalization starts from the collected states' mean and variance, so PPO, which
+goes on from the cloned policy, sees the inputs it was cloned on.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+PRETRAIN_KEYS = {"reference", "samples", "envs", "noise", "epochs", "batch_size", "learning_rate"}
+REFERENCES = {"SRRReconfig-v0": ("cg",)}
+"""The references each env id can clone."""
+DEFAULTS = {"envs": 64, "noise": 0.3, "epochs": 20, "batch_size": 256, "learning_rate": 1e-3}
+COLLECT_SEED_OFFSET = 20_000
+"""The collection envs are seeded ``seed + 20,000``: their terrains are training terrains, and
+none is the first of a training env's episodes."""
+
+
+def check_pretrain(env_id: str, value: Any) -> None:
+    """A config's ``pretrain`` mapping (or null); ValueError naming the bad key or value."""
+    if value is None:
+        return
+    where = f"{env_id}: rtg.pretrain"
+    if not isinstance(value, dict):
+        raise ValueError(f"{where} must be a mapping, got {value!r:.80}")
+    unknown = sorted(set(value) - PRETRAIN_KEYS, key=str)
+    if unknown:
+        raise ValueError(f"{where}: unknown key {unknown[0]!r}; choose from {sorted(PRETRAIN_KEYS)}")
+    allowed = REFERENCES.get(env_id, ())
+    if value.get("reference") not in allowed:
+        got = value.get("reference")
+        raise ValueError(f"{where}.reference must be one of {list(allowed)} for {env_id}, got {got!r:.80}")
+    for key, high in (("samples", 10**8), ("envs", 4096), ("epochs", 10**4), ("batch_size", 2**20)):
+        if key == "samples" or key in value:
+            number = value.get(key)
+            if isinstance(number, bool) or not isinstance(number, int) or not 1 <= number <= high:
+                raise ValueError(f"{where}.{key} must be a whole number from 1 to {high:g}, got {number!r:.80}")
+    for key, low, high in (("noise", 0.0, 2.0), ("learning_rate", 1e-8, 1.0)):
+        if key in value:
+            number = value[key]
+            if isinstance(number, bool) or not isinstance(number, (int, float)) or not low <= number <= high:
+                raise ValueError(f"{where}.{key} must be a number from {low:g} to {high:g}, got {number!r:.80}")
+
+
+def settings(value: dict[str, Any]) -> dict[str, Any]:
+    """The pre-training settings with their defaults filled in."""
+    return {**DEFAULTS, **value}
+
+
+def _reference(name: str, env: Any) -> Any:
+    from rough_terrain_gym.agents.evaluation import make_policy
+
+    return make_policy(name, env)
+
+
+def collect(
+    env_id: str, env_kwargs: dict[str, Any], options: dict[str, Any], seed: int, env_wrapper: str | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """``options["samples"]`` states visited by the noisy reference, with the reference's
+    action in each, in the policy's coordinates: (observations (n, obs), labels (n, act))."""
+    from rough_terrain_gym.agents.training import make_env, make_vec_env
+    from rough_terrain_gym.agents.wrappers import action_map
+
+    n_envs = min(int(options["envs"]), int(options["samples"]))
+    one = make_env(env_id, env_kwargs)
+    try:
+        reference = _reference(options["reference"], one)
+        mapping = action_map(env_wrapper, one)
+    finally:
+        one.close()
+    native = env_id in ("SRRReconfig-v0",)
+    venv = make_vec_env(env_id, n_envs, seed + COLLECT_SEED_OFFSET, env_kwargs, "native" if native else "dummy")
+    rng = np.random.default_rng(seed + COLLECT_SEED_OFFSET)
+    scale = rng.uniform(0.0, float(options["noise"]), size=(n_envs, 1))
+    samples = int(options["samples"])
+    observations, labels = [], []
+    try:
+        obs = venv.reset()
+        taken = 0
+        while taken < samples:
+            target, _ = reference.predict(obs, deterministic=True)
+            label = target if mapping is None else mapping.moves(obs, target)
+            keep = min(n_envs, samples - taken)
+            observations.append(obs[:keep].copy())
+            labels.append(label[:keep].astype(np.float32))
+            taken += keep
+            executed = np.clip(label + scale * rng.standard_normal(label.shape), -1.0, 1.0)
+            action = executed if mapping is None else mapping.targets(obs, executed)
+            obs, _, _, _ = venv.step(action.astype(np.float32))
+    finally:
+        venv.close()
+    return np.concatenate(observations), np.concatenate(labels)
+
+
+def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dict[str, Any], seed: int) -> list[float]:
+    """Fit ``model``'s policy mean to ``labels`` on ``observations`` (raw: normalized here with
+    the model's VecNormalize, whose statistics are set to the data's first). Returns the mean
+    squared error of each epoch."""
+    import torch
+
+    venv = model.get_vec_normalize_env()
+    if venv is not None and venv.norm_obs:
+        venv.obs_rms.mean = observations.mean(axis=0).astype(np.float64)
+        venv.obs_rms.var = observations.var(axis=0).astype(np.float64)
+        venv.obs_rms.count = float(len(observations))
+        inputs = venv.normalize_obs(observations)
+    else:
+        inputs = observations
+    policy = model.policy
+    x = torch.as_tensor(np.asarray(inputs, dtype=np.float32))
+    y = torch.as_tensor(np.asarray(labels, dtype=np.float32))
+    actor = [*policy.pi_features_extractor.parameters(), *policy.mlp_extractor.policy_net.parameters()]
+    actor += list(policy.action_net.parameters())
+    optimizer = torch.optim.Adam(actor, lr=float(options["learning_rate"]))
+    generator = torch.Generator().manual_seed(seed)
+    batch = int(options["batch_size"])
+    losses = []
+    policy.set_training_mode(True)
+    for _ in range(int(options["epochs"])):
+        order = torch.randperm(len(x), generator=generator)
+        total = 0.0
+        for start in range(0, len(x), batch):
+            index = order[start : start + batch]
+            features = policy.extract_features(x[index], policy.pi_features_extractor)
+            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
+            loss = torch.nn.functional.mse_loss(mean, y[index])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            total += loss.detach().item() * len(index)
+        losses.append(total / len(x))
+    policy.set_training_mode(False)
+    return losses
+
+
+def pretrain(model: Any, config: Any, seed: int) -> dict[str, Any]:
+    """Behaviour cloning of ``config.rtg["pretrain"]``'s reference into ``model``; what it did."""
+    options = settings(config.rtg["pretrain"])
+    observations, labels = collect(config.env_id, config.env_kwargs, options, seed, config.env_wrapper)
+    losses = clone(model, observations, labels, options, seed)
+    return {"reference": options["reference"], "samples": len(labels), "mse_first": losses[0], "mse_last": losses[-1]}

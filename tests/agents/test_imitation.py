@@ -1,0 +1,89 @@
+"""Behaviour cloning from CG as ``rtg train``'s pre-training step: the settings are checked, the
+labels are the reference's actions in the policy's coordinates, and the cloned policy acts as
+the reference does on states it was not fitted on."""
+
+import json
+import re
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from rough_terrain_gym.agents import imitation, training
+from rough_terrain_gym.agents.cli import main
+from rough_terrain_gym.envs.srr.wrappers import JOINT_DELTA_WRAPPER, DeltaMap
+from rough_terrain_gym.planners.policies import CGReconfigPolicy
+
+ENV_ID = "rough_terrain_gym:SRRReconfig-v0"
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ({"reference": "dfs", "samples": 10}, "reference must be one of ['cg']"),
+        ({"reference": "cg"}, "samples must be a whole number"),
+        ({"reference": "cg", "samples": True}, "samples must be a whole number"),
+        ({"reference": "cg", "samples": 10, "noise": -1}, "noise must be a number from 0"),
+        ({"reference": "cg", "samples": 10, "epoch": 3}, "unknown key 'epoch'"),
+        ([1], "must be a mapping"),
+    ],
+)
+def test_bad_settings_are_refused_by_name(value, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        imitation.check_pretrain("SRRReconfig-v0", value)
+
+
+def test_the_traverse_has_no_reference_to_clone_yet():
+    with pytest.raises(ValueError, match=r"reference must be one of \[\]"):
+        imitation.check_pretrain("HighSpeedTraverse-v0", {"reference": "dfs", "samples": 10})
+
+
+def test_moves_invert_targets_within_a_rate_step():
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=2)
+    delta_map = DeltaMap.from_env(env)
+    moves = np.random.default_rng(0).uniform(-1.0, 1.0, (50, 5)).astype(np.float32)
+    moves[:, 3] = np.minimum(moves[:, 3], 0.0)  # the arm shoulder starts 12 deg under its upper limit
+    back = delta_map.moves(obs, delta_map.targets(obs, moves))
+    np.testing.assert_allclose(back, moves, atol=1e-5)
+
+
+def test_the_labels_are_cgs_moves_and_the_clone_acts_as_cg_on_fresh_states():
+    config = training.load_config("SRRReconfig-v0")
+    assert config.env_wrapper == JOINT_DELTA_WRAPPER
+    options = imitation.settings({"reference": "cg", "samples": 6000, "envs": 32, "epochs": 15})
+    obs, labels = imitation.collect("SRRReconfig-v0", {}, options, 0, JOINT_DELTA_WRAPPER)
+    assert obs.shape == (6000, 31) and labels.shape == (6000, 5) and np.abs(labels).max() <= 1.0
+    env = gym.make(ENV_ID)
+    cg, delta_map = CGReconfigPolicy.from_env(env), DeltaMap.from_env(env)
+    np.testing.assert_allclose(labels[:32], delta_map.moves(obs[:32], cg.predict(obs[:32])[0]), atol=1e-6)
+
+    venv = training._wrap_normalize(
+        training.make_vec_env("SRRReconfig-v0", 2, 0, {}, env_wrapper=JOINT_DELTA_WRAPPER), config, training=True
+    )
+    model = training.build_model(config, venv, 0)
+    losses = imitation.clone(model, obs, labels, options, 0)
+    assert losses[-1] < 0.2 * losses[0]
+    # Fresh states (other seeds): the clone's moves explain most of CG's variance.
+    fresh, want = imitation.collect("SRRReconfig-v0", {}, {**options, "samples": 2000}, 99, JOINT_DELTA_WRAPPER)
+    got, _ = model.predict(venv.normalize_obs(fresh), deterministic=True)
+    residual = np.mean((got - want) ** 2) / np.mean((want - want.mean(axis=0)) ** 2)
+    assert residual < 0.3, residual
+
+
+def test_a_run_with_pretraining_records_it(tmp_path):
+    config = tmp_path / "ppo.yml"
+    text = training.default_config_path().read_text()
+    text = text.replace(
+        "    env_kwargs: {reconfigure: both}\n",
+        "    env_kwargs: {reconfigure: both}\n    pretrain: {reference: cg, samples: 512, envs: 16, epochs: 2}\n",
+        1,
+    )
+    assert "pretrain" in text
+    config.write_text(text)
+    argv = ["train", "SRRReconfig-v0", "--timesteps", "512", "--n-envs", "2", "--out", str(tmp_path / "runs")]
+    assert main([*argv, "--config", str(config)]) == 0
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    record = json.loads((run_dir / "run.json").read_text())
+    assert record["pretrain"]["reference"] == "cg" and record["pretrain"]["samples"] == 512
+    assert record["status"] == "finished"
