@@ -5,8 +5,9 @@ below are the ones that count: a shipped file that does not match them is refuse
 read, whatever its sidecar says. The sidecar has its own: it says which env, env kwargs and
 architecture the weights are for, so it is checked before anything in it is parsed.
 ``command`` is how each was trained (from a clone, on the two-core CPU machine); the bundle is
-that run's ``best.*`` (the EvalCallback's best on the validation terrains, seeds 10,000 on,
-which ``rtg evaluate`` never scores) copied here with the run's ``run.json``.
+one of that run's, copied here with the run's ``run.json``: ``stem`` says which. ``best`` is
+the EvalCallback's best on the validation terrains (seeds 10,000 on, which ``rtg evaluate``
+never scores); ``model`` the run's last model, as a sweep scores it.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ class ShippedModel:
     sidecar_sha256: str
     command: str
     """The ``rtg train`` command that produced it."""
+    stem: str = "best"
+    """Which of the run's bundles this is, and the name of its files here."""
 
     @property
     def folder(self) -> Path:
@@ -32,7 +35,7 @@ class ShippedModel:
 
     @property
     def model_path(self) -> Path:
-        return self.folder / "best.zip"
+        return self.folder / f"{self.stem}.zip"
 
     @property
     def expected_sha256(self) -> dict[str, str]:

@@ -139,6 +139,9 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     | 4 | arm elbow target | -1 | 1 | 0 to 180 |
 
     ``"shoulders"`` keeps rows 0–1, ``"arm"`` rows 2–4; the other joints hold their nominal values.
+    :class:`~rough_terrain_gym.envs.srr.wrappers.JointDeltaAction` gives the same MDP with actions
+    that move the joints instead (``a`` rate steps from where they are), which a learned
+    policy finds easier to hold steady.
     The arm's angles are Appendix B's ``eta`` (:mod:`envs.srr.rover`): the upper arm's
     elevation is the shoulder angle less 12.15 deg (horizontal to vertical), the elbow is 90 deg
     when the arm is straight, and the nominal (0, 90, 90) deg points the arm forward, 77.85 deg up.

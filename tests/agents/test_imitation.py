@@ -8,6 +8,7 @@ import re
 import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
 
 from rough_terrain_gym.agents import imitation, training
 from rough_terrain_gym.agents.cli import main
@@ -73,14 +74,9 @@ def test_the_labels_are_cgs_moves_and_the_clone_acts_as_cg_on_fresh_states():
 
 def test_a_run_with_pretraining_records_it(tmp_path):
     config = tmp_path / "ppo.yml"
-    text = training.default_config_path().read_text()
-    text = text.replace(
-        "    env_kwargs: {reconfigure: both}\n",
-        "    env_kwargs: {reconfigure: both}\n    pretrain: {reference: cg, samples: 512, envs: 16, epochs: 2}\n",
-        1,
-    )
-    assert "pretrain" in text
-    config.write_text(text)
+    data = yaml.safe_load(training.default_config_path().read_text())
+    data["rtg"]["SRRReconfig-v0"]["pretrain"] = {"reference": "cg", "samples": 512, "envs": 16, "epochs": 2}
+    config.write_text(yaml.safe_dump(data))
     argv = ["train", "SRRReconfig-v0", "--timesteps", "512", "--n-envs", "2", "--out", str(tmp_path / "runs")]
     assert main([*argv, "--config", str(config)]) == 0
     (run_dir,) = (tmp_path / "runs").iterdir()

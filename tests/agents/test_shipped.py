@@ -120,7 +120,7 @@ def test_a_changed_shipped_sidecar_is_refused_before_it_is_read(env_id, change, 
     (tmp_path / "evil.py").write_text(f"from pathlib import Path\nPath({str(marker)!r}).touch()\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     entry = _shipped_copy(SHIPPED[env_id], tmp_path / "copy")
-    sidecar_path = entry.folder / "best.json"
+    sidecar_path = entry.model_path.with_suffix(".json")
     if SIDECAR_CHANGES[change] is None:
         sidecar_path.write_text(sidecar_path.read_text() + " ")
     else:

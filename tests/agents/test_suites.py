@@ -13,7 +13,7 @@ from rough_terrain_gym.agents import suites
 from rough_terrain_gym.agents.cli import main
 from rough_terrain_gym.agents.suites import SUITES, load_suite, run_suite, suite_names
 
-SRR_KEYS = {"mean_stability_deg", "episode_min_stability_deg", "tipover"}
+SRR_KEYS = {"mean_joint_change_deg", "mean_stability_deg", "episode_min_stability_deg", "tipover"}
 TRAVERSE_KEYS = {"time_s", "dfs_feasible", "dfs_time_s", "time_ratio_to_dfs"}
 COMMON_KEYS = {"id", "feature", "difficulty", "return", "length", "failure", "success"}
 

@@ -1,0 +1,141 @@
+"""Learning curves of a sweep's SRR runs on srr-test-v0, with CG and the fixed pose as lines.
+
+    python scripts/srr-learning-curves.py sweeps/srr-recipes --plot docs/srr-recipes/learning-curves.png \
+        --json docs/srr-recipes/learning-curves.json
+
+Every checkpoint of every training job (``checkpoints/step_N``, and the last model) is scored on
+the whole suite. Per variant the plot shows the mean over seeds of each metric against the PPO
+steps (a run with behaviour cloning starts from its cloned policy: its first point, at step 0, is
+a checkpoint-free score of nothing but the clone only when the run has one; the sweep's ``bc``
+variant is that clone). The JSON holds every score and, per seed and target (the ones of
+``scripts/srr-targets.py``), the first step at which the run met it and kept meeting it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+from rough_terrain_gym.agents.suites import load_suite, run_suite
+from rough_terrain_gym.agents.sweep import latest_records, read_results
+from rough_terrain_gym.agents.training import load_agent
+
+SUITE = "srr-test-v0"
+METRICS = ("return", "mean_stability_deg", "episode_min_stability_deg", "mean_joint_change_deg")
+LABELS = {
+    "return": "return",
+    "mean_stability_deg": "mean stability margin (deg)",
+    "episode_min_stability_deg": "an episode's minimum margin (deg)",
+    "mean_joint_change_deg": "joint change per step (deg)",
+}
+
+
+def _targets_module():
+    spec = importlib.util.spec_from_file_location("srr_targets", Path(__file__).with_name("srr-targets.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _score(suite, policy) -> dict[str, float]:
+    records = run_suite(suite, policy)
+    out = {m: float(np.mean([r[m] for r in records])) for m in METRICS}
+    out["tipover"] = float(np.mean([r["tipover"] for r in records]))
+    return out
+
+
+def curves(out: str) -> dict:
+    suite = load_suite(SUITE)
+    latest = [r for r in latest_records(read_results(out)).values() if r.get("status") == "done"]
+    result: dict = {"references": {}, "runs": {}}
+    for r in latest:
+        p = r["params"]
+        episodes = r["suites"][SUITE]["episodes"]
+        if p["kind"] == "reference":
+            scores = {m: float(np.mean([e[m] for e in episodes])) for m in METRICS}
+            scores["tipover"] = float(np.mean([e["tipover"] for e in episodes]))
+            result["references"][p["algo"]] = scores
+            continue
+        run_dir = Path(out) / r["run_dir"]
+        points = []
+        for zip_path in sorted((run_dir / "checkpoints").glob("step_*.zip")):
+            step = int(re.fullmatch(r"step_(\d+)", zip_path.stem).group(1))
+            points.append({"step": step, **_score(suite, load_agent(zip_path))})
+        final = json.loads((run_dir / "model.json").read_text())["num_timesteps"]
+        if not points or points[-1]["step"] != final:
+            points.append({"step": final, **_score(suite, load_agent(run_dir / "model.zip"))})
+        result["runs"].setdefault(p["variant"], {})[str(p["seed"])] = points
+    result["first_met"] = _first_met(result)
+    return result
+
+
+def _first_met(result: dict) -> dict:
+    targets = _targets_module().TARGETS
+    cg = result["references"]["cg"]
+    out: dict = {}
+    for variant, seeds in result["runs"].items():
+        for seed, points in seeds.items():
+            for metric, (op, fraction) in targets.items():
+                bar = 0.0 if op == "==0" else fraction * cg[metric]
+
+                def met(value, op=op, bar=bar):
+                    return value == 0.0 if op == "==0" else (value >= bar if op == ">=" else value <= bar)
+
+                first = None
+                for k, point in enumerate(points):
+                    if all(met(p[metric]) for p in points[k:]):
+                        first = point["step"]
+                        break
+                out.setdefault(variant, {}).setdefault(metric, {})[seed] = first
+    return out
+
+
+def plot(result: dict, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
+    colours = dict(zip(sorted(result["runs"]), plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    for ax, metric in zip(axes.flat, METRICS):
+        for name, style in (("cg", "-"), ("fixed", ":")):
+            if name in result["references"]:
+                ax.axhline(result["references"][name][metric], color="black", linestyle=style, label=name)
+        for variant, seeds in sorted(result["runs"].items()):
+            steps = sorted({p["step"] for points in seeds.values() for p in points})
+            for points in seeds.values():
+                ax.plot([p["step"] for p in points], [p[metric] for p in points], color=colours[variant], alpha=0.25)
+            mean = [np.mean([p[metric] for points in seeds.values() for p in points if p["step"] == s]) for s in steps]
+            label = f"{variant} (mean of {len(seeds)})"
+            ax.plot(steps, mean, color=colours[variant], marker="o", markersize=3, label=label)
+        ax.set_ylabel(LABELS[metric])
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("PPO steps (after behaviour cloning, where the recipe clones)")
+    axes[0, 0].legend(fontsize=8, loc="lower right")
+    fig.suptitle("SRRReconfig-v0 on srr-test-v0: learning curves per recipe (thin: each seed), CG and fixed as lines")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out")
+    parser.add_argument("--plot", required=True)
+    parser.add_argument("--json", required=True)
+    args = parser.parse_args()
+    result = curves(args.out)
+    plot(result, args.plot)
+    Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
+    print(json.dumps(result["first_met"], indent=1))
+
+
+if __name__ == "__main__":
+    main()
