@@ -26,6 +26,10 @@ import numpy as np
 PRETRAIN_KEYS = {"reference", "samples", "envs", "noise", "epochs", "batch_size", "learning_rate"}
 REFERENCES = {"SRRReconfig-v0": ("cg",)}
 """The references each env id can clone."""
+MAX_SAMPLES = 5_000_000
+"""The most states one pre-training collects: the data and its float64 copies take about
+1 kB a state (31 observations and 5 labels), so 5e6 needs some 5 GB, and more would fail for
+memory after the run's folder exists."""
 DEFAULTS = {"envs": 64, "noise": 0.3, "epochs": 20, "batch_size": 256, "learning_rate": 1e-3}
 COLLECT_SEED_OFFSET = 20_000
 """The collection envs are seeded ``seed + 20,000``: their terrains are training terrains, and
@@ -42,13 +46,17 @@ def check_pretrain(env_id: str, value: Any) -> None:
     unknown = sorted(set(value) - PRETRAIN_KEYS, key=str)
     if unknown:
         raise ValueError(f"{where}: unknown key {unknown[0]!r}; choose from {sorted(PRETRAIN_KEYS)}")
-    allowed = REFERENCES.get(env_id, ())
+    from rough_terrain_gym.agents.wrappers import bare_id
+
+    allowed = REFERENCES.get(bare_id(env_id), ())
     if value.get("reference") not in allowed:
         got = value.get("reference")
         raise ValueError(f"{where}.reference must be one of {list(allowed)} for {env_id}, got {got!r:.80}")
-    for key, high in (("samples", 10**8), ("envs", 4096), ("epochs", 10**4), ("batch_size", 2**20)):
+    for key, high in (("samples", MAX_SAMPLES), ("envs", 4096), ("epochs", 10**4), ("batch_size", 2**20)):
         if key == "samples" or key in value:
             number = value.get(key)
+            if isinstance(number, float) and number.is_integer():  # YAML's !!float 2e5, as n_timesteps may be
+                number = int(number)
             if isinstance(number, bool) or not isinstance(number, int) or not 1 <= number <= high:
                 raise ValueError(f"{where}.{key} must be a whole number from 1 to {high:g}, got {number!r:.80}")
     for key, low, high in (("noise", 0.0, 2.0), ("learning_rate", 1e-8, 1.0)):
@@ -75,7 +83,7 @@ def collect(
     """``options["samples"]`` states visited by the noisy reference, with the reference's
     action in each, in the policy's coordinates: (observations (n, obs), labels (n, act))."""
     from rough_terrain_gym.agents.training import make_env, make_vec_env
-    from rough_terrain_gym.agents.wrappers import action_map
+    from rough_terrain_gym.agents.wrappers import action_map, bare_id
 
     n_envs = min(int(options["envs"]), int(options["samples"]))
     one = make_env(env_id, env_kwargs)
@@ -84,7 +92,7 @@ def collect(
         mapping = action_map(env_wrapper, one)
     finally:
         one.close()
-    native = env_id in ("SRRReconfig-v0",)
+    native = bare_id(env_id) in ("SRRReconfig-v0",)
     venv = make_vec_env(env_id, n_envs, seed + COLLECT_SEED_OFFSET, env_kwargs, "native" if native else "dummy")
     rng = np.random.default_rng(seed + COLLECT_SEED_OFFSET)
     scale = rng.uniform(0.0, float(options["noise"]), size=(n_envs, 1))

@@ -927,6 +927,26 @@ class TrainingStopped(OSError):
         return f"{what}: {reason}; training stopped ({self.run_dir}: {record})"
 
 
+def _pretrain_once(model: Any, config: TrainConfig, seed: int, run_dir: Path, done_steps: int) -> None:
+    """Clone the reference into ``model`` unless this run has done so (its ``run.json`` says).
+
+    A session cut short while cloning saves its step-0 model all the same, so a resumed run at
+    step 0 without the record clones again rather than going on from uncloned weights as if
+    they were the recipe's; past step 0 the record is there, since PPO starts after it."""
+    record = _read_run_record(run_dir / "run.json")
+    if "pretrain" in record:
+        return
+    if done_steps:
+        raise ValueError(
+            f"run {run_dir} is at step {done_steps} but its run.json records no pretraining, "
+            "which its config asks for: it cannot be resumed as that recipe"
+        )
+    from rough_terrain_gym.agents.imitation import pretrain
+
+    record["pretrain"] = pretrain(model, config, seed)
+    artifacts.atomic_write_bytes(run_dir / "run.json", (json.dumps(record, indent=2) + "\n").encode())
+
+
 def run_name(env_id: str, exp: str, seed: int, when: datetime.datetime | None = None) -> str:
     when = when or datetime.datetime.now()
     return f"{env_id}__{exp}__{seed}__{when:%Y%m%d-%H%M%S}"
@@ -1195,18 +1215,13 @@ def _session(
         )
         venv = _wrap_normalize(venv, config, training=True)
         model = build_model(config, venv, (seed + done_steps) % (MAX_SEED + 1))
-        if state is None and config.rtg.get("pretrain") is not None:
-            from rough_terrain_gym.agents.imitation import pretrain
-
-            # A fresh run only: a resumed one goes on from its checkpoint, cloned or not.
-            record = _read_run_record(run_dir / "run.json")
-            record["pretrain"] = pretrain(model, config, seed)
-            artifacts.atomic_write_bytes(run_dir / "run.json", (json.dumps(record, indent=2) + "\n").encode())
         if state is not None:
             model.set_parameters(state.params, exact_match=True, device="cpu")
             model.num_timesteps = done_steps
             if state.normalization is not None:
                 apply_normalization(venv, state.normalization)
+        if config.rtg.get("pretrain") is not None:
+            _pretrain_once(model, config, seed, run_dir, done_steps)
         logger = _logger(run_dir, session)
         model.set_logger(logger)
         callbacks = _callbacks(run_dir, config, meta, total, seed, progress)

@@ -31,6 +31,10 @@ class JointDeltaVecEnv(VecEnvWrapper):
         if self._observations is None:
             raise RuntimeError("call reset() before step()")
         actions = np.asarray(actions, dtype=np.float64)
+        expected = (self.num_envs, *self.action_space.shape)
+        if actions.shape != expected:
+            # DeltaMap broadcasts: one env's row, or one move for every joint, would pass silently.
+            raise ValueError(f"actions must have shape {expected} (one move per joint per env), got {actions.shape}")
         if not np.all(np.isfinite(actions)):
             raise ValueError(f"actions must be finite, got {actions!r:.200}")
         self.venv.step_async(self.map.targets(self._observations, actions))

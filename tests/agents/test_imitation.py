@@ -26,12 +26,18 @@ ENV_ID = "rough_terrain_gym:SRRReconfig-v0"
         ({"reference": "cg", "samples": True}, "samples must be a whole number"),
         ({"reference": "cg", "samples": 10, "noise": -1}, "noise must be a number from 0"),
         ({"reference": "cg", "samples": 10, "epoch": 3}, "unknown key 'epoch'"),
+        ({"reference": "cg", "samples": 1e7}, "samples must be a whole number from 1 to 5e+06"),
+        ({"reference": "cg", "samples": 2.5}, "samples must be a whole number"),
         ([1], "must be a mapping"),
     ],
 )
 def test_bad_settings_are_refused_by_name(value, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         imitation.check_pretrain("SRRReconfig-v0", value)
+
+
+def test_yamls_float_form_of_a_whole_number_and_the_package_prefix_are_taken():
+    imitation.check_pretrain("rough_terrain_gym:SRRReconfig-v0", {"reference": "cg", "samples": 2e5})
 
 
 def test_the_traverse_has_no_reference_to_clone_yet():
@@ -83,3 +89,38 @@ def test_a_run_with_pretraining_records_it(tmp_path):
     record = json.loads((run_dir / "run.json").read_text())
     assert record["pretrain"]["reference"] == "cg" and record["pretrain"]["samples"] == 512
     assert record["status"] == "finished"
+
+
+def test_a_run_cut_short_while_cloning_clones_when_resumed(tmp_path, monkeypatch):
+    """The cut session saves its step-0 model all the same: the resumed run must not go on
+    from those uncloned weights as if they were the recipe's."""
+    config = tmp_path / "ppo.yml"
+    data = yaml.safe_load(training.default_config_path().read_text())
+    data["rtg"]["SRRReconfig-v0"]["pretrain"] = {"reference": "cg", "samples": 256, "envs": 8, "epochs": 1}
+    config.write_text(yaml.safe_dump(data))
+    real, calls = imitation.pretrain, []
+
+    def cut(*args):
+        calls.append(args)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(imitation, "pretrain", cut)
+    argv = ["train", "SRRReconfig-v0", "--timesteps", "256", "--n-envs", "2", "--out", str(tmp_path / "runs")]
+    assert main([*argv, "--config", str(config)]) == 130
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    record = json.loads((run_dir / "run.json").read_text())
+    assert calls and record["status"] == "interrupted" and "pretrain" not in record
+    assert (run_dir / "model.zip").exists()
+
+    monkeypatch.setattr(imitation, "pretrain", lambda *args: calls.append(args) or real(*args))
+    calls.clear()
+    assert main(["train", "SRRReconfig-v0", "--resume", str(run_dir)]) == 0
+    record = json.loads((run_dir / "run.json").read_text())
+    assert len(calls) == 1 and record["pretrain"]["samples"] == 256 and record["status"] == "finished"
+
+
+def test_a_run_past_step_0_without_its_cloning_is_refused(tmp_path):
+    (tmp_path / "run.json").write_text(json.dumps({"sessions": [], "num_timesteps": 512}))
+    config = training.load_config("SRRReconfig-v0")
+    with pytest.raises(ValueError, match="at step 512 but its run.json records no pretraining"):
+        training._pretrain_once(None, config, 0, tmp_path, 512)

@@ -46,6 +46,20 @@ def test_a_non_finite_move_is_refused_by_name():
         venv.step(np.full((2, 5), np.nan, dtype=np.float32))
 
 
+@pytest.mark.parametrize("shape", [(5,), (2, 1), (1, 5), (2, 4)])
+def test_moves_of_the_wrong_shape_are_refused_not_broadcast(shape):
+    venv = make_vec_env("SRRReconfig-v0", 2, 0, {}, "native", env_wrapper=JOINT_DELTA_WRAPPER)
+    venv.reset()
+    with pytest.raises(ValueError, match=r"actions must have shape \(2, 5\)"):
+        venv.step(np.zeros(shape, dtype=np.float32))
+
+
+def test_the_package_prefix_is_taken_as_elsewhere():
+    check_env_wrapper(ENV_ID, JOINT_DELTA_WRAPPER)
+    with pytest.raises(ValueError, match="wraps only SRRReconfig-v0"):
+        check_env_wrapper("rough_terrain_gym:HighSpeedTraverse-v0", JOINT_DELTA_WRAPPER)
+
+
 @pytest.mark.parametrize(
     ("env_id", "value", "message"),
     [
