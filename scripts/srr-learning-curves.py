@@ -1,14 +1,15 @@
-"""Learning curves of a sweep's SRR runs on srr-test-v0, with CG and the fixed pose as lines.
+"""Learning curves of sweeps' SRR runs on srr-test-v0, with CG and the fixed pose as lines.
 
-    python scripts/srr-learning-curves.py sweeps/srr-recipes --plot docs/srr-recipes/learning-curves.png \
-        --json docs/srr-recipes/learning-curves.json
+    python scripts/srr-learning-curves.py sweeps/srr-recipes sweeps/srr-ablations \
+        --plot docs/srr-recipes/learning-curves.png --json docs/srr-recipes/learning-curves.json
 
 Every checkpoint of every training job (``checkpoints/step_N``, and the last model) is scored on
 the whole suite. Per variant the plot shows the mean over seeds of each metric against the PPO
-steps (a run with behaviour cloning starts from its cloned policy: its first point, at step 0, is
-a checkpoint-free score of nothing but the clone only when the run has one; the sweep's ``bc``
-variant is that clone). The JSON holds every score and, per seed and target (the ones of
-``scripts/srr-targets.py``), the first step at which the run met it and kept meeting it.
+steps. A run that clones CG first starts from its clone, which no checkpoint holds: where the
+same sweep has a ``bc`` run of the same seed (the same clone, kept by PPO at learning rate 0;
+its 2,048 steps move only the observation statistics), its score is the run's point at step 0.
+The JSON holds every score and, per seed and target (the ones of ``scripts/srr-targets.py``),
+the first step from which the run met it at every later point.
 """
 
 from __future__ import annotations
@@ -49,17 +50,30 @@ def _score(suite, policy) -> dict[str, float]:
     return out
 
 
-def curves(out: str) -> dict:
+def curves(outs: list[str]) -> dict:
     suite = load_suite(SUITE)
-    latest = [r for r in latest_records(read_results(out)).values() if r.get("status") == "done"]
     result: dict = {"references": {}, "runs": {}}
+    for out in outs:
+        _add_sweep(result, out, suite)
+    clones = result["runs"].get("bc", {})
+    for variant, seeds in result["runs"].items():
+        if variant != "bc" and variant.startswith("bc_"):
+            for seed, points in seeds.items():
+                if seed in clones and points[0]["step"] != 0:
+                    points.insert(0, {**clones[seed][-1], "step": 0})
+    result["first_met"] = _first_met(result)
+    return result
+
+
+def _add_sweep(result: dict, out: str, suite) -> None:
+    latest = [r for r in latest_records(read_results(out)).values() if r.get("status") == "done"]
     for r in latest:
         p = r["params"]
         episodes = r["suites"][SUITE]["episodes"]
         if p["kind"] == "reference":
             scores = {m: float(np.mean([e[m] for e in episodes])) for m in METRICS}
             scores["tipover"] = float(np.mean([e["tipover"] for e in episodes]))
-            result["references"][p["algo"]] = scores
+            result["references"].setdefault(p["algo"], scores)  # deterministic: each sweep's is the same
             continue
         run_dir = Path(out) / r["run_dir"]
         points = []
@@ -70,8 +84,6 @@ def curves(out: str) -> dict:
         if not points or points[-1]["step"] != final:
             points.append({"step": final, **_score(suite, load_agent(run_dir / "model.zip"))})
         result["runs"].setdefault(p["variant"], {})[str(p["seed"])] = points
-    result["first_met"] = _first_met(result)
-    return result
 
 
 def _first_met(result: dict) -> dict:
@@ -127,7 +139,7 @@ def plot(result: dict, path: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out")
+    parser.add_argument("out", nargs="+", help="sweep folders (rtg sweep --out)")
     parser.add_argument("--plot", required=True)
     parser.add_argument("--json", required=True)
     args = parser.parse_args()

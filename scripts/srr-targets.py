@@ -1,6 +1,6 @@
 """Issue 14's SRR default-task targets, per training seed, from a sweep's results.
 
-    python scripts/srr-targets.py sweeps/srr-recipes [--json]
+    python scripts/srr-targets.py sweeps/srr-recipes [sweeps/srr-ablations ...] [--json]
 
 For each learned variant: per seed, the mean over srr-test-v0's episodes of each metric, against
 CG's (the reference job of the same sweep), and whether every seed meets each target:
@@ -40,8 +40,8 @@ def _interval(values: list[float], seed: int = 0) -> list[float]:
     return [float(v) for v in np.percentile(boot, [2.5, 97.5])]
 
 
-def targets(out: str) -> dict:
-    latest = [r for r in latest_records(read_results(out)).values() if r.get("status") == "done"]
+def targets(outs: list[str]) -> dict:
+    latest = [r for out in outs for r in latest_records(read_results(out)).values() if r.get("status") == "done"]
     cg = next(r for r in latest if r["params"]["kind"] == "reference" and r["params"]["algo"] == "cg")
     reference = _means(cg["suites"][SUITE]["episodes"])
     variants: dict[str, dict[int, dict[str, float]]] = {}
@@ -92,7 +92,7 @@ def markdown(result: dict) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out")
+    parser.add_argument("out", nargs="+", help="sweep folders (rtg sweep --out); CG's from the first")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     result = targets(args.out)

@@ -193,6 +193,28 @@ def test_the_shipped_baselines_sweep_expands_to_five_seeds_per_env_and_its_refer
     assert len({j.id for j in jobs}) == len(jobs) and len({j.key for j in jobs}) == len(jobs)
 
 
+def _packaged_sweeps() -> list[Path]:
+    from importlib.resources import files
+
+    return sorted(Path(str(files("rough_terrain_gym.configs").joinpath("sweeps"))).glob("*.yml"))
+
+
+@pytest.mark.parametrize("path", _packaged_sweeps(), ids=lambda p: p.stem)
+def test_every_packaged_sweeps_variants_make_configs_rtg_train_takes(path, tmp_path):
+    """A typo in a variant's overrides fails here, not an hour into the sweep."""
+    from rough_terrain_gym.agents.training import load_config
+
+    for job in expand(load_sweep(path)):
+        if job.kind != "train":
+            continue
+        folder = tmp_path / job.id
+        folder.mkdir(parents=True)
+        config = load_config(job.env, sweep_module._config_with(job, folder))
+        for key, value in job.overrides.items():
+            if key != "rtg":
+                assert config.entry[key] == value, (job.id, key)
+
+
 def test_without_ray_sweep_stops_with_one_line_naming_the_extra(tmp_path, monkeypatch, capsys):
     path = write_sweep(tmp_path)
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
