@@ -187,6 +187,8 @@ class ExportResult:
     exp_id: int
     files: list[Path]
     """Every file written, in the order listed in the module docstring."""
+    env_wrapper: str | None = None
+    """The wrapper the policy acts through (its config's ``env_wrapper``), or None."""
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -196,6 +198,7 @@ class ExportResult:
             "exp_id": self.exp_id,
             "files": [str(path) for path in self.files],
             "enjoy": zoo_enjoy_command(self.env_id, self.folder.parent.parent, self.exp_id),
+            "env_wrapper": self.env_wrapper,
         }
 
 
@@ -409,7 +412,8 @@ def export_model(model: str, out: str | os.PathLike[str], env_id: str | None = N
             except OSError:
                 pass
         raise
-    return ExportResult(env_id, source, folder, exp_id, [folder / name for name in names])
+    wrapper = sidecar["hyperparams"].get("env_wrapper")
+    return ExportResult(env_id, source, folder, exp_id, [folder / name for name in names], wrapper)
 
 
 def describe(result: ExportResult) -> str:
@@ -421,6 +425,12 @@ def describe(result: ExportResult) -> str:
         'or in stable-baselines3: PPO.load(ZIP, custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0}) '
         "and VecNormalize.load(PKL, venv), then training and norm_reward False"
     )
+    wrapper = result.env_wrapper
+    if wrapper is not None:
+        lines.append(
+            f"the policy acts through {wrapper} (config.yml's env_wrapper, which the zoo applies): "
+            "step the env inside it, for its actions are not the env's own"
+        )
     lines.append(
         "note: the .zip and vecnormalize.pkl are stable-baselines3's pickle-based formats, which run code when "
         "loaded: share and load them as you would a script"

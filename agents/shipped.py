@@ -46,10 +46,14 @@ class ShippedModel:
 SHIPPED: dict[str, ShippedModel] = {
     "SRRReconfig-v0": ShippedModel(
         env_id="SRRReconfig-v0",
-        model_sha256="e2ae4d0e2ae3a197090079661cc6bb74aad4f0bbb7bf9ad641e393e3b5e9c75e",
-        normalization_sha256="ff095c2024b2934d62f6f4dd7b0ced961c88c5add29ca85492a0c2c4b0039305",
-        sidecar_sha256="fe5494e8ca3f743cf2d612a2cdc076d2d926ec7beff1918b8b8ebf386aec3ce6",
-        command="rtg train SRRReconfig-v0 --seed 0",
+        model_sha256="9460ce02a48d151102bda952551f4f0373e0c55c8e25f639459d56adb61e9f86",
+        normalization_sha256="bc3d94451874af2f7ae1a879939d6f56fc0abfc9bf702ea35d9f680665854c79",
+        sidecar_sha256="6fa4ed04105a158b71e33cee3dd0a9df8facb6c635411ebbcb65422c9ae8a74c",
+        # The clone of CG (configs/ppo.yml), the median of the srr-recipes sweep's five bc seeds
+        # by return. This command gives the same weights and statistics as its sweep run (the
+        # zip differs only in stable-baselines3's start time and episode wall times).
+        command="rtg train SRRReconfig-v0 --seed 4",
+        stem="model",
     ),
     "HighSpeedTraverse-v0": ShippedModel(
         env_id="HighSpeedTraverse-v0",

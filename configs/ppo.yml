@@ -46,11 +46,14 @@ default: &default
 
 SRRReconfig-v0:
   <<: *default
-  # Behaviour cloning of CG first (rtg's pretrain below), then PPO at a low learning rate and
-  # little exploration noise: see the README's "The SRR recipe" for what each part does.
-  n_timesteps: !!float 1e5
+  # Behaviour cloning of CG (rtg's pretrain below), kept as it is: PPO runs one rollout at
+  # learning rate 0, so its update moves nothing and the run saves the clone. The clone meets
+  # issue 14's targets on every seed; going on with PPO (learning_rate lin_5e-5 for 1e5 steps,
+  # the srr-recipes sweep's bc_ppo) moves the joints 3 % more than CG and loses mean margin on
+  # some seeds. See the README's "The SRR recipe".
+  n_timesteps: 2048
   gamma: 0.95
-  learning_rate: lin_5e-5
+  learning_rate: 0.0
   # The policy moves the joints (fractions of their rate steps) instead of setting targets over
   # their whole ranges. The zoo imports the wrapper by this path.
   env_wrapper: rough_terrain_gym.envs.srr.wrappers.JointDeltaAction

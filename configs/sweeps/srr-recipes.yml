@@ -1,21 +1,24 @@
 # The runs behind the README's "The SRR recipe" (issue 14): what each part of the recipe does.
 #   rtg sweep configs/sweeps/srr-recipes.yml --out sweeps/srr-recipes
 #   rtg report sweeps/srr-recipes --plot-dir docs/srr-recipes
-#   python scripts/srr-targets.py sweeps/srr-recipes
-#   python scripts/srr-learning-curves.py sweeps/srr-recipes --plot docs/srr-recipes/learning-curves.png
+#   rtg sweep configs/sweeps/srr-ablations.yml --out sweeps/srr-ablations
+#   python scripts/srr-targets.py sweeps/srr-recipes sweeps/srr-ablations
+#   python scripts/srr-learning-curves.py sweeps/srr-recipes sweeps/srr-ablations \
+#       --plot docs/srr-recipes/learning-curves.png --json docs/srr-recipes/learning-curves.json
 # Every run is scored on srr-test-v0 beside CG and the fixed pose. A rerun skips what is done.
-#   bc_ppo     configs/ppo.yml's SRR entry as it stands: behaviour cloning of CG, then PPO
-#   bc         behaviour cloning alone: the cloned policy, saved after one PPO rollout at
-#              learning rate 0 (PPO's update then moves nothing)
-#   ppo_delta  PPO alone on joint moves (no cloning), five times the steps, the default rate
-#   ppo_target PPO alone on the env's own action (joint targets over their ranges): the
-#              recipe the README shipped before
-# The two ablations without cloning have three seeds each; the candidates five.
+#   bc         configs/ppo.yml's SRR entry: behaviour cloning of CG alone, saved after one PPO
+#              rollout at learning rate 0 (PPO's update then moves nothing)
+#   bc_ppo     the clone, then PPO at a low learning rate and little exploration noise
+# (Run when ppo.yml's entry was bc_ppo's, as the variant {} and bc as these overrides: the same
+# configs, and so, training being deterministic, the same runs.)
+# The ablations without cloning are srr-ablations.yml.
 name: srr-recipes
 algos: [ppo]
 seeds: [0, 1, 2, 3, 4]
 variants:
-  bc_ppo: {}
+  bc_ppo:
+    learning_rate: lin_5e-5
+    n_timesteps: 100000
   bc:
     learning_rate: 0.0
     n_timesteps: 2048

@@ -3,6 +3,7 @@ by plain stable-baselines3 (``PPO.load``, ``VecNormalize.load``) and by ``rl_zoo
 input refused in one line with nothing written."""
 
 import errno
+import importlib
 import json
 import os
 import shutil
@@ -96,10 +97,23 @@ def test_plain_sb3_acts_as_the_shipped_agent(shipped_exports, env_id):
     assert np.array_equal(venv.obs_rms.mean, arrays["obs_mean"]) and np.array_equal(venv.obs_rms.var, arrays["obs_var"])
     assert venv.obs_rms.count == float(arrays["obs_count"]) and venv.clip_obs == float(arrays["clip_obs"])
     assert venv.epsilon == float(arrays["epsilon"]) and venv.gamma == float(arrays["gamma"])
-    for obs in _observations(env_id, env_kwargs, agent):
-        theirs, _ = model.predict(venv.normalize_obs(obs[None]), deterministic=True)
-        ours, _ = agent.predict(obs)
-        np.testing.assert_allclose(theirs[0], ours, atol=1e-5, rtol=0)
+    # The plain route steps the env inside the config's env_wrapper, imported by its name as the
+    # zoo imports it (the SRR policy moves the joints); rtg's agent acts on the env itself.
+    plain, through = gym.make(envs.public_id(env_id), **env_kwargs), gym.make(envs.public_id(env_id), **env_kwargs)
+    wrapper = agent.sidecar["hyperparams"].get("env_wrapper")
+    if wrapper is not None:
+        module, _, name = wrapper.rpartition(".")
+        through = getattr(importlib.import_module(module), name)(through)
+    assert (wrapper is not None) == (env_id == "SRRReconfig-v0")
+    for seed in range(2):
+        ours_obs, _ = plain.reset(seed=seed)
+        theirs_obs, _ = through.reset(seed=seed)
+        for _ in range(3):
+            theirs, _ = model.predict(venv.normalize_obs(theirs_obs[None]), deterministic=True)
+            ours, _ = agent.predict(ours_obs)
+            ours_obs, *_ = plain.step(ours)
+            theirs_obs, *_ = through.step(theirs[0])
+            np.testing.assert_allclose(theirs_obs, ours_obs, atol=1e-5, rtol=0)
     venv.close()
 
 
@@ -205,12 +219,12 @@ def _tampered_copy(env_id, folder, vouch=False):
     stem = SHIPPED[env_id].model_path.with_suffix("")
     for path in bundle_paths(stem):
         shutil.copy(path, folder / path.name)
-    model = folder / "best.zip"
+    model = folder / f"{stem.name}.zip"
     data = bytearray(model.read_bytes())
     data[-100] ^= 0x01
     model.write_bytes(bytes(data))
     if vouch:
-        sidecar_path = folder / "best.json"
+        sidecar_path = folder / f"{stem.name}.json"
         sidecar = json.loads(sidecar_path.read_text())
         sidecar["model_sha256"] = sha256_of(model)
         sidecar_path.write_text(json.dumps(sidecar))
@@ -302,3 +316,11 @@ def test_the_help_says_the_formats_run_code(capsys):
         main(["export", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "pickle-based formats" in text and "executes code" in text and "rtg itself never loads them" in text
+
+
+def test_the_report_says_which_wrapper_the_policy_acts_through(shipped_exports, capsys, tmp_path):
+    assert main(["export", "ppo", str(tmp_path / "zoo"), "--env", "SRRReconfig-v0"]) == 0
+    out = capsys.readouterr().out
+    assert "acts through rough_terrain_gym.envs.srr.wrappers.JointDeltaAction" in out
+    assert main(["export", "ppo", str(tmp_path / "zoo"), "--env", "HighSpeedTraverse-v0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["env_wrapper"] is None
