@@ -17,8 +17,16 @@ from rough_terrain_gym.agents.sweep import SweepError, expand, load_sweep, read_
 
 ray = pytest.importorskip("ray", reason="rtg sweep needs the 'ray' extra")
 
-TINY = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "rtg": {"eval_freq": 100000}}
-"""A PPO small enough to train a few hundred steps in seconds."""
+TINY = {
+    "n_envs": 2,
+    "n_steps": 64,
+    "batch_size": 64,
+    "n_epochs": 1,
+    "learning_rate": "lin_3e-4",
+    "rtg": {"eval_freq": 100000, "pretrain": None},
+}
+"""A PPO small enough to train a few hundred steps in seconds (the SRR recipe's cloning of
+200,000 states left out; a learning rate, where the recipe keeps the clone at 0)."""
 
 
 @pytest.fixture(scope="module")
@@ -128,7 +136,7 @@ def test_a_changed_job_is_a_new_job(local_ray, tmp_path):
 
 
 def test_a_killed_worker_is_retried_resumes_from_its_checkpoint_and_is_recorded_once(local_ray, tmp_path):
-    variant = {**TINY, "rtg": {"eval_freq": 100000, "checkpoint_freq": 256}}
+    variant = {**TINY, "rtg": {**TINY["rtg"], "checkpoint_freq": 256}}
     path = write_sweep(tmp_path, seeds=(3,), timesteps=6000, variant=variant)
     out = tmp_path / "out"
     folder = out / "runs" / "SRRReconfig-v0/ppo/tiny/seed-3"
