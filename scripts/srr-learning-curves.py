@@ -127,7 +127,9 @@ def plot(result: dict, path: str) -> None:
             label = f"{variant} (mean of {len(seeds)})"
             ax.plot(steps, mean, color=colours[variant], marker="o", markersize=3, label=label)
         ax.set_ylabel(LABELS[metric])
-        ax.grid(alpha=0.3)
+        if metric == "mean_joint_change_deg":
+            ax.set_yscale("log")  # joint targets move ~25 times as much as joint moves
+        ax.grid(alpha=0.3, which="both")
     for ax in axes[1]:
         ax.set_xlabel("PPO steps (after behaviour cloning, where the recipe clones)")
     axes[0, 0].legend(fontsize=8, loc="lower right")
@@ -142,10 +144,14 @@ def main() -> None:
     parser.add_argument("out", nargs="+", help="sweep folders (rtg sweep --out)")
     parser.add_argument("--plot", required=True)
     parser.add_argument("--json", required=True)
+    parser.add_argument("--replot", action="store_true", help="plot the scores --json holds, scoring nothing")
     args = parser.parse_args()
-    result = curves(args.out)
+    if args.replot:
+        result = json.loads(Path(args.json).read_text())
+    else:
+        result = curves(args.out)
+        Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
     plot(result, args.plot)
-    Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps(result["first_met"], indent=1))
 
 
