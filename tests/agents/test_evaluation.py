@@ -54,3 +54,27 @@ def test_dfs_replays_exactly_at_the_envs_own_control_rate():
     policy = make_policy("dfs", env)
     result = run_episode(env, policy, 4)
     assert result.success
+
+
+class _ConstantMoves:
+    """Every step the same joint moves, in rate steps (through ``JointDeltaAction``)."""
+
+    def __init__(self, fraction: float) -> None:
+        self.fraction = fraction
+
+    def predict(self, obs, deterministic=True):
+        return np.full(5, self.fraction, dtype=np.float32), None
+
+
+def test_joint_change_is_the_joints_motion_in_degrees():
+    """Holding the joints moves nothing; half a rate step on every joint moves each by half its
+    rate limit times the step's 1.67 s, and the metric is the mean over the five joints."""
+    from rough_terrain_gym.envs.srr.wrappers import JointDeltaAction
+
+    env = JointDeltaAction(gym.make("rough_terrain_gym:SRRReconfig-v0", reconfigure="both"))
+    held = run_episode(env, _ConstantMoves(0.0), seed=3)
+    assert held.joint_change_deg and max(held.joint_change_deg) < 1e-4
+    moved = run_episode(env, _ConstantMoves(0.5), seed=3)
+    step_s = 0.10 / 0.06  # 10 cm at 6 cm/s
+    rates_deg_s = np.array([6.0, 6.0, 12.0, 12.0, 12.0])  # the env's default shoulder and arm rates
+    assert moved.joint_change_deg[0] == pytest.approx(float(np.mean(0.5 * rates_deg_s * step_s)), abs=1e-4)
