@@ -51,11 +51,25 @@ def _kill_once_there(argv, out, pattern, delay, poll):
         proc.wait()
 
 
+def _shipped_config_quick_to_clone(folder: Path, **entry) -> Path:
+    """configs/ppo.yml with the SRR's cloning cut to 512 states and one epoch (the recipe's
+    200,000 take a minute and a half), and ``entry``'s keys over the SRR's entry."""
+    data = yaml.safe_load(default_config_path().read_text())
+    data["rtg"]["SRRReconfig-v0"]["pretrain"] = {"reference": "cg", "samples": 512, "envs": 8, "epochs": 1}
+    data["SRRReconfig-v0"].update(entry)
+    path = folder / "ppo-quick.yml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
 @pytest.fixture(scope="module")
 def srr_run(tmp_path_factory):
-    """One short SRR run through the command line: 2,048 steps on two envs."""
+    """One short SRR run through the command line, of the shipped recipe but for the amount of
+    cloning: 2,048 steps on two envs."""
     out = tmp_path_factory.mktemp("runs")
-    code = main(["train", "SRRReconfig-v0", "--timesteps", "2048", "--n-envs", "2", "--out", str(out), "--json"])
+    config = _shipped_config_quick_to_clone(tmp_path_factory.mktemp("config"))
+    argv = ["train", "SRRReconfig-v0", "--timesteps", "2048", "--n-envs", "2", "--out", str(out), "--json"]
+    code = main([*argv, "--config", str(config)])
     assert code == 0
     (run_dir,) = out.iterdir()
     return run_dir
@@ -214,7 +228,13 @@ def test_ctrl_c_saves_before_exiting_and_the_save_resumes(tmp_path):
         inner.step_wait = step_wait
 
     result = train(
-        "SRRReconfig-v0", timesteps=8192, n_envs=2, out=tmp_path, progress=False, learn_hook=interrupt_after_some_steps
+        "SRRReconfig-v0",
+        timesteps=8192,
+        n_envs=2,
+        config_path=_shipped_config_quick_to_clone(tmp_path, learning_rate="lin_3e-4"),
+        out=tmp_path / "runs",
+        progress=False,
+        learn_hook=interrupt_after_some_steps,
     )
     assert result.interrupted
     sidecar = json.loads((result.run_dir / "model.json").read_text())
@@ -392,6 +412,9 @@ def test_ctrl_c_or_sigterm_to_the_command_saves_and_says_how_to_resume(tmp_path,
         "2",
         "--out",
         str(out),
+        "--config",
+        # Long enough that the signal lands inside learn(): the recipe's own 2,048 steps may not be.
+        str(_shipped_config_quick_to_clone(tmp_path, n_timesteps=100_000)),
     ]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
