@@ -46,9 +46,9 @@ def check_pretrain(env_id: str, value: Any) -> None:
     unknown = sorted(set(value) - PRETRAIN_KEYS, key=str)
     if unknown:
         raise ValueError(f"{where}: unknown key {unknown[0]!r}; choose from {sorted(PRETRAIN_KEYS)}")
-    from rough_terrain_gym.agents.wrappers import bare_id
+    from rough_terrain_gym.envs import registered_id
 
-    allowed = REFERENCES.get(bare_id(env_id), ())
+    allowed = REFERENCES.get(registered_id(env_id), ())
     if value.get("reference") not in allowed:
         got = value.get("reference")
         raise ValueError(f"{where}.reference must be one of {list(allowed)} for {env_id}, got {got!r:.80}")
@@ -82,8 +82,9 @@ def collect(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``options["samples"]`` states visited by the noisy reference, with the reference's
     action in each, in the policy's coordinates: (observations (n, obs), labels (n, act))."""
-    from rough_terrain_gym.agents.training import make_env, make_vec_env
-    from rough_terrain_gym.agents.wrappers import action_map, bare_id
+    from rough_terrain_gym.agents.training import make_env, make_vec_env, native_vec_env_ids
+    from rough_terrain_gym.agents.wrappers import action_map
+    from rough_terrain_gym.envs import registered_id
 
     n_envs = min(int(options["envs"]), int(options["samples"]))
     one = make_env(env_id, env_kwargs)
@@ -92,7 +93,7 @@ def collect(
         mapping = action_map(env_wrapper, one)
     finally:
         one.close()
-    native = bare_id(env_id) in ("SRRReconfig-v0",)
+    native = registered_id(env_id) in native_vec_env_ids()
     venv = make_vec_env(env_id, n_envs, seed + COLLECT_SEED_OFFSET, env_kwargs, "native" if native else "dummy")
     rng = np.random.default_rng(seed + COLLECT_SEED_OFFSET)
     scale = rng.uniform(0.0, float(options["noise"]), size=(n_envs, 1))

@@ -12,17 +12,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from rough_terrain_gym.envs import registered_id
 from rough_terrain_gym.envs.srr.wrappers import JOINT_DELTA_WRAPPER, DeltaMap
 
 ENV_WRAPPERS: dict[str, tuple[str, ...]] = {JOINT_DELTA_WRAPPER: ("SRRReconfig-v0",)}
 """Every wrapper a config may name, with the env ids it wraps."""
-
-
-def bare_id(env_id: str) -> str:
-    """``env_id`` without the package's prefix (``rough_terrain_gym:SRRReconfig-v0`` is ``SRRReconfig-v0``)."""
-    from rough_terrain_gym.envs import PACKAGE
-
-    return env_id[len(PACKAGE) + 1 :] if isinstance(env_id, str) and env_id.startswith(PACKAGE + ":") else env_id
 
 
 def check_env_wrapper(env_id: str, value: Any) -> None:
@@ -31,7 +25,7 @@ def check_env_wrapper(env_id: str, value: Any) -> None:
         return
     if not isinstance(value, str) or value not in ENV_WRAPPERS:
         raise ValueError(f"{env_id}: env_wrapper must be one of {sorted(ENV_WRAPPERS)} or null, got {value!r:.120}")
-    if bare_id(env_id) not in ENV_WRAPPERS[value]:
+    if registered_id(env_id) not in ENV_WRAPPERS[value]:
         raise ValueError(f"{env_id}: env_wrapper {value} wraps only {', '.join(ENV_WRAPPERS[value])}")
 
 

@@ -8,8 +8,8 @@ rate limit: ``a = 0`` holds the pose, ``a = +-1`` moves the joint by its whole r
 wrapper turns the move into the env's target, ``current + a * max_step``, so that the joint lands
 exactly there: the set of reachable poses per step is the env's, and so is everything the env
 computes (reward, termination, observation). Only the policy's coordinates change, which is why
-the suites score a delta-trained agent on the plain env (the agent converts its own actions,
-:func:`joint_delta_targets`).
+the suites score a delta-trained agent on the plain env (the agent converts its own actions
+with :meth:`DeltaMap.targets`).
 """
 
 from __future__ import annotations
@@ -71,11 +71,6 @@ class DeltaMap:
         return np.clip((target - joints) / self.max_step, -1.0, 1.0).astype(np.float32)
 
 
-def joint_delta_targets(env: Any, observation: Any, delta: Any) -> np.ndarray:
-    """:meth:`DeltaMap.targets` of ``env``'s rover: the env action of a joint-delta action."""
-    return DeltaMap.from_env(env).targets(observation, delta)
-
-
 class JointDeltaAction(gym.Wrapper):
     """``SRRReconfig-v0`` with actions that move the joints: ``a`` in ``[-1, 1]`` per commanded
     joint, the move as a fraction of the joint's rate step (10 deg for a shoulder, 20 deg for
@@ -105,4 +100,4 @@ class JointDeltaAction(gym.Wrapper):
         return observation, reward, terminated, truncated, info
 
 
-__all__ = ["JOINT_DELTA_WRAPPER", "DeltaMap", "JointDeltaAction", "joint_delta_targets"]
+__all__ = ["JOINT_DELTA_WRAPPER", "DeltaMap", "JointDeltaAction"]

@@ -7,7 +7,7 @@ import pytest
 
 from rough_terrain_gym.envs.srr.env import OBS_JOINTS
 from rough_terrain_gym.envs.srr.rover import MODES
-from rough_terrain_gym.envs.srr.wrappers import DeltaMap, JointDeltaAction, joint_delta_targets
+from rough_terrain_gym.envs.srr.wrappers import DeltaMap, JointDeltaAction
 
 ENV_ID = "rough_terrain_gym:SRRReconfig-v0"
 
@@ -57,7 +57,6 @@ def test_the_mdp_is_the_plain_envs_given_the_mapped_actions():
     for _ in range(100):
         delta = rng.uniform(-1.0, 1.0, 5).astype(np.float32)
         target = delta_map.targets(obs_p, delta)
-        np.testing.assert_array_equal(target, joint_delta_targets(plain, obs_p, delta))
         obs_w, r_w, term_w, trunc_w, info_w = wrapped.step(delta)
         obs_p, r_p, term_p, trunc_p, info_p = plain.step(target)
         np.testing.assert_array_equal(obs_w, obs_p)
