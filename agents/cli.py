@@ -247,18 +247,19 @@ EVALUATE_EPISODES = 10
 
 
 def _evaluate_policies(args: argparse.Namespace, env_id: str) -> list[str]:
-    """``--policy`` (default: every policy of ``env_id``), each name checked and each ppo:PATH
+    """``--policy`` (default: every policy of ``env_id``), each name checked and each ALGO:PATH
     model read as loading reads it, before any work starts."""
-    from rough_terrain_gym.agents.evaluation import POLICIES_BY_ENV, check_policy_name
+    from rough_terrain_gym.agents.evaluation import POLICIES_BY_ENV, check_policy_name, learned_prefix
 
     policies = args.policy or list(POLICIES_BY_ENV.get(env_id, ()))
     for name in policies:
         try:
             check_policy_name(name, env_id)
-            if name.startswith("ppo:"):  # a bad model file is refused before any work starts
+            prefix = learned_prefix(name)
+            if prefix is not None:  # a bad model file is refused before any work starts
                 from rough_terrain_gym.agents.artifacts import read_bundle
 
-                path = Path(name[4:])
+                path = Path(name[len(prefix) + 1 :])
                 read_bundle(path / "model.zip" if path.is_dir() else path)
         except ValueError as err:
             raise CLIError(str(err)) from None
@@ -376,6 +377,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             vec_env=args.vec_env,
             start_method=args.start_method,
             threads=args.threads,
+            algo=args.algo,
             progress=not args.json,
             command=["rtg", *sys.argv[1:]],
         )
@@ -1050,8 +1052,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "train",
-        help="train PPO with the hyperparameters of configs/ppo.yml",
-        description="Train PPO with the hyperparameters of configs/ppo.yml. The progress bar on stderr shows, "
+        help="train PPO (SAC, TD3) with the hyperparameters of configs/ppo.yml (sac.yml, td3.yml)",
+        description="Train PPO with the hyperparameters of configs/ppo.yml, or with --algo SAC or TD3 with those of "
+        "configs/sac.yml or configs/td3.yml. The progress bar on stderr shows, "
         "as they come, the latest held-out evaluation (eval MEAN @ STEP: its mean return and the step it was made "
         "at) and the mean return of the latest training episodes (train MEAN, over the last 100 by default: "
         "stable-baselines3's rollout/ep_rew_mean). Evaluations "
@@ -1062,13 +1065,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timesteps", type=int, metavar="N", help="total steps (default: the config's n_timesteps)")
     p.add_argument("--seed", type=int, default=0, help="seed of the run, in [0, 2**32 - 1] (default 0)")
     p.add_argument(
-        "--config", metavar="FILE", help="PPO config in rl-baselines3-zoo's format (default: configs/ppo.yml)"
+        "--config",
+        metavar="FILE",
+        help="config in rl-baselines3-zoo's format, its rtg algo the algorithm (default: configs/ALGO.yml)",
+    )
+    p.add_argument(
+        "--algo",
+        choices=["ppo", "sac", "td3"],
+        help="the algorithm; a --config or --resume run must be of it (default: the config's, ppo for the packaged)",
     )
     p.add_argument("--n-envs", type=int, metavar="N", help="parallel envs (default: the config's n_envs)")
     p.add_argument("--out", default="runs", metavar="DIR", help="folder of run folders (default runs/)")
     p.add_argument("--resume", metavar="PATH", help="a checkpoint (zip) or run folder to continue, with its step count")
     p.add_argument(
-        "--exp", default="ppo", metavar="NAME", help="experiment name in the run folder's name (default ppo)"
+        "--exp", metavar="NAME", help="experiment name in the run folder's name (default: the algorithm's name)"
     )
     p.add_argument(
         "--vec-env",

@@ -116,28 +116,39 @@ def _recording(env: gym.Env, folder: str, episodes: int) -> gym.Env:
         )
 
 
+def learned_prefix(name: str) -> str | None:
+    """``ALGO`` of a policy named ``ALGO:PATH`` (a trained bundle of that algorithm), else None."""
+    from rough_terrain_gym.agents.algorithms import ALGOS
+
+    prefix, colon, _ = name.partition(":")
+    return prefix if colon and prefix in ALGOS else None
+
+
 def check_policy_name(name: str, env_id: str | None) -> None:
-    """Raise ValueError unless ``name`` is a policy of ``env_id`` (or ``ppo:PATH``)."""
+    """Raise ValueError unless ``name`` is a policy of ``env_id`` (or ``ppo:PATH``, ``sac:PATH``,
+    ``td3:PATH``: a bundle that ``rtg train`` wrote for that algorithm)."""
     allowed = (*POLICIES_BY_ENV.get(env_id, ()), *OPT_IN_POLICIES.get(env_id, ()))
-    base = name.split(":", 1)[0] if name.startswith("ppo:") else name
-    if base not in allowed:
-        raise ValueError(f"unknown policy {name!r} for {env_id}; choose from {list(allowed)} or ppo:PATH")
-    if name.startswith("ppo:") and not name[4:]:
-        raise ValueError("ppo: needs a path, e.g. ppo:runs/RUN/model.zip")
+    prefix = learned_prefix(name)
+    if prefix is None and name not in allowed:
+        raise ValueError(f"unknown policy {name!r} for {env_id}; choose from {list(allowed)} or ppo:PATH (sac:, td3:)")
+    if prefix is not None and not name[len(prefix) + 1 :]:
+        raise ValueError(f"{prefix}: needs a path, e.g. {prefix}:runs/RUN/model.zip")
 
 
 def make_policy(name: str, env: gym.Env) -> Any:
-    """A policy by name for ``env``: one of :data:`POLICIES_BY_ENV` for its id, or ``ppo:PATH``."""
+    """A policy by name for ``env``: one of :data:`POLICIES_BY_ENV` for its id, or ``ALGO:PATH``
+    (the bundle must be of that algorithm)."""
     env_id = env.spec.id if env.spec is not None else None
     check_policy_name(name, env_id)
     if name == "ppo":
         from rough_terrain_gym.agents.shipped import load_shipped
 
         return load_shipped(env_id, env)
-    if name.startswith("ppo:"):
+    prefix = learned_prefix(name)
+    if prefix is not None:
         from rough_terrain_gym.agents.training import load_agent
 
-        return load_agent(name[4:], env)
+        return load_agent(name[len(prefix) + 1 :], env, algo=prefix)
     return _policy_factories()[name](env)
 
 

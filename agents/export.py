@@ -364,6 +364,8 @@ def export_model(model: str, out: str | os.PathLike[str], env_id: str | None = N
     path, expected, source, env_id = _resolve_model(model, env_id)
     agent = load_agent(path, expected_sha256=expected)  # every check loading does
     sidecar = agent.sidecar
+    if agent.algo != ZOO_ALGO:
+        raise ValueError(f"model {path} is a {agent.algo} model; rtg export writes PPO models only")
     if env_id is not None and sidecar["env_id"] != env_id:
         raise ValueError(f"model {path} was trained on {sidecar['env_id']}, not {env_id}")
     env_id = sidecar["env_id"]

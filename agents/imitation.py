@@ -13,8 +13,9 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
 
 The labels are in the policy's own action coordinates: through a config's ``env_wrapper``
 (:mod:`agents.wrappers`) the reference's target becomes the joint move that reaches it.
-Observation normalization starts from the collected states' mean and variance, so PPO, which
-goes on from the cloned policy, sees the inputs it was cloned on.
+Observation normalization starts from the collected states' mean and variance, so the learner
+(PPO, SAC or TD3), which goes on from the cloned policy, sees the inputs it was cloned on. The
+off-policy learners' critics start untrained: cloning sets the actor only.
 """
 
 from __future__ import annotations
@@ -118,10 +119,17 @@ def collect(
 
 
 def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dict[str, Any], seed: int) -> list[float]:
-    """Fit ``model``'s policy mean to ``labels`` on ``observations`` (raw: normalized here with
-    the model's VecNormalize, whose statistics are set to the data's first). Returns the mean
-    squared error of each epoch."""
+    """Fit ``model``'s deterministic action (PPO's policy mean, SAC's and TD3's actor) to
+    ``labels`` on ``observations`` (raw: normalized here with the model's VecNormalize, whose
+    statistics are set to the data's first). Returns the mean squared error of each epoch."""
     import torch
+
+    from rough_terrain_gym.agents.algorithms import (
+        actor_action,
+        actor_parameters,
+        after_cloning,
+        labels_in_policy_units,
+    )
 
     venv = model.get_vec_normalize_env()
     if venv is not None and venv.norm_obs:
@@ -131,12 +139,11 @@ def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dic
         inputs = venv.normalize_obs(observations)
     else:
         inputs = observations
+    algo = _algo_of(model)
     policy = model.policy
     x = torch.as_tensor(np.asarray(inputs, dtype=np.float32))
-    y = torch.as_tensor(np.asarray(labels, dtype=np.float32))
-    actor = [*policy.pi_features_extractor.parameters(), *policy.mlp_extractor.policy_net.parameters()]
-    actor += list(policy.action_net.parameters())
-    optimizer = torch.optim.Adam(actor, lr=float(options["learning_rate"]))
+    y = torch.as_tensor(np.asarray(labels_in_policy_units(algo, policy, labels), dtype=np.float32))
+    optimizer = torch.optim.Adam(actor_parameters(algo, policy), lr=float(options["learning_rate"]))
     generator = torch.Generator().manual_seed(seed)
     batch = int(options["batch_size"])
     losses = []
@@ -146,16 +153,24 @@ def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dic
         total = 0.0
         for start in range(0, len(x), batch):
             index = order[start : start + batch]
-            features = policy.extract_features(x[index], policy.pi_features_extractor)
-            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
-            loss = torch.nn.functional.mse_loss(mean, y[index])
+            loss = torch.nn.functional.mse_loss(actor_action(algo, policy, x[index]), y[index])
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
             total += loss.detach().item() * len(index)
         losses.append(total / len(x))
     policy.set_training_mode(False)
+    after_cloning(algo, policy)
     return losses
+
+
+def _algo_of(model: Any) -> str:
+    from rough_terrain_gym.agents.algorithms import ALGOS
+
+    name = type(model).__name__.lower()
+    if name not in ALGOS:
+        raise ValueError(f"behaviour cloning fits models of {list(ALGOS)}, not {type(model).__name__}")
+    return name
 
 
 def pretrain(model: Any, config: Any, seed: int) -> dict[str, Any]:

@@ -170,13 +170,23 @@ def _wrap(text: str, width: int = LABEL_WIDTH) -> str:
     return "\n".join(s.strip() for s in lines)
 
 
+def _is_learned(name: str) -> bool:
+    """A trained agent's name (the shipped ``ppo``, ``ALGO:PATH``), not a reference's."""
+    from rough_terrain_gym.agents.evaluation import learned_prefix
+
+    return name == "ppo" or learned_prefix(name) is not None
+
+
 def _shorten(name: str, width: int) -> str:
     """A long ``ppo:PATH`` as ``ppo:…/PARENT/FILE`` (a run folder's name or a model's folder
     and file), wrapped; other names wrapped only."""
-    if name.startswith("ppo:") and len(name) > width:
-        parts = [p for p in re.split(r"[/\\]", name[4:]) if p]
+    from rough_terrain_gym.agents.evaluation import learned_prefix
+
+    prefix = learned_prefix(name)
+    if prefix is not None and len(name) > width:
+        parts = [p for p in re.split(r"[/\\]", name[len(prefix) + 1 :]) if p]
         if len(parts) > 2:
-            name = "ppo:…/" + "/".join(parts[-2:])
+            name = f"{prefix}:…/" + "/".join(parts[-2:])
     return _wrap(name, width)
 
 
@@ -590,7 +600,7 @@ def _plot_bars(report: dict, metrics: tuple, path: str) -> str:
         squeeze=False,
         layout="constrained",
     )
-    colours = ["tab:orange" if n.startswith("ppo") else "tab:blue" for n in names]
+    colours = ["tab:orange" if _is_learned(n) else "tab:blue" for n in names]
     xs = np.arange(len(names))
     for ax, (key, label) in zip(axes[0], metrics):
         means, lows, highs = [], [], []
@@ -617,13 +627,13 @@ def _plot_bars(report: dict, metrics: tuple, path: str) -> str:
     fig.suptitle(f"{report['env']}: {_episodes_words(report)}" + (f", {where}" if where else ""), fontsize=11)
     handles = [
         Patch(color="tab:blue", alpha=0.85, label="reference policy: mean"),
-        Patch(color="tab:orange", alpha=0.85, label="PPO agent: mean"),
+        Patch(color="tab:orange", alpha=0.85, label="learned agent: mean"),
         Line2D([], [], color="black", marker="_", ms=10, lw=1.5, label="whiskers: 95 % bootstrap CI of the mean"),
         Line2D([], [], color="white", marker="D", mec="black", ms=7, lw=0, label="interquartile mean (IQM)"),
     ]
-    if not any(n.startswith("ppo") for n in names):
+    if not any(_is_learned(n) for n in names):
         handles.pop(1)
-    if all(n.startswith("ppo") for n in names):
+    if all(_is_learned(n) for n in names):
         handles.pop(0)
     fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False)
     return _save(fig, path)

@@ -53,7 +53,7 @@ from typing import Any
 import yaml
 
 RAY_INSTALL_HINT = "pip install 'rough-terrain-gym[ray]'"
-ALGOS = {"ppo": "ppo.yml"}
+ALGOS = {"ppo": "ppo.yml", "sac": "sac.yml", "td3": "td3.yml"}
 """The algorithms a sweep can train, with their packaged config (``rtg train``'s)."""
 RESULTS = "results.jsonl"
 _SWEEP_KEYS = {"name", "algos", "seeds", "variants", "cpus_per_job", "retries", "envs"}
@@ -192,7 +192,7 @@ def load_sweep(path: str | os.PathLike[str]) -> dict[str, Any]:
                 check_policy_name(policy, bare)
             except ValueError as err:
                 raise SweepError(f"{_where(path, f'envs.{env_id}.references')}: {err}") from None
-            if str(policy).startswith("ppo"):
+            if str(policy).split(":", 1)[0] in ALGOS:
                 raise SweepError(f"{_where(path, f'envs.{env_id}.references')}: {policy!r} is learned, not a reference")
         timesteps = spec.get("timesteps")
         if timesteps is not None and (not isinstance(timesteps, int) or isinstance(timesteps, bool) or timesteps < 1):
@@ -301,7 +301,9 @@ def _train(job: Job, folder: Path) -> Path:
 
     for previous in sorted(p for p in folder.iterdir() if p.is_dir()):
         try:
-            result = training.train(job.env, job.timesteps, resume=previous, progress=False, exp=job.algo)
+            result = training.train(
+                job.env, job.timesteps, resume=previous, progress=False, exp=job.algo, algo=job.algo
+            )
         except (ValueError, OSError):
             # Nothing saved to resume from. Never a run another process holds: the lock says.
             training._unlock(training._lock_run(previous))
@@ -310,7 +312,7 @@ def _train(job: Job, folder: Path) -> Path:
         return result.run_dir
     config = _config_with(job, folder)
     result = training.train(
-        job.env, job.timesteps, job.seed, config_path=config, out=folder, exp=job.algo, progress=False
+        job.env, job.timesteps, job.seed, config_path=config, out=folder, exp=job.algo, progress=False, algo=job.algo
     )
     return result.run_dir
 
@@ -336,7 +338,7 @@ def run_job(job: Job, out: str) -> dict[str, Any]:
         record["attempts"] = len((folder / "attempts.log").read_text().splitlines())
         if job.kind == "train":
             run_dir = _train(job, folder)
-            policy = f"ppo:{run_dir}"
+            policy = f"{job.algo}:{run_dir}"
             record["run_dir"] = os.path.relpath(run_dir, out)
         else:
             policy = job.algo

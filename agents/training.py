@@ -1,4 +1,5 @@
-"""PPO training behind ``rtg train``: hyperparameters from ``configs/ppo.yml``, VecNormalize,
+"""Training behind ``rtg train``: PPO, SAC or TD3 (:mod:`agents.algorithms`), hyperparameters
+from ``configs/ppo.yml`` (``sac.yml``, ``td3.yml``), VecNormalize,
 held-out evaluation, checkpoints, TensorBoard logs, resume, and a save on Ctrl-C.
 
 A run folder is ``OUT/ENV__EXP__SEED__YYYYmmdd-HHMMSS`` (``-2``, ``-3``, ... appended when a
@@ -42,6 +43,22 @@ import yaml
 
 from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 from rough_terrain_gym.agents import artifacts
+from rough_terrain_gym.agents.algorithms import (
+    CONSTRUCTOR_KEYS,
+    DEFAULT_ALGO,
+    MAX_CRITICS,
+    NET_ARCH_PARTS,
+    NOISE_KEYS,
+    NOISE_TYPES,
+    OFF_POLICY,
+    OPTIMIZER_MEMBERS,
+    POLICY_KWARGS_KEYS,
+    algo_of,
+    check_algo,
+    learns_entropy,
+    model_class,
+    policy_class,
+)
 from rough_terrain_gym.agents.artifacts import (
     MAX_SIDECAR_BYTES,
     ModelFileError,
@@ -58,31 +75,15 @@ from rough_terrain_gym.agents.imitation import check_pretrain
 from rough_terrain_gym.agents.wrappers import action_map, check_env_wrapper, wrap_vec_env
 
 ZOO_KEYS = {"policy", "n_envs", "n_timesteps", "normalize", "policy_kwargs", "env_wrapper"}
-"""rl-baselines3-zoo keys that are not PPO constructor arguments."""
-PPO_KEYS = {
-    "learning_rate",
-    "n_steps",
-    "batch_size",
-    "n_epochs",
-    "gamma",
-    "gae_lambda",
-    "clip_range",
-    "clip_range_vf",
-    "normalize_advantage",
-    "ent_coef",
-    "vf_coef",
-    "max_grad_norm",
-    "use_sde",
-    "sde_sample_freq",
-    "target_kl",
-    "stats_window_size",
-}
+"""rl-baselines3-zoo keys that are not constructor arguments (the off-policy algorithms' also
+:data:`~rough_terrain_gym.agents.algorithms.NOISE_KEYS`)."""
+PPO_KEYS = CONSTRUCTOR_KEYS["ppo"]
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 NUMBER_KEYS = ("gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm")
+OFF_POLICY_NUMBER_KEYS = ("gamma", "tau", "target_policy_noise", "target_noise_clip", "noise_std")
 NORMALIZE_KEYS = {"norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"}
-POLICY_KWARGS_KEYS = {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", "full_std"}
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
-RTG_KEYS = {"env_kwargs", "eval_env_kwargs", "eval_freq", "eval_episodes", "checkpoint_freq", "pretrain"}
+RTG_KEYS = {"algo", "env_kwargs", "eval_env_kwargs", "eval_freq", "eval_episodes", "checkpoint_freq", "pretrain"}
 EVAL_SEED_OFFSET = 10_000
 """The EvalCallback's episodes start from ``seed + EVAL_SEED_OFFSET``; ``rtg evaluate`` scores from
 seed 0 up, so choosing the best model never sees a scored terrain."""
@@ -96,6 +97,9 @@ model file's word alone would take what the file never had to hold."""
 MAX_N_ENVS = 256
 MAX_ROLLOUT = 2**22
 """Most ``n_steps * n_envs``: the rollout buffer is allocated up front."""
+MAX_REPLAY_FLOATS = 2**29
+"""Most floats an off-policy replay buffer holds (``buffer_size`` times twice the observation
+plus the action; 2 GiB): stable-baselines3 allocates it up front."""
 MAX_SEED = 2**32 - 1
 """numpy's and stable-baselines3's seeds are 32-bit."""
 VEC_ENVS = ("dummy", "subproc", "native")
@@ -115,8 +119,9 @@ def qualified_id(env_id: str) -> str:
     return envs.public_id(env_id)
 
 
-def default_config_path() -> Path:
-    return Path(str(files("rough_terrain_gym.configs").joinpath("ppo.yml")))
+def default_config_path(algo: str = DEFAULT_ALGO) -> Path:
+    """The packaged config of ``algo``: ``configs/ppo.yml``, ``configs/sac.yml``, ..."""
+    return Path(str(files("rough_terrain_gym.configs").joinpath(f"{check_algo('algo', algo)}.yml")))
 
 
 class LinearSchedule:
@@ -179,14 +184,37 @@ class TrainConfig:
         kwargs.setdefault("gamma", self.entry.get("gamma", 0.99))
         return kwargs
 
-    def ppo_kwargs(self) -> dict[str, Any]:
-        """PPO's constructor arguments (schedules as callables, policy_kwargs resolved)."""
-        kwargs = {key: self.entry[key] for key in PPO_KEYS if key in self.entry}
+    @property
+    def algo(self) -> str:
+        """The algorithm (:data:`~rough_terrain_gym.agents.algorithms.ALGOS`): rtg's ``algo``, PPO by default."""
+        return algo_of(self.rtg)
+
+    def model_kwargs(self) -> dict[str, Any]:
+        """The algorithm's constructor arguments (schedules as callables, policy_kwargs
+        resolved; the off-policy exploration noise is :meth:`action_noise`'s)."""
+        kwargs = {key: self.entry[key] for key in CONSTRUCTOR_KEYS[self.algo] if key in self.entry}
         for key in SCHEDULE_KEYS:
             if kwargs.get(key) is not None:
                 kwargs[key] = _schedule(key, kwargs[key])
+        if isinstance(kwargs.get("train_freq"), list):
+            kwargs["train_freq"] = tuple(kwargs["train_freq"])
         kwargs["policy_kwargs"] = policy_kwargs(self.entry.get("policy_kwargs", {}))
         return kwargs
+
+    def ppo_kwargs(self) -> dict[str, Any]:
+        """:meth:`model_kwargs` of a PPO config."""
+        if self.algo != "ppo":
+            raise ValueError(f"{self.env_id}: this config trains {self.algo}, not ppo")
+        return self.model_kwargs()
+
+    def action_noise(self, action_dim: int) -> Any:
+        """The off-policy algorithms' exploration noise (the zoo's ``noise_type``, ``noise_std``), or None."""
+        if self.entry.get("noise_type") is None:
+            return None
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        std = float(self.entry.get("noise_std", 0.1))
+        return NormalActionNoise(np.zeros(action_dim), std * np.ones(action_dim))
 
     @property
     def env_kwargs(self) -> dict[str, Any]:
@@ -224,7 +252,7 @@ def _check_layers(env_id: str, key: str, layers: Any) -> None:
             raise ValueError(f"{env_id}: {key} layer widths must be whole numbers 1 to {MAX_UNITS}, got {width!r:.80}")
 
 
-def _check_policy_kwargs(env_id: str, kwargs: Any) -> None:
+def _check_policy_kwargs(env_id: str, kwargs: Any, algo: str = DEFAULT_ALGO) -> None:
     if isinstance(kwargs, str):
         raise ValueError(
             f"{env_id}: policy_kwargs is the string {kwargs!r}; rtg evaluates no strings, write a mapping "
@@ -232,14 +260,15 @@ def _check_policy_kwargs(env_id: str, kwargs: Any) -> None:
         )
     if not isinstance(kwargs, dict):
         raise ValueError(f"{env_id}: policy_kwargs must be a mapping, got {kwargs!r:.80}")
-    unknown = sorted(set(kwargs) - POLICY_KWARGS_KEYS, key=str)
+    unknown = sorted(set(kwargs) - POLICY_KWARGS_KEYS[algo], key=str)
     if unknown:
-        raise ValueError(f"{env_id}: unknown policy_kwargs entry {unknown[0]!r}")
+        raise ValueError(f"{env_id}: unknown policy_kwargs entry {unknown[0]!r} for {algo}")
     arch = kwargs.get("net_arch", [])
     if isinstance(arch, dict):
-        odd = sorted(set(arch) - {"pi", "vf"}, key=str)
+        parts = NET_ARCH_PARTS[algo]
+        odd = sorted(set(arch) - set(parts), key=str)
         if odd:
-            raise ValueError(f"{env_id}: policy_kwargs.net_arch may have pi and vf, not {odd[0]!r}")
+            raise ValueError(f"{env_id}: policy_kwargs.net_arch may have {' and '.join(parts)}, not {odd[0]!r}")
         for key, layers in arch.items():
             _check_layers(env_id, f"policy_kwargs.net_arch.{key}", layers)
     else:
@@ -249,6 +278,8 @@ def _check_policy_kwargs(env_id: str, kwargs: Any) -> None:
     for key in ("ortho_init", "squash_output", "full_std"):
         if key in kwargs and not isinstance(kwargs[key], bool):
             raise ValueError(f"{env_id}: policy_kwargs.{key} must be true or false, got {kwargs[key]!r:.80}")
+    if "n_critics" in kwargs:
+        _check_whole(env_id, kwargs, "n_critics", 2, 1, MAX_CRITICS)
     policy_kwargs(kwargs)
 
 
@@ -261,35 +292,26 @@ def _check_whole(env_id: str, entry: dict[str, Any], key: str, default: Any, low
         raise ValueError(f"{env_id}: {key} must be from {low} to {high:g}, got {value!r}")
 
 
-def _check_entry(env_id: str, entry: dict[str, Any]) -> None:
-    """The rules every set of hyperparameters passes, from a config file, a resumed run's
-    sidecar or a model file's: nothing in it is evaluated, and what it makes rtg allocate is
-    bounded."""
+def _check_entry(env_id: str, entry: dict[str, Any], algo: str = DEFAULT_ALGO) -> None:
+    """The rules every set of ``algo``'s hyperparameters passes, from a config file, a resumed
+    run's sidecar or a model file's: nothing in it is evaluated, and what it makes rtg allocate
+    is bounded."""
     if not isinstance(entry, dict):
         raise ValueError(f"{env_id}: the hyperparameters must be a mapping, got {entry!r:.80}")
-    unknown = sorted(set(entry) - ZOO_KEYS - PPO_KEYS, key=str)
+    extra = NOISE_KEYS if algo in OFF_POLICY else set()
+    unknown = sorted(set(entry) - ZOO_KEYS - CONSTRUCTOR_KEYS[algo] - extra, key=str)
     if unknown:
-        raise ValueError(f"{env_id}: unknown hyperparameter {unknown[0]!r}")
+        raise ValueError(f"{env_id}: unknown hyperparameter {unknown[0]!r} for {algo}")
     if entry.get("policy", "MlpPolicy") != "MlpPolicy":
         raise ValueError(f"{env_id}: policy must be 'MlpPolicy', got {entry['policy']!r:.80}")
     check_env_wrapper(env_id, entry.get("env_wrapper"))
     _check_whole(env_id, entry, "n_envs", 1, 1, MAX_N_ENVS)
     _check_whole(env_id, entry, "n_timesteps", 1, 1, 1e15)
-    _check_whole(env_id, entry, "n_steps", 2048, 1, MAX_ROLLOUT)
-    _check_whole(env_id, entry, "batch_size", 64, 1, MAX_ROLLOUT)
-    _check_whole(env_id, entry, "n_epochs", 10, 1, 10_000)
-    rollout = int(entry.get("n_steps", 2048)) * int(entry.get("n_envs", 1))
-    if rollout > MAX_ROLLOUT:
-        raise ValueError(f"{env_id}: n_steps * n_envs is {rollout}, more than the {MAX_ROLLOUT} rtg allows")
-    if entry.get("normalize_advantage", True) and entry.get("batch_size", 64) < 2:
-        raise ValueError(f"{env_id}: batch_size must be at least 2 when advantages are normalized")
-    for key in SCHEDULE_KEYS:
-        if key in entry and not (key == "clip_range_vf" and entry[key] is None):
-            _schedule(f"{env_id}: {key}", entry[key])
-    for key in NUMBER_KEYS:
-        if key in entry and not _is_number(entry[key]):
-            raise ValueError(f"{env_id}: {key} must be a number, got {entry[key]!r:.80}")
-    for key in ("normalize_advantage", "use_sde"):
+    if algo in OFF_POLICY:
+        _check_off_policy(env_id, entry, algo)
+    else:
+        _check_ppo(env_id, entry)
+    for key in ("use_sde", "use_sde_at_warmup"):
         if key in entry and not isinstance(entry[key], bool):
             raise ValueError(f"{env_id}: {key} must be true or false, got {entry[key]!r:.80}")
     if "sde_sample_freq" in entry:
@@ -298,8 +320,6 @@ def _check_entry(env_id: str, entry: dict[str, Any]) -> None:
             raise ValueError(f"{env_id}: sde_sample_freq must be a whole number >= -1, got {value!r:.80}")
     if "stats_window_size" in entry:
         _check_whole(env_id, entry, "stats_window_size", 100, 1, 10**6)
-    if entry.get("target_kl") is not None and not (_is_number(entry["target_kl"]) and entry["target_kl"] > 0):
-        raise ValueError(f"{env_id}: target_kl must be a positive number or null, got {entry['target_kl']!r:.80}")
     normalize = entry.get("normalize", False)
     if isinstance(normalize, str):
         raise ValueError(
@@ -317,7 +337,77 @@ def _check_entry(env_id: str, entry: dict[str, Any]) -> None:
                 raise ValueError(f"{env_id}: normalize.{key} has the bad value {value!r:.80}")
     elif not isinstance(normalize, bool):
         raise ValueError(f"{env_id}: normalize must be true, false or a mapping, got {normalize!r:.80}")
-    _check_policy_kwargs(env_id, entry.get("policy_kwargs", {}))
+    _check_policy_kwargs(env_id, entry.get("policy_kwargs", {}), algo)
+
+
+def _check_ppo(env_id: str, entry: dict[str, Any]) -> None:
+    _check_whole(env_id, entry, "n_steps", 2048, 1, MAX_ROLLOUT)
+    _check_whole(env_id, entry, "batch_size", 64, 1, MAX_ROLLOUT)
+    _check_whole(env_id, entry, "n_epochs", 10, 1, 10_000)
+    rollout = int(entry.get("n_steps", 2048)) * int(entry.get("n_envs", 1))
+    if rollout > MAX_ROLLOUT:
+        raise ValueError(f"{env_id}: n_steps * n_envs is {rollout}, more than the {MAX_ROLLOUT} rtg allows")
+    if entry.get("normalize_advantage", True) and entry.get("batch_size", 64) < 2:
+        raise ValueError(f"{env_id}: batch_size must be at least 2 when advantages are normalized")
+    for key in SCHEDULE_KEYS:
+        if key in entry and not (key == "clip_range_vf" and entry[key] is None):
+            _schedule(f"{env_id}: {key}", entry[key])
+    for key in NUMBER_KEYS:
+        if key in entry and not _is_number(entry[key]):
+            raise ValueError(f"{env_id}: {key} must be a number, got {entry[key]!r:.80}")
+    if "normalize_advantage" in entry and not isinstance(entry["normalize_advantage"], bool):
+        raise ValueError(
+            f"{env_id}: normalize_advantage must be true or false, got {entry['normalize_advantage']!r:.80}"
+        )
+    if entry.get("target_kl") is not None and not (_is_number(entry["target_kl"]) and entry["target_kl"] > 0):
+        raise ValueError(f"{env_id}: target_kl must be a positive number or null, got {entry['target_kl']!r:.80}")
+
+
+def _check_off_policy(env_id: str, entry: dict[str, Any], algo: str) -> None:
+    """SAC's and TD3's hyperparameters (stable-baselines3's types; the zoo's noise keys)."""
+    _check_whole(env_id, entry, "buffer_size", 1_000_000, 1, 10**7)
+    _check_whole(env_id, entry, "batch_size", 256, 1, MAX_ROLLOUT)
+    learning_starts = entry.get("learning_starts", 100)
+    if not (_is_number(learning_starts) and learning_starts == int(learning_starts) and learning_starts >= 0):
+        raise ValueError(f"{env_id}: learning_starts must be a whole number >= 0, got {learning_starts!r:.80}")
+    if "learning_rate" in entry:
+        _schedule(f"{env_id}: learning_rate", entry["learning_rate"])
+    for key in OFF_POLICY_NUMBER_KEYS:
+        if key in entry and not (_is_number(entry[key]) and entry[key] >= 0):
+            raise ValueError(f"{env_id}: {key} must be a number >= 0, got {entry[key]!r:.80}")
+    if not 0 < entry.get("tau", 0.005) <= 1:
+        raise ValueError(f"{env_id}: tau must be in (0, 1], got {entry['tau']!r}")
+    frequency = entry.get("train_freq", 1)
+    if isinstance(frequency, list):
+        if len(frequency) != 2 or frequency[1] not in ("step", "episode"):
+            raise ValueError(f"{env_id}: train_freq must be N or [N, 'step' | 'episode'], got {frequency!r:.80}")
+        frequency = frequency[0]
+    if isinstance(frequency, bool) or not isinstance(frequency, int) or not 1 <= frequency <= MAX_ROLLOUT:
+        raise ValueError(f"{env_id}: train_freq must be a whole number from 1 to {MAX_ROLLOUT}, got {frequency!r:.80}")
+    steps = entry.get("gradient_steps", 1)
+    if isinstance(steps, bool) or not isinstance(steps, int) or not (steps == -1 or 1 <= steps <= 10_000):
+        raise ValueError(f"{env_id}: gradient_steps must be -1 or a whole number from 1 to 10000, got {steps!r:.80}")
+    for key in ("target_update_interval", "policy_delay"):
+        if key in entry:
+            _check_whole(env_id, entry, key, 1, 1, 10**6)
+    if "ent_coef" in entry:
+        value = entry["ent_coef"]
+        if isinstance(value, str):
+            kind, _, initial = value.partition("_")
+            try:
+                ok = kind == "auto" and (not initial or float(initial) > 0)
+            except ValueError:
+                ok = False
+            if not ok:
+                raise ValueError(f"{env_id}: ent_coef must be a number, 'auto' or 'auto_<initial>', got {value!r:.80}")
+        elif not (_is_number(value) and value >= 0):
+            raise ValueError(f"{env_id}: ent_coef must be a number, 'auto' or 'auto_<initial>', got {value!r:.80}")
+    if "target_entropy" in entry and entry["target_entropy"] != "auto" and not _is_number(entry["target_entropy"]):
+        raise ValueError(f"{env_id}: target_entropy must be a number or 'auto', got {entry['target_entropy']!r:.80}")
+    if entry.get("noise_type") is not None and entry["noise_type"] not in NOISE_TYPES:
+        raise ValueError(
+            f"{env_id}: noise_type must be one of {list(NOISE_TYPES)} or null, got {entry['noise_type']!r:.80}"
+        )
 
 
 def _check_rtg(env_id: str, rtg: dict[str, Any]) -> None:
@@ -327,6 +417,7 @@ def _check_rtg(env_id: str, rtg: dict[str, Any]) -> None:
     unknown = sorted(set(rtg) - RTG_KEYS, key=str)
     if unknown:
         raise ValueError(f"{env_id}: unknown rtg setting {unknown[0]!r}; choose from {sorted(RTG_KEYS)}")
+    check_algo(f"{env_id}: rtg", algo_of(rtg))
     for key in ("env_kwargs", "eval_env_kwargs"):
         check_env_kwargs(env_id, rtg.get(key, {}), f"{env_id}: rtg.{key}")
     check_pretrain(env_id, rtg.get("pretrain"))
@@ -336,9 +427,16 @@ def _check_rtg(env_id: str, rtg: dict[str, Any]) -> None:
             raise ValueError(f"{env_id}: rtg.{key} must be a whole number >= 1, got {value!r:.80}")
 
 
-def load_config(env_id: str, path: str | Path | None = None) -> TrainConfig:
-    """Read ``env_id``'s entry of a PPO config file (``configs/ppo.yml`` by default)."""
-    path = Path(path) if path is not None else default_config_path()
+def load_config(env_id: str, path: str | Path | None = None, algo: str | None = None) -> TrainConfig:
+    """Read ``env_id``'s entry of a config file (by default the packaged one of ``algo``,
+    ``configs/ppo.yml`` where that is not given either).
+
+    :param algo: the algorithm the file must be for (its ``rtg:`` ``algo``, PPO where it names
+        none); ValueError if it is for another.
+    """
+    if algo is not None:
+        check_algo("algo", algo)
+    path = Path(path) if path is not None else default_config_path(algo or DEFAULT_ALGO)
     if not path.is_file():
         raise ValueError(f"config file {path} does not exist")
     try:
@@ -355,12 +453,14 @@ def load_config(env_id: str, path: str | Path | None = None) -> TrainConfig:
         if not isinstance(data.get(key) or {}, dict):
             raise ValueError(f"config file {path}: {key} must map hyperparameter names to values")
     entry = {**(data.get("default") or {}), **(data.get(env_id) or {})}
-    _check_entry(env_id, entry)
     rtg_all = data.get("rtg") or {}
     if not isinstance(rtg_all, dict) or not all(isinstance(rtg_all.get(k) or {}, dict) for k in ("default", env_id)):
         raise ValueError(f"config file {path}: rtg must map env ids to rtg settings")
     rtg = {**(rtg_all.get("default") or {}), **(rtg_all.get(env_id) or {})}
     _check_rtg(env_id, rtg)
+    if algo is not None and algo_of(rtg) != algo:
+        raise ValueError(f"config file {path} trains {algo_of(rtg)} (its rtg algo), not {algo}")
+    _check_entry(env_id, entry, algo_of(rtg))
     return TrainConfig(env_id, entry, rtg)
 
 
@@ -369,8 +469,8 @@ def check_sidecar(sidecar: dict[str, Any], path: Path) -> None:
     :func:`rough_terrain_gym.agents.artifacts.check_sidecar_fields`)."""
     env_id = sidecar["env_id"]
     try:
-        _check_entry(env_id, sidecar["hyperparams"])
         _check_rtg(env_id, sidecar["rtg"])
+        _check_entry(env_id, sidecar["hyperparams"], algo_of(sidecar["rtg"]))
         check_env_kwargs(env_id, sidecar["env_kwargs"], f"{env_id}: env_kwargs")
         for where, kwargs in (
             ("env_kwargs", sidecar["env_kwargs"]),
@@ -532,33 +632,55 @@ def _wrap_normalize(venv: Any, config: TrainConfig, training: bool) -> Any:
     return VecNormalize(venv, **kwargs)
 
 
-def policy_parameter_count(observation_space: Any, action_space: Any, entry: dict[str, Any]) -> int:
+def policy_parameter_count(observation_space: Any, action_space: Any, entry: dict[str, Any], algo: str = "ppo") -> int:
     """An upper bound (exact without gSDE) on the parameters of the MlpPolicy that ``entry``
-    builds for these spaces, counted without building it."""
+    builds for these spaces, counted without building it: PPO's actor and value networks; SAC's
+    and TD3's actor, critics and the target copies."""
     from gymnasium.spaces.utils import flatdim
 
     obs_dim, act_dim = flatdim(observation_space), flatdim(action_space)
-    arch = entry.get("policy_kwargs", {}).get("net_arch", {"pi": [64, 64], "vf": [64, 64]})
-    pi, vf = (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (arch, arch)
+    default = [64, 64] if algo == "ppo" else [256, 256] if algo == "sac" else [400, 300]
+    parts = NET_ARCH_PARTS[algo]
+    arch = entry.get("policy_kwargs", {}).get("net_arch", dict.fromkeys(parts, default))
+    pi, other = (arch.get(parts[0], []), arch.get(parts[1], [])) if isinstance(arch, dict) else (arch, arch)
 
-    def mlp(widths: list[int]) -> tuple[int, int]:
-        count, previous = 0, obs_dim
+    def mlp(inputs: int, widths: list[int]) -> tuple[int, int]:
+        count, previous = 0, inputs
         for width in widths:
             count, previous = count + (previous + 1) * width, width
         return count, previous
 
-    (n_pi, last_pi), (n_vf, last_vf) = mlp(pi), mlp(vf)
-    log_std = last_pi * act_dim if entry.get("use_sde", False) else act_dim
-    return n_pi + n_vf + (last_pi + 1) * act_dim + (last_vf + 1) + log_std
+    (n_pi, last_pi) = mlp(obs_dim, pi)
+    if algo == "ppo":
+        n_vf, last_vf = mlp(obs_dim, other)
+        log_std = last_pi * act_dim if entry.get("use_sde", False) else act_dim
+        return n_pi + n_vf + (last_pi + 1) * act_dim + (last_vf + 1) + log_std
+    n_q, last_q = mlp(obs_dim + act_dim, other)
+    critics = int(entry.get("policy_kwargs", {}).get("n_critics", 2)) * (n_q + last_q + 1)
+    heads = (last_pi + 1) * act_dim * (2 if algo == "sac" else 1)
+    if entry.get("use_sde", False):
+        heads += last_pi * act_dim * (act_dim + 1)
+    actors = 1 if algo == "sac" else 2  # TD3 keeps a target actor
+    return actors * (n_pi + heads) + 2 * critics
 
 
 def _check_policy_size(config: TrainConfig, observation_space: Any, action_space: Any) -> None:
-    count = policy_parameter_count(observation_space, action_space, config.entry)
+    from gymnasium.spaces.utils import flatdim
+
+    count = policy_parameter_count(observation_space, action_space, config.entry, config.algo)
     if count > MAX_POLICY_PARAMETERS:
         raise ValueError(
             f"{config.env_id}: policy_kwargs.net_arch makes a policy of {count:,} parameters, more than the "
             f"{MAX_POLICY_PARAMETERS:,} rtg allows"
         )
+    if config.algo in OFF_POLICY:
+        per_step = 2 * flatdim(observation_space) + flatdim(action_space)
+        floats = int(config.entry.get("buffer_size", 1_000_000)) * config.n_envs * per_step
+        if floats > MAX_REPLAY_FLOATS:
+            raise ValueError(
+                f"{config.env_id}: buffer_size {config.entry.get('buffer_size', 1_000_000)} makes a replay buffer of "
+                f"{floats:,} floats, more than the {MAX_REPLAY_FLOATS:,} rtg allows"
+            )
 
 
 def _env_spaces(config: TrainConfig) -> tuple[Any, Any]:
@@ -886,21 +1008,22 @@ def tensorboard_available() -> bool:
 
 
 def build_model(config: TrainConfig, venv: Any, seed: int) -> Any:
-    from stable_baselines3 import PPO
-
-    return PPO("MlpPolicy", venv, seed=seed, verbose=0, device="cpu", **config.ppo_kwargs())
+    """A new model of the config's algorithm on ``venv``."""
+    kwargs = config.model_kwargs()
+    if config.algo in OFF_POLICY:
+        kwargs["action_noise"] = config.action_noise(int(np.prod(venv.action_space.shape)))
+    return model_class(config.algo)("MlpPolicy", venv, seed=seed, verbose=0, device="cpu", **kwargs)
 
 
 def _build_policy(config: TrainConfig, observation_space: Any, action_space: Any) -> Any:
-    """The policy (and its Adam) a model of ``config`` has, with PPO's own settings."""
-    from stable_baselines3.common.policies import ActorCriticPolicy
-
-    return ActorCriticPolicy(
+    """The policy (and its optimizers) a model of ``config`` has, with its algorithm's own settings."""
+    extra = {"use_sde": bool(config.entry.get("use_sde", False))} if config.algo != "td3" else {}
+    return policy_class(config.algo)(
         observation_space,
         action_space,
         lambda _: 0.0,
-        use_sde=bool(config.entry.get("use_sde", False)),
-        **config.ppo_kwargs()["policy_kwargs"],
+        **extra,
+        **config.model_kwargs()["policy_kwargs"],
     )
 
 
@@ -932,7 +1055,7 @@ def _pretrain_once(model: Any, config: TrainConfig, seed: int, run_dir: Path, do
 
     A session cut short while cloning saves its step-0 model all the same, so a resumed run at
     step 0 without the record clones again rather than going on from uncloned weights as if
-    they were the recipe's; past step 0 the record is there, since PPO starts after it."""
+    they were the recipe's; past step 0 the record is there, since training starts after it."""
     record = _read_run_record(run_dir / "run.json")
     if "pretrain" in record:
         return
@@ -1054,7 +1177,8 @@ def _check_arguments(
             raise ValueError("start_method applies to vec_env 'subproc' only")
         if start_method not in multiprocessing.get_all_start_methods():
             raise ValueError(f"start_method {start_method!r} is not available on this platform")
-    check_exp(exp)
+    if exp is not None:
+        check_exp(exp)
     if not isinstance(progress, bool):
         raise ValueError(f"progress must be true or false, got {progress!r:.80}")
     if command is not None and not (isinstance(command, list) and all(isinstance(c, str) for c in command)):
@@ -1072,15 +1196,16 @@ def train(
     n_envs: int | None = None,
     out: str | Path = "runs",
     resume: str | Path | None = None,
-    exp: str = "ppo",
+    exp: str | None = None,
     vec_env: str = "dummy",
     threads: int = 1,
     progress: bool = True,
     command: list[str] | None = None,
     learn_hook: Callable[[Any], None] | None = None,
     start_method: str | None = None,
+    algo: str | None = None,
 ) -> TrainResult:
-    """Train (or, with ``resume``, continue training) PPO on ``env_id``; see the module docstring.
+    """Train (or, with ``resume``, continue training) an agent on ``env_id``; see the module docstring.
 
     Every argument, the config and any model file are checked, and the output folder made,
     before any training work starts; a refusal is a ValueError (ModelFileError for a model
@@ -1092,7 +1217,11 @@ def train(
     :param resume: a checkpoint bundle (zip or sidecar) or a run folder (its latest checkpoint
         or last model); training continues in that run's folder with its step count,
         settings and normalization (``config_path`` and ``n_envs`` do not apply).
-    :param exp: the experiment's name in the run folder's name: letters, digits, ``._-``.
+    :param exp: the experiment's name in the run folder's name: letters, digits, ``._-``
+        (default: the algorithm's name).
+    :param algo: the algorithm (:data:`~rough_terrain_gym.agents.algorithms.ALGOS`): its packaged
+        config is the default ``config_path``, and a given config or resumed run must be of it
+        (default: the config's own, PPO for the packaged one).
     :param vec_env: how the training envs step, one of :data:`VEC_ENVS` (``native``: ids
         with a native vector env only; evaluation always steps single envs in this process).
     :param start_method: SubprocVecEnv's start method (``vec_env="subproc"`` only).
@@ -1105,6 +1234,8 @@ def train(
     timesteps, seed, n_envs, threads = _check_arguments(
         env_id, timesteps, seed, n_envs, threads, vec_env, start_method, exp, progress, command, learn_hook
     )
+    if algo is not None:
+        check_algo("algo", algo)
     if not isinstance(out, (str, os.PathLike)):
         raise ValueError(f"out must be a path, got {out!r:.80}")
     if resume is not None:
@@ -1116,14 +1247,17 @@ def train(
         lock = _lock_run(run_dir)
         try:
             config, seed, total, state = _read_resume(env_id, Path(resume), timesteps)
+            if algo is not None and config.algo != check_algo("algo", algo):
+                raise ValueError(f"resume: {resume} is a {config.algo} run, not {algo}")
         except BaseException:
             _unlock(lock)
             raise
     else:
-        config = load_config(env_id, config_path)
+        config = load_config(env_id, config_path, algo)
+        exp = exp or config.algo
         if n_envs is not None:
             config.entry["n_envs"] = n_envs
-            _check_entry(env_id, config.entry)
+            _check_entry(env_id, config.entry, config.algo)
         total = timesteps or config.n_timesteps
         _env_spaces(config)
         state = None
@@ -1160,7 +1294,7 @@ def _read_resume(env_id: str, resume: Path, timesteps: int | None) -> tuple[Trai
     except ValueError as err:
         raise ModelFileError(f"sidecar {json_path}: {err}") from None
     policy = _build_policy(config, observation_space, action_space)
-    params = _read_parameters(model_zip, policy, optimizer=True)
+    params = _read_parameters(model_zip, policy, optimizer=True, config=config)
     normalization = None
     if norm_path is not None:
         normalization = load_normalization_arrays(norm_path, observation_space.shape)
@@ -1216,8 +1350,7 @@ def _session(
         venv = _wrap_normalize(venv, config, training=True)
         model = build_model(config, venv, (seed + done_steps) % (MAX_SEED + 1))
         if state is not None:
-            model.set_parameters(state.params, exact_match=True, device="cpu")
-            model.num_timesteps = done_steps
+            _restore(model, state)
             if state.normalization is not None:
                 apply_normalization(venv, state.normalization)
         if config.rtg.get("pretrain") is not None:
@@ -1278,6 +1411,27 @@ def _session(
     return TrainResult(run_dir, int(steps), interrupted, run_dir / "model.zip")
 
 
+def _restore(model: Any, state: _ResumeState) -> None:
+    """Set a resumed run's weights, optimizers and step count on its new model. An off-policy
+    run's replay buffer is not in its bundles: it fills again from the resumed step on."""
+    import torch
+
+    params = dict(state.params)
+    variables = params.pop("pytorch_variables", None)
+    model.set_parameters(params, exact_match=True, device="cpu")
+    if variables is not None:
+        with torch.no_grad():
+            model.log_ent_coef.copy_(variables["log_ent_coef"])  # in place: the optimizer holds this tensor
+    model.num_timesteps = state.steps
+    if hasattr(model, "replay_buffer"):
+        _warn(
+            f"{model.__class__.__name__}'s replay buffer is not saved with its checkpoints: the resumed run "
+            f"learns from an empty buffer, refilled from step {state.steps} on"
+        )
+        # Learning waits for the buffer to hold learning_starts transitions again.
+        model.learning_starts = state.steps + int(model.learning_starts)
+
+
 def _save_on_sigterm() -> Any:
     """Make SIGTERM (a job scheduler's stop, ``kill``) end training as Ctrl-C does: with a save.
     Returns the previous handler, or None where handlers cannot be set (not the main thread)."""
@@ -1309,9 +1463,11 @@ def _resume_target(path: Path) -> tuple[Path, Path]:
     from rough_terrain_gym.agents.artifacts import complete_bundles, stem_of
 
     if path.is_dir():
-        candidates = sorted(
-            complete_bundles(path / "checkpoints") + complete_bundles(path), key=lambda c: c[0], reverse=True
-        )
+        # At equal steps the run's last model is the later save: a checkpoint (and the best
+        # model) falls inside a step, before the update that ends the rollout (PPO) or the step
+        # (SAC, TD3).
+        found = complete_bundles(path / "checkpoints") + complete_bundles(path)
+        candidates = sorted(found, key=lambda c: (c[0], c[1].name == "model"), reverse=True)
         for _steps, stem in candidates:
             try:
                 read_bundle(stem)
@@ -1323,10 +1479,14 @@ def _resume_target(path: Path) -> tuple[Path, Path]:
     return _resume_folder(path), stem_of(path)
 
 
-def _read_parameters(model_zip: Path, policy: Any, optimizer: bool) -> dict[str, Any]:
+def _read_parameters(
+    model_zip: Path, policy: Any, optimizer: bool, config: TrainConfig | None = None
+) -> dict[str, Any]:
     """The state dicts of a model zip, each member's size bounded by what ``policy`` (built
     from the checked settings) needs before it is decompressed, and each tensor checked for
-    its name, shape, dtype and finiteness before it is used."""
+    its name, shape, dtype and finiteness before it is used. With ``optimizer``, the
+    optimizers' states too (``config``'s algorithm says which), and a SAC's learned entropy
+    coefficient under ``"pytorch_variables"``."""
     import torch
 
     reference = policy.state_dict()
@@ -1336,10 +1496,22 @@ def _read_parameters(model_zip: Path, policy: Any, optimizer: bool) -> dict[str,
     where = f"model file {model_zip}"
     params = {"policy": read_torch_member(model_zip, "policy.pth", weights + slack)}
     _check_tensors(params["policy"], reference, f"{where}: policy.pth")
-    if optimizer:
-        state = read_torch_member(model_zip, "policy.optimizer.pth", 2 * weights + 4 * n + 3 * slack)
-        _check_optimizer_state(state, policy.optimizer, f"{where}: policy.optimizer.pth", torch)
-        params["policy.optimizer"] = state
+    if not optimizer:
+        return params
+    algo = DEFAULT_ALGO if config is None else config.algo
+    for member in OPTIMIZER_MEMBERS[algo]:
+        owner = policy if member == "policy.optimizer" else getattr(policy, member.split(".")[0])
+        state = read_torch_member(model_zip, f"{member}.pth", 2 * weights + 4 * n + 3 * slack)
+        _check_optimizer_state(state, owner.optimizer, f"{where}: {member}.pth", torch)
+        params[member] = state
+    if algo == "sac" and config is not None and learns_entropy(config.entry):
+        log_ent_coef = torch.zeros(1, requires_grad=True)
+        state = read_torch_member(model_zip, "ent_coef_optimizer.pth", 3 * slack)
+        _check_optimizer_state(state, torch.optim.Adam([log_ent_coef]), f"{where}: ent_coef_optimizer.pth", torch)
+        params["ent_coef_optimizer"] = state
+        variables = read_torch_member(model_zip, "pytorch_variables.pth", slack)
+        _check_tensors(variables, {"log_ent_coef": log_ent_coef.detach()}, f"{where}: pytorch_variables.pth")
+        params["pytorch_variables"] = variables
     return params
 
 
@@ -1466,8 +1638,8 @@ def _write_run_json(
 
 
 # ---------------------------------------------------------------------- inference
-class PPOAgent:
-    """A trained policy with stable-baselines3's ``predict`` interface, its observation
+class Agent:
+    """A trained policy (PPO's, SAC's or TD3's) with stable-baselines3's ``predict`` interface, its observation
     normalization built in, and so its action map: a policy trained through an
     ``env_wrapper`` acts on the plain env (what a suite scores), its actions turned into the
     env's by the wrapper's map. Load with :func:`load_agent`."""
@@ -1500,8 +1672,21 @@ class PPOAgent:
             action = self.action_map.targets(raw, action)
         return action, None
 
+    @property
+    def algo(self) -> str:
+        return algo_of(self.sidecar["rtg"])
 
-def load_agent(path: str | Path, env: gym.Env | None = None, expected_sha256: dict[str, str] | None = None) -> PPOAgent:
+
+PPOAgent = Agent
+"""The name :class:`Agent` had when rtg trained PPO alone."""
+
+
+def load_agent(
+    path: str | Path,
+    env: gym.Env | None = None,
+    expected_sha256: dict[str, str] | None = None,
+    algo: str | None = None,
+) -> Agent:
     """Load a saved bundle weights-only, after checking its checksums and its settings.
 
     Only this package's env ids are accepted and made (nothing in the file names a module to
@@ -1513,6 +1698,7 @@ def load_agent(path: str | Path, env: gym.Env | None = None, expected_sha256: di
     :param env: if given, the bundle must be for this env's id and spaces.
     :param expected_sha256: ``{"model", "normalization", "sidecar"}`` checksums to hold the
         files to instead of the sidecar's own (the shipped models).
+    :param algo: if given, the bundle must be of this algorithm (ValueError otherwise).
     :raises ModelFileError: for a missing, incomplete, truncated, altered or refused bundle.
     """
     path = Path(path)
@@ -1523,6 +1709,8 @@ def load_agent(path: str | Path, env: gym.Env | None = None, expected_sha256: di
     env_id = sidecar["env_id"]
     if env is not None and env.spec is not None and env.spec.id != env_id:
         raise ValueError(f"model {model_zip} was trained on {env_id}, not {env.spec.id}")
+    if algo is not None and algo_of(sidecar["rtg"]) != check_algo("algo", algo):
+        raise ValueError(f"model {model_zip} is a {algo_of(sidecar['rtg'])} model, not {algo}")
     try:
         trained_on = make_env(env_id, sidecar["env_kwargs"])  # the spaces the weights fit
     except ValueError as err:
@@ -1556,4 +1744,4 @@ def load_agent(path: str | Path, env: gym.Env | None = None, expected_sha256: di
     policy.load_state_dict(params["policy"], strict=True)
     policy.set_training_mode(False)
     normalization = None if norm_path is None else load_normalization_arrays(norm_path, observation_space.shape)
-    return PPOAgent(policy, normalization, copy.deepcopy(sidecar), mapping)
+    return Agent(policy, normalization, copy.deepcopy(sidecar), mapping)

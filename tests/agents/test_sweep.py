@@ -217,7 +217,7 @@ def test_every_packaged_sweeps_variants_make_configs_rtg_train_takes(path, tmp_p
             continue
         folder = tmp_path / job.id
         folder.mkdir(parents=True)
-        config = load_config(job.env, sweep_module._config_with(job, folder))
+        config = load_config(job.env, sweep_module._config_with(job, folder), job.algo)
         for key, value in job.overrides.items():
             if key != "rtg":
                 assert config.entry[key] == value, (job.id, key)
