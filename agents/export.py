@@ -72,7 +72,9 @@ def _zoo_kwargs(kwargs: dict[str, Any]) -> list[str]:
     return words
 
 
-def zoo_train_args(env_id: str, config: str | os.PathLike[str] = CONFIG_IN_A_CLONE, seed: int = 0) -> list[str]:
+def zoo_train_args(
+    env_id: str, config: str | os.PathLike[str] = CONFIG_IN_A_CLONE, seed: int = 0, algo: str = ZOO_ALGO
+) -> list[str]:
     """The arguments of ``python -m rl_zoo3.train`` (rl_zoo3 2.9.2) that train ``env_id`` as
     ``rtg train ENV_ID --seed SEED`` does, from ``configs/ppo.yml``'s values for the id.
 
@@ -89,15 +91,17 @@ def zoo_train_args(env_id: str, config: str | os.PathLike[str] = CONFIG_IN_A_CLO
 
     :param config: the config's path as the command should name it (the default is right from
         a clone's top level; the test passes the installed file's path).
+    :param algo: ``ppo``, ``sac`` or ``td3``: the values are then the packaged
+        ``configs/ALGO.yml``'s (give its path as ``config``).
     """
     from rough_terrain_gym import envs
     from rough_terrain_gym.agents.training import load_config
 
     env_id = envs.registered_id(env_id)  # the zoo wants the registry's name, with --gym-packages
-    conf = load_config(env_id)  # the packaged configs/ppo.yml: the values rtg trains with
+    conf = load_config(env_id, algo=algo)  # the packaged configs/ALGO.yml: the values rtg trains with
     args = [
         "--algo",
-        ZOO_ALGO,
+        algo,
         "--env",
         env_id,
         "--gym-packages",

@@ -210,3 +210,37 @@ def test_zoo_train_builds_rtgs_envs_evaluation_and_checkpoints(env_id, tmp_path)
     saved = dict(yaml.load((run / env_id / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
     overridden = {"n_envs": TINY_N_ENVS, "n_steps": 32, "batch_size": 32, "n_epochs": 1}
     assert saved == {**config.entry, **overridden}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+def test_the_zoo_trains_from_the_off_policy_configs_as_rtg_reads_them(algo, env_id, tmp_path):
+    """``configs/sac.yml`` and ``td3.yml`` in the zoo's trainer: the hyperparameters it saves are
+    rtg's (its noise keys and the env wrapper taken as the zoo's own)."""
+    pytest.importorskip("rl_zoo3")
+    config = load_config(env_id, algo=algo)
+    command = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        *zoo_train_args(env_id, config=default_config_path(algo), algo=algo),
+        "-n",
+        "150",
+        "--hyperparams",
+        "learning_starts:50",
+        "--log-folder",
+        str(tmp_path / "logs"),
+    ]
+    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    run = tmp_path / "logs" / algo / f"{env_id}_1"
+    assert (run / f"{env_id}.zip").is_file()
+    saved = dict(yaml.load((run / env_id / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
+    # The zoo writes VecNormalize's discount into the mapping; it discounts rewards only, which
+    # these configs leave unnormalized.
+    saved["normalize"] = {k: v for k, v in saved["normalize"].items() if k != "gamma"}
+    assert config.entry["normalize"]["norm_reward"] is False
+    # For SAC it writes the policy's use_sde as the model's (false here, as rtg builds it).
+    assert saved["policy_kwargs"].pop("use_sde", False) is bool(config.entry.get("use_sde", False))
+    assert saved == {**config.entry, "learning_starts": 50}
