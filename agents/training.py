@@ -80,6 +80,17 @@ ZOO_KEYS = {"policy", "n_envs", "n_timesteps", "normalize", "policy_kwargs", "en
 PPO_KEYS = CONSTRUCTOR_KEYS["ppo"]
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 NUMBER_KEYS = ("gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm")
+WHOLE_KEYS = (
+    "n_steps",
+    "batch_size",
+    "n_epochs",
+    "buffer_size",
+    "learning_starts",
+    "train_freq",
+    "gradient_steps",
+    "target_update_interval",
+    "policy_delay",
+)
 OFF_POLICY_NUMBER_KEYS = ("gamma", "tau", "target_policy_noise", "target_noise_clip", "noise_std")
 NORMALIZE_KEYS = {"norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon"}
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
@@ -196,8 +207,11 @@ class TrainConfig:
         for key in SCHEDULE_KEYS:
             if kwargs.get(key) is not None:
                 kwargs[key] = _schedule(key, kwargs[key])
+        for key in WHOLE_KEYS:  # YAML's !!float 1e5 is a float: stable-baselines3 sizes arrays by these
+            if isinstance(kwargs.get(key), float):
+                kwargs[key] = int(kwargs[key])
         if isinstance(kwargs.get("train_freq"), list):
-            kwargs["train_freq"] = tuple(kwargs["train_freq"])
+            kwargs["train_freq"] = (int(kwargs["train_freq"][0]), kwargs["train_freq"][1])
         kwargs["policy_kwargs"] = policy_kwargs(self.entry.get("policy_kwargs", {}))
         return kwargs
 
@@ -395,7 +409,7 @@ def _check_off_policy(env_id: str, entry: dict[str, Any], algo: str) -> None:
         if isinstance(value, str):
             kind, _, initial = value.partition("_")
             try:
-                ok = kind == "auto" and (not initial or float(initial) > 0)
+                ok = kind == "auto" and (not initial or math.isfinite(float(initial)) and float(initial) > 0)
             except ValueError:
                 ok = False
             if not ok:

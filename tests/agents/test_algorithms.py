@@ -59,6 +59,8 @@ def test_a_config_of_one_algorithm_is_refused_as_another(tmp_path):
         ("ppo", {"noise_type": "normal"}, "unknown hyperparameter 'noise_type' for ppo"),
         ("sac", {"ent_coef": "auto_x"}, "ent_coef must be"),
         ("sac", {"ent_coef": "fixed"}, "ent_coef must be"),
+        ("sac", {"ent_coef": "auto_inf"}, "ent_coef must be"),
+        ("sac", {"ent_coef": "auto_0"}, "ent_coef must be"),
         ("sac", {"ent_coef": -0.1}, "ent_coef must be"),
         ("sac", {"train_freq": [4, "epoch"]}, "train_freq must be"),
         ("sac", {"train_freq": 0}, "train_freq must be"),
@@ -81,6 +83,13 @@ def test_a_config_of_one_algorithm_is_refused_as_another(tmp_path):
 def test_bad_hyperparameters_are_refused_by_name(tmp_path, algo, entry, message):
     with pytest.raises(ValueError, match=message):
         training.load_config(TRAVERSE, _config(tmp_path, algo, **entry))
+
+
+def test_whole_numbers_written_as_yaml_floats_reach_stable_baselines3_as_integers(tmp_path):
+    config = training.load_config(TRAVERSE, _config(tmp_path, "sac", buffer_size=2e4, learning_starts=1e2))
+    kwargs = config.model_kwargs()
+    assert kwargs["buffer_size"] == 20_000 and isinstance(kwargs["buffer_size"], int)
+    assert isinstance(kwargs["learning_starts"], int)
 
 
 def test_a_replay_buffer_too_big_for_memory_is_refused_before_any_folder(tmp_path):
