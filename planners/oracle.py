@@ -293,6 +293,94 @@ class SRROracle:
         )
 
 
+class SRRSequenceOracle:
+    """Receding-horizon cross-entropy search over joint-target *sequences* on ``SRRReconfig-v0``:
+    at each step, the ``horizon`` targets (one a step) that maximize the reward of the next
+    ``horizon`` steps on deep copies of the env; the first is taken, the rest seed the next
+    step's search. Unlike :class:`SRROracle`, which holds one target over its horizon, it can
+    move the joints ahead of terrain it has not reached.
+
+    :param guide: a policy whose own ``horizon``-step rollout (from a copy) is one more candidate
+        at every step: with CG as the guide, each step's plan scores at least CG's over the horizon.
+    """
+
+    def __init__(self, samples: int = 48, iterations: int = 4, elites: int = 8, horizon: int = 8, seed: int = 0):
+        self.samples = _checked("samples", samples, 2)
+        self.iterations = _checked("iterations", iterations, 1)
+        self.elites = _checked("elites", elites, 1)
+        if self.elites > self.samples:
+            raise ValueError(f"oracle elites ({elites}) must not exceed samples ({samples})")
+        self.horizon = _checked("horizon", horizon, 1)
+        self.seed = _checked("seed", seed, 0)
+        self.rollouts = 0
+
+    def _score(self, real: Any, plan: np.ndarray) -> float:
+        trial = copy.deepcopy(real)
+        self.rollouts += 1
+        total = 0.0
+        for action in plan:
+            _obs, reward, terminated, _t, _info = trial.step(action)
+            total += float(reward)
+            if terminated:
+                break
+        return total
+
+    def _guide_plan(self, real: Any, obs: np.ndarray, guide: Any, previous: np.ndarray) -> np.ndarray:
+        """The guide's own actions over the horizon from ``real``'s state (where it fails early,
+        the rest of ``previous``)."""
+        trial = copy.deepcopy(real)
+        plan = previous.copy()
+        for k in range(self.horizon):
+            plan[k] = np.asarray(guide.predict(obs, deterministic=True)[0], dtype=np.float32)
+            obs, _r, terminated, _t, _info = trial.step(plan[k])
+            if terminated:
+                break
+        return plan
+
+    def solve(self, env: Any, max_steps: int = 100, guide: Any = None) -> OracleResult:
+        """Search from ``env``'s current state (just after ``reset``), on a copy of it."""
+        start = time.perf_counter()
+        self.rollouts = 0
+        real = copy.deepcopy(env.unwrapped)
+        rng = np.random.default_rng(self.seed)
+        shape = (self.horizon, *real.action_space.shape)
+        plan = np.zeros(shape, dtype=np.float32)
+        obs = real.observation()
+        actions: list[list[float]] = []
+        total, failure, terminated = 0.0, None, False
+        for _ in range(max_steps):
+            fixed = [plan[None]]
+            if guide is not None:
+                fixed.append(self._guide_plan(real, obs, guide, plan)[None])
+            plan = cross_entropy(
+                lambda p: self._score(real, p),
+                plan.astype(np.float64),
+                np.full(shape, 0.3),
+                fixed,
+                rng,
+                (self.samples, self.iterations, self.elites),
+                least_spread=0.02,
+                dtype=np.float32,
+            )
+            obs, reward, terminated, _t, info = real.step(plan[0])
+            actions.append([float(v) for v in plan[0]])
+            total += float(reward)
+            if terminated:
+                failure = info["failure"]
+                break
+            plan = np.concatenate([plan[1:], plan[-1:]])
+        return OracleResult(
+            actions=actions,
+            success=not terminated,
+            failure=failure,
+            time_s=None,
+            episode_return=total,
+            steps=len(actions),
+            wall_time_s=time.perf_counter() - start,
+            rollouts=self.rollouts,
+        )
+
+
 class ReplayActions:
     """A recorded action sequence behind stable-baselines3's ``predict``: one action per call,
     in order (a best-known solution, an oracle's plan)."""

@@ -6,7 +6,7 @@ import pytest
 
 from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
 from rough_terrain_gym.agents.evaluation import make_policy, run_episode
-from rough_terrain_gym.planners.oracle import ReplayActions, SRROracle, TraverseOracle
+from rough_terrain_gym.planners.oracle import ReplayActions, SRROracle, SRRSequenceOracle, TraverseOracle
 
 QUICK = {"samples": 8, "iterations": 2, "elites": 3, "horizon_blocks": 4}
 """A small search: enough for the properties, seconds per episode."""
@@ -89,3 +89,31 @@ def test_with_cg_as_a_candidate_the_srr_search_confirms_cg_is_the_per_step_optim
 def test_bad_settings_are_refused_naming_them(kwargs, name):
     with pytest.raises(ValueError, match=name):
         TraverseOracle(**kwargs)
+
+
+def test_the_sequence_search_replays_and_with_cg_as_a_candidate_does_not_fall_below_it():
+    """On a short stretch of a default terrain (where CG is the per-step optimum) the sequence
+    search, with CG's own rollout among its candidates, returns at least what CG does less a
+    rounding step, and its actions replay to the return it reports."""
+    env = gym.make("SRRReconfig-v0", terrain="random:1000017:0.7")
+    steps = 12
+    env.reset(seed=0)
+    cg_policy = make_policy("cg", env)
+    cg_return = 0.0
+    for _ in range(steps):
+        obs, reward, terminated, _t, _i = env.step(cg_policy.predict(env.unwrapped.observation())[0])
+        cg_return += reward
+    env.reset(seed=0)
+    oracle = SRRSequenceOracle(samples=6, iterations=2, elites=2, horizon=3)
+    plan = oracle.solve(env, max_steps=steps, guide=make_policy("cg", env))
+    assert plan.steps == steps and plan.success and plan.rollouts == steps * (2 + 2 * 6)
+    assert plan.episode_return >= cg_return - 1e-3 * abs(cg_return)
+    env.reset(seed=0)
+    again = sum(env.step(np.asarray(a, dtype=np.float32))[1] for a in plan.actions)
+    assert again == pytest.approx(plan.episode_return, rel=1e-12)
+
+
+@pytest.mark.parametrize("kwargs, name", [({"horizon": 0}, "horizon"), ({"elites": 9, "samples": 8}, "elites")])
+def test_bad_sequence_search_settings_are_refused_naming_them(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        SRRSequenceOracle(**kwargs)
