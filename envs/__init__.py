@@ -41,6 +41,8 @@ VARIANTS = {
         {"reconfigure": "arm"},
         {"reconfigure": "both", "terrain": "forward_descent"},
         {"reconfigure": "both", "manipulation_force": [5.0, 0.0, -10.0], "manipulation_moment": [0.0, 1.0, 0.0]},
+        # Issue 14's task where sequence matters: cross-slope reversals, joints at a quarter rate.
+        {"reconfigure": "both", "terrain": "reversals", "shoulder_rate_deg_s": 1.5, "arm_rate_deg_s": 3.0},
     ),
     "HighSpeedTraverse-v0": (
         {},

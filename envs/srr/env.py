@@ -106,9 +106,13 @@ def reward_terms_kernel(
         out[i, 5] = 0.0 + out[i, 0] + out[i, 1] + out[i, 2] + out[i, 3] + out[i, 4]
 
 
+RANDOM_TERRAINS = ("random", "reversals")
+"""Terrain specs drawn anew at each reset: a rough field, or cross-slope reversals."""
+
+
 def _is_random(spec: Any) -> bool:
-    """Whether a terrain spec asks for a random field at each reset."""
-    return isinstance(spec, str) and spec == "random"
+    """Whether a terrain spec asks for a random terrain at each reset."""
+    return isinstance(spec, str) and spec in RANDOM_TERRAINS
 
 
 class SRRReconfigEnv(OwnsRenderer, gym.Env):
@@ -206,7 +210,7 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     | Parameter | Type | Default | Description |
     |-----------|------|---------|-------------|
     | ``reconfigure`` | str | ``"both"`` | ``"shoulders"``, ``"arm"`` or ``"both"``: the joints the action commands |
-    | ``terrain`` | str, dict or Heightmap | ``"random"`` | ``"random"``, a scenario or a replay spec (below) |
+    | ``terrain`` | str, dict or Heightmap | ``"random"`` | ``"random"``, ``"reversals"``, a scenario or a replay spec |
     | ``difficulty`` | float | 0.7 | difficulty of random terrains, 0 to 1 |
     | ``terrain_split`` | str | ``"train"`` | seed range of random terrains: ``"train"`` or held-out ``"test"`` |
     | ``rover`` | dict or None | None | overrides of ``configs/srr_rover.yml`` values |
@@ -217,9 +221,18 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     | ``normalization`` | str | ``"nominal"`` | eq 12's gamma'_j: ``"nominal"`` or ``"appendix_b"`` (see Rewards) |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
-    ``terrain`` is ``"random"`` (a seeded rough field drawn at each reset), a scenario
+    ``terrain`` is ``"random"`` (a seeded rough field drawn at each reset), ``"reversals"``
+    (a seeded path of cross-slope reversals drawn at each reset:
+    :func:`~rough_terrain_gym.envs.srr.terrain.cross_slope_reversals`), a scenario
     (``"flat"``, ``"hillside"``, ``"ditch_hill"``, ``"forward_descent"``), a replay spec
-    ``"random:SEED[:DIFFICULTY]"`` or ``{"seed": s, "difficulty": d}``, or a ``Heightmap``.
+    ``"random:SEED[:DIFFICULTY]"``, ``{"seed": s, "difficulty": d}`` or ``"reversals:SEED"``,
+    or a ``Heightmap``.
+
+    The task where sequence matters (issue 14) is ``terrain="reversals"`` with the joints at a
+    quarter of their rates, ``shoulder_rate_deg_s=1.5, arm_rate_deg_s=3.0``: the cross-slope
+    flips between +-35 deg over 0.2 m, faster than the joints can follow, so the rover must
+    start swinging before a flip, which the observation's terrain lookahead (0.3-0.7 m) shows.
+    There the CG policy tips where a lookahead search does not (``scripts/srr-sequence-gap.py``).
     ``reset(options={"terrain": ...})`` takes the same forms; ``info["terrain"]`` holds the spec
     that replays the current terrain.
 
@@ -230,6 +243,7 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
     * v0: initial release. Revised without a new version, since no valid run changes: stepping
       an ended episode raises, and out-of-range loads and rates are refused (rates below
       1e-6 deg/s too: a joint that slow is locked, and a subnormal rate's step was zero).
+    * ``terrain="reversals"`` added without a new version: no earlier valid run changes.
     * The id is ``rough_terrain_gym:SRRReconfig-v0``, formerly ``envs:SRRReconfig-v0``:
       the package installs one import name, and the id carries it, so that ``gym.make``
       imports it in any process.
@@ -396,7 +410,8 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
         spec = options.get("terrain", self.terrain_spec)
         if _is_random(spec):
             seeds = TRAIN_SEEDS if self.terrain_split == "train" else TEST_SEEDS
-            spec = {"seed": int(rng.integers(seeds.start, seeds.stop)), "difficulty": self.difficulty}
+            seed = int(rng.integers(seeds.start, seeds.stop))
+            spec = {"seed": seed, "difficulty": self.difficulty} if spec == "random" else f"reversals:{seed}"
         terrain = make_terrain(spec, self.difficulty)
         noise = np.radians(self.START_NOISE_DEG) * rng.uniform(-1.0, 1.0, size=5)
         joints = np.clip(self._theta_nom + noise, self.params.joint_lower, self.params.joint_upper)

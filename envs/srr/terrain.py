@@ -245,6 +245,46 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
     return Heightmap(h, float(xs[0]), float(ys[0]), RESOLUTION, name=f"random:{seed}:{_label(d)}")
 
 
+REVERSAL_SLOPE_DEG = 35.0
+"""The cross-slope of :func:`cross_slope_reversals`, deg either way."""
+REVERSAL_TRANSITION = 0.2
+"""m over which the cross-slope flips: two 10 cm steps, less than the 0.66 m wheelbase."""
+REVERSAL_SEGMENT = (0.8, 1.6)
+"""m between flips, drawn uniformly."""
+REVERSAL_LEAD_IN = 1.0
+"""m of level ground before the first slope: the rover starts in its nominal pose, which no
+policy has had a step to change, so a slope from x = 0 would set every policy's minimum."""
+
+
+def cross_slope_reversals(seed: int, length: float = 10.0) -> Heightmap:
+    """A path whose cross-slope flips between +35 and -35 deg every 0.8-1.6 m, each flip over
+    0.2 m, after 1 m of level ground (issue 14's task where sequence matters).
+
+    Each flip asks the rover to swing its shoulders and arm from one side to the other. Where
+    the joints are slow (``shoulder_rate_deg_s=1.5, arm_rate_deg_s=3``, a quarter of the
+    defaults) the swing takes longer than the flip, so a policy has to begin it before the flip
+    arrives: a greedy per-step optimizer (CG) tips, a lookahead search need not
+    (``scripts/srr-reversal-gap.py``). ``random`` and ``reversals`` seeds are separate streams.
+
+    :param seed: an int in ``[0, MAX_SEED]``; the same seed gives the same map.
+    """
+    seed = checked_number("terrain seed", seed, 0, MAX_SEED, integer=True)
+    rng = np.random.default_rng(seed)
+    xs, ys = _axes(length)
+    edges, x = [], 0.5 + REVERSAL_LEAD_IN
+    while x < length:
+        x += rng.uniform(*REVERSAL_SEGMENT)
+        edges.append(x)
+    side = rng.choice([-1.0, 1.0])
+    half = REVERSAL_TRANSITION / 2
+    level = side * REVERSAL_SLOPE_DEG * _smoothstep((xs - (REVERSAL_LEAD_IN - half)) / REVERSAL_TRANSITION)
+    for edge in edges:
+        level = level - 2 * side * REVERSAL_SLOPE_DEG * _smoothstep((xs - (edge - half)) / REVERSAL_TRANSITION)
+        side = -side
+    h = np.tan(np.radians(level))[None, :] * ys[:, None]
+    return Heightmap(h, float(xs[0]), float(ys[0]), RESOLUTION, name=f"reversals:{seed}")
+
+
 SCENARIOS = ("flat", "hillside", "ditch_hill", "forward_descent")
 """The named scenarios: flat ground and the thesis's Figs 9, 11 and 19."""
 _SCENARIO_KEYS = {
@@ -338,11 +378,17 @@ def scenario(name: str) -> Heightmap:
 def make_terrain(
     spec: str | Mapping[str, Any] | Heightmap, default_difficulty: float = 0.5, length: float = 10.0
 ) -> Heightmap:
-    """Resolve a terrain spec: a :class:`Heightmap`, a scenario name, ``"random:SEED[:DIFFICULTY]"``
-    or a mapping ``{"seed": int, "difficulty": float}``."""
+    """Resolve a terrain spec: a :class:`Heightmap`, a scenario name, ``"random:SEED[:DIFFICULTY]"``,
+    ``"reversals:SEED"`` (:func:`cross_slope_reversals`) or a mapping ``{"seed": int, "difficulty": float}``."""
     if isinstance(spec, Heightmap):
         return spec
     if isinstance(spec, str):
+        if spec.startswith("reversals:"):
+            try:
+                seed = int(spec[len("reversals:") :])
+            except ValueError:
+                raise ValueError(f"malformed reversals terrain spec {spec!r}; use 'reversals:SEED'") from None
+            return cross_slope_reversals(seed, length)
         if spec.startswith("random:"):
             parts = spec.split(":")
             try:

@@ -24,6 +24,7 @@ from rough_terrain_gym.envs.srr.env import (
     OBS_SIZE,
     REWARD_TERMS,
     SRRReconfigEnv,
+    _is_random,
     observation_kernel,
     reward_terms_kernel,
 )
@@ -118,7 +119,7 @@ class SRRReconfigVectorEnv(VectorEnv):
         # One single env holds the MDP's settings and checks every argument as gym.make would.
         self._mdp = SRRReconfigEnv(terrain=specs[0], **env_kwargs)
         for spec in specs[1:]:
-            if spec != "random" and not isinstance(spec, Heightmap):
+            if not _is_random(spec) and not isinstance(spec, Heightmap):
                 make_terrain(spec, self._mdp.difficulty)  # fail now, not at the first reset
         self._specs = specs
         self.num_envs = n

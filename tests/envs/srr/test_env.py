@@ -276,3 +276,32 @@ def test_stepping_after_a_tipover_raises_until_reset():
     obs, _ = env.reset(seed=0)
     assert env.observation_space.contains(obs)
     assert env.step(hold)[4]["failure"] is None
+
+
+def test_reversals_draw_a_replayable_terrain_of_the_split_at_each_reset():
+    from rough_terrain_gym.envs.srr.terrain import TEST_SEEDS, TRAIN_SEEDS
+
+    env = make(terrain="reversals", terrain_split="test")
+    _, info = env.reset(seed=4)
+    drawn = env.unwrapped.terrain.heights.copy()
+    name, seed = info["terrain"].split(":")
+    assert name == "reversals" and int(seed) in TEST_SEEDS
+    _, again = env.reset(seed=5)
+    assert again["terrain"] != info["terrain"]
+    replay = make()
+    replay.reset(seed=9, options={"terrain": info["terrain"]})
+    np.testing.assert_array_equal(replay.unwrapped.terrain.heights, drawn)
+    _, info = make(terrain="reversals").reset(seed=4)
+    assert int(info["terrain"].split(":")[1]) in TRAIN_SEEDS
+
+
+def test_on_reversals_with_slow_joints_cg_tips_and_at_the_default_rates_it_does_not():
+    """What makes the variant one where sequence matters: the greedy optimizer cannot swing the
+    joints across a flip in time at a quarter of the rates (scripts/srr-sequence-gap.py shows a
+    lookahead search can)."""
+    from rough_terrain_gym.agents.evaluation import make_policy, run_episode
+
+    for rates, tips in (((1.5, 3.0), True), ((6.0, 12.0), False)):
+        env = make(terrain="reversals", terrain_split="test", shoulder_rate_deg_s=rates[0], arm_rate_deg_s=rates[1])
+        result = run_episode(env, make_policy("cg", env), 0)
+        assert (result.failure == "tipover") is tips, (rates, result.failure)

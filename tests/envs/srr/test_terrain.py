@@ -10,12 +10,17 @@ import pytest
 
 from rough_terrain_gym.envs.srr.terrain import (
     RESOLUTION,
+    REVERSAL_LEAD_IN,
+    REVERSAL_SEGMENT,
+    REVERSAL_SLOPE_DEG,
+    REVERSAL_TRANSITION,
     SCENARIOS,
     TEST_SEEDS,
     TRAIN_SEEDS,
     Heightmap,
     _checked_scenarios,
     _scenario_specs,
+    cross_slope_reversals,
     make_terrain,
     rough_terrain,
     scenario,
@@ -75,6 +80,8 @@ def test_scenarios_have_the_shapes_the_thesis_describes():
     [
         ("nowhere", "unknown SRR terrain scenario"),
         ("random:x", "malformed"),
+        ("reversals:x", "malformed reversals"),
+        ("reversals:-3", "terrain seed"),
         ({"seed": 1, "bumpiness": 2}, "takes 'seed'"),
         ({"seed": -1}, "terrain seed"),
         ({"seed": 1, "difficulty": 2.0}, "difficulty"),
@@ -293,3 +300,27 @@ def test_a_bad_scenario_yaml_value_is_refused_by_name(change, message):
         _checked_scenarios(specs, "srr_terrain.yml")
     with pytest.raises(ValueError, match="must map scenario names"):
         _checked_scenarios([specs], "srr_terrain.yml")
+
+
+@pytest.mark.parametrize("seed", [0, 7, 1_000_003])
+def test_reversals_are_level_then_flip_their_cross_slope_over_less_than_a_wheelbase(seed):
+    """The cross-slope, read off the map as dh/dy at each column: 0 over the lead-in, then
+    +-35 deg, flipping sign at each edge, each flip over 0.2 m, edges 0.8-1.6 m apart."""
+    terrain = cross_slope_reversals(seed)
+    assert terrain.name == f"reversals:{seed}"
+    assert make_terrain(terrain.name).heights.tobytes() == terrain.heights.tobytes()
+    xs = terrain.x0 + terrain.resolution * np.arange(terrain.heights.shape[1])
+    width = terrain.resolution * (terrain.heights.shape[0] - 1)
+    slope = np.degrees(np.arctan((terrain.heights[-1] - terrain.heights[0]) / width))
+    assert np.all(np.abs(slope[xs < REVERSAL_LEAD_IN - REVERSAL_TRANSITION / 2 - 1e-9]) < 1e-9)
+    full = np.abs(np.abs(slope) - REVERSAL_SLOPE_DEG) < 1e-6
+    steady = slope[full & (xs > REVERSAL_LEAD_IN)]
+    flips = np.flatnonzero(np.diff(np.sign(steady)) != 0)
+    assert len(flips) >= 10 / REVERSAL_SEGMENT[1] - 2
+    # every column not at full slope lies in a transition: within 0.1 m of a sign change or the lead-in's
+    crossing = xs[np.flatnonzero(np.diff(np.sign(slope)) != 0)]
+    partial = xs[~full & (xs > REVERSAL_LEAD_IN + REVERSAL_TRANSITION / 2) & (xs < 10.0)]
+    assert np.all(np.min(np.abs(partial[:, None] - crossing[None, :]), axis=1) <= REVERSAL_TRANSITION / 2 + 1e-9)
+    gaps = np.diff(crossing[crossing > REVERSAL_LEAD_IN])
+    assert np.all(gaps >= REVERSAL_SEGMENT[0] - RESOLUTION) and np.all(gaps <= REVERSAL_SEGMENT[1] + RESOLUTION)
+    assert cross_slope_reversals(seed + 1).heights.tobytes() != terrain.heights.tobytes()
