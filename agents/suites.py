@@ -1,6 +1,7 @@
 """Named, versioned, frozen held-out evaluation suites: a benchmark protocol to cite.
 
-A suite is a JSON file in ``configs/suites/`` (``srr-test-v0``, ``traverse-test-v0``): its env,
+A suite is a JSON file in ``configs/suites/`` (``srr-test-v0``, ``srr-reversals-test-v0``,
+``traverse-test-v0``): its env,
 the env's fixed ``gymnasium.make`` kwargs, and a list of episodes, each replayed exactly by
 ``env.reset(seed=episode.seed, options={"terrain": episode.terrain})``. Every terrain is drawn
 from its env's held-out TEST seeds or is a deterministic library profile. Each episode records
@@ -35,10 +36,15 @@ from rough_terrain_gym import envs
 
 SUITES: dict[str, str] = {
     "srr-test-v0": "77020f2fdc67de4f98a5399393c305e216c38e8d7b8063d5d9580d678305f950",
+    "srr-reversals-test-v0": "49857f29ec4d2df14391bdce9ea009a029be178f22e9fed8b810e3205853ab5e",
     "traverse-test-v0": "3226f06c86882940feb846f299341b527ff0fac20c7cabd5ae82c51721d0e8dd",
 }
 """Every shipped suite by name, with the SHA-256 of its file's bytes: the ones that count."""
-SUITE_ENVS: dict[str, str] = {"srr-test-v0": "SRRReconfig-v0", "traverse-test-v0": "HighSpeedTraverse-v0"}
+SUITE_ENVS: dict[str, str] = {
+    "srr-test-v0": "SRRReconfig-v0",
+    "srr-reversals-test-v0": "SRRReconfig-v0",
+    "traverse-test-v0": "HighSpeedTraverse-v0",
+}
 """Each suite's env, known without reading its file (``rtg evaluate --help`` lists them)."""
 
 SUITE_PACKAGE = "rough_terrain_gym.configs"
@@ -175,9 +181,15 @@ def terrain_seed(env_id: str, terrain: Any) -> tuple[int | None, float | None]:
             _keys("terrain", terrain, {"seed", "difficulty"})
             seed = _expect("terrain seed", terrain["seed"], (int,), "an int")
             return seed, float(_expect("terrain difficulty", terrain["difficulty"], (int, float), "a number"))
-        if isinstance(terrain, str) and terrain != "random" and not terrain.startswith("random:"):
+        if isinstance(terrain, str) and terrain.startswith("reversals:"):
+            if not terrain[len("reversals:") :].isdigit():
+                raise ValueError(f"a reversals suite terrain names its seed, 'reversals:SEED', got {terrain!r}")
+            return int(terrain[len("reversals:") :]), None
+        if isinstance(terrain, str) and terrain not in ("random", "reversals") and not terrain.startswith("random:"):
             return None, None
-        raise ValueError(f"an SRR suite terrain is {{'seed': s, 'difficulty': d}} or a scenario, got {terrain!r}")
+        raise ValueError(
+            f"an SRR suite terrain is {{'seed': s, 'difficulty': d}}, 'reversals:SEED' or a scenario, got {terrain!r}"
+        )
     if not isinstance(terrain, str) or terrain == "rough" or terrain.lower().endswith(".csv"):
         raise ValueError(f"a traverse suite terrain is a library spec such as 'rough:SEED:DIFFICULTY', got {terrain!r}")
     name, *params = terrain.split(":")
@@ -513,11 +525,21 @@ TRAVERSE_FEATURES = (
 """The library's features: (feature, terrain spec, episodes with different start noise)."""
 SRR_DIFFICULTIES = (0.4, 0.7, 1.0)
 SRR_PER_DIFFICULTY = 7
+SRR_REVERSALS_EPISODES = 20
+SRR_REVERSALS_KWARGS = {"reconfigure": "both", "shoulder_rate_deg_s": 1.5, "arm_rate_deg_s": 3.0}
+"""Issue 14's task where sequence matters: the joints at a quarter of their rates (the terrain,
+``reversals:SEED``, is each episode's)."""
 
 _DESCRIPTIONS = {
     "srr-test-v0": (
         "SRRReconfig-v0 (reconfigure both: shoulders and arm) on 21 held-out random rough terrains, 7 at each "
         "difficulty 0.4, 0.7 and 1.0. Fingerprint: the fixed policy's return and length."
+    ),
+    "srr-reversals-test-v0": (
+        "SRRReconfig-v0 (reconfigure both) with the joints at a quarter of their rates (shoulders 1.5 deg/s, arm "
+        "3 deg/s) on 20 held-out paths of cross-slope reversals (terrain reversals:SEED: +-35 deg flipping over "
+        "0.2 m every 0.8-1.6 m after a level metre), where the rover must start its swing before each flip. "
+        "Fingerprint: the fixed policy's return and length."
     ),
     "traverse-test-v0": (
         "HighSpeedTraverse-v0 (the Table 1 car, time_weight 1.0) on 30 held-out random rough profiles, 6 at each "
@@ -547,6 +569,15 @@ def _drafts(name: str) -> tuple[str, dict[str, Any], list[dict[str, Any]]]:
                 terrain = {"seed": _derived_seed(f"{name}/{episode_id}/terrain", TEST_SEEDS), "difficulty": difficulty}
                 episodes.append({"id": episode_id, "terrain": terrain, "difficulty": difficulty, "feature": "rough"})
         env_id, kwargs = "SRRReconfig-v0", {"reconfigure": "both"}
+    elif name == "srr-reversals-test-v0":
+        from rough_terrain_gym.envs.srr.terrain import TEST_SEEDS
+
+        episodes = []
+        for k in range(SRR_REVERSALS_EPISODES):
+            episode_id = f"reversals-{k}"
+            terrain = f"reversals:{_derived_seed(f'{name}/{episode_id}/terrain', TEST_SEEDS)}"
+            episodes.append({"id": episode_id, "terrain": terrain, "difficulty": None, "feature": "reversals"})
+        env_id, kwargs = "SRRReconfig-v0", dict(SRR_REVERSALS_KWARGS)
     elif name == "traverse-test-v0":
         from rough_terrain_gym.envs.traverse.terrain import TEST_SEEDS
 

@@ -22,6 +22,10 @@ def _held_out_seed(env_id, terrain):
     """The terrain's random seed, read here independently of the suites module, or None for a
     deterministic profile."""
     if env_id == "SRRReconfig-v0":
+        if isinstance(terrain, str):
+            name, seed = terrain.split(":")
+            assert name == "reversals" and seed.isdigit(), terrain
+            return int(seed)
         assert isinstance(terrain, dict) and set(terrain) == {"seed", "difficulty"}, terrain
         return terrain["seed"]
     assert isinstance(terrain, str) and terrain != "rough", terrain
@@ -56,9 +60,9 @@ def test_every_shipped_suite_loads_with_its_hash_and_only_held_out_terrains(name
 
 
 def test_suite_names_by_env():
-    assert suite_names() == sorted(SUITES) == ["srr-test-v0", "traverse-test-v0"]
+    assert suite_names() == sorted(SUITES) == ["srr-reversals-test-v0", "srr-test-v0", "traverse-test-v0"]
     assert suite_names("HighSpeedTraverse-v0") == ["traverse-test-v0"]
-    assert suite_names("rough_terrain_gym:SRRReconfig-v0") == ["srr-test-v0"]
+    assert suite_names("rough_terrain_gym:SRRReconfig-v0") == ["srr-reversals-test-v0", "srr-test-v0"]
     with pytest.raises(ValueError, match="unknown environment id"):
         suite_names("Nope-v0")
 
