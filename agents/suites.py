@@ -36,7 +36,7 @@ from rough_terrain_gym import envs
 
 SUITES: dict[str, str] = {
     "srr-test-v0": "77020f2fdc67de4f98a5399393c305e216c38e8d7b8063d5d9580d678305f950",
-    "srr-reversals-test-v0": "49857f29ec4d2df14391bdce9ea009a029be178f22e9fed8b810e3205853ab5e",
+    "srr-reversals-test-v0": "6c2e105695f0886a854e2f5f5ace9752fa7ee83ccc0327051cbf78b94a7420a0",
     "traverse-test-v0": "3226f06c86882940feb846f299341b527ff0fac20c7cabd5ae82c51721d0e8dd",
 }
 """Every shipped suite by name, with the SHA-256 of its file's bytes: the ones that count."""
@@ -538,7 +538,7 @@ _DESCRIPTIONS = {
     "srr-reversals-test-v0": (
         "SRRReconfig-v0 (reconfigure both) with the joints at a quarter of their rates (shoulders 1.5 deg/s, arm "
         "3 deg/s) on 20 held-out paths of cross-slope reversals (terrain reversals:SEED: +-35 deg flipping over "
-        "0.2 m every 0.8-1.6 m after a level metre), where the rover must start its swing before each flip. "
+        "0.3 m every 0.8-1.6 m after a level metre), where the rover must start its swing before each flip. "
         "Fingerprint: the fixed policy's return and length."
     ),
     "traverse-test-v0": (

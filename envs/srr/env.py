@@ -230,9 +230,10 @@ class SRRReconfigEnv(OwnsRenderer, gym.Env):
 
     The task where sequence matters (issue 14) is ``terrain="reversals"`` with the joints at a
     quarter of their rates, ``shoulder_rate_deg_s=1.5, arm_rate_deg_s=3.0``: the cross-slope
-    flips between +-35 deg over 0.2 m, faster than the joints can follow, so the rover must
+    flips between +-35 deg over 0.3 m, faster than the joints can follow, so the rover must
     start swinging before a flip, which the observation's terrain lookahead (0.3-0.7 m) shows.
-    There the CG policy tips where a lookahead search does not (``scripts/srr-sequence-gap.py``).
+    There the CG policy keeps under a degree of margin where a lookahead search keeps several
+    (``scripts/srr-sequence-gap.py``).
     ``reset(options={"terrain": ...})`` takes the same forms; ``info["terrain"]`` holds the spec
     that replays the current terrain.
 

@@ -247,8 +247,10 @@ def rough_terrain(seed: int, difficulty: float = 0.5, length: float = 10.0) -> H
 
 REVERSAL_SLOPE_DEG = 35.0
 """The cross-slope of :func:`cross_slope_reversals`, deg either way."""
-REVERSAL_TRANSITION = 0.2
-"""m over which the cross-slope flips: two 10 cm steps, less than the 0.66 m wheelbase."""
+REVERSAL_TRANSITION = 0.3
+"""m over which the cross-slope flips: three 10 cm steps, less than the 0.66 m wheelbase. (Over
+0.2 m the wheel tracks, 0.21 m either side of the centre line, rise or fall 0.29 m in 0.2 m,
+and the settle's Newton fails to converge in some poses a learned policy reaches.)"""
 REVERSAL_SEGMENT = (0.8, 1.6)
 """m between flips, drawn uniformly."""
 REVERSAL_LEAD_IN = 1.0
@@ -258,13 +260,14 @@ policy has had a step to change, so a slope from x = 0 would set every policy's 
 
 def cross_slope_reversals(seed: int, length: float = 10.0) -> Heightmap:
     """A path whose cross-slope flips between +35 and -35 deg every 0.8-1.6 m, each flip over
-    0.2 m, after 1 m of level ground (issue 14's task where sequence matters).
+    0.3 m, after 1 m of level ground (issue 14's task where sequence matters).
 
     Each flip asks the rover to swing its shoulders and arm from one side to the other. Where
     the joints are slow (``shoulder_rate_deg_s=1.5, arm_rate_deg_s=3``, a quarter of the
     defaults) the swing takes longer than the flip, so a policy has to begin it before the flip
-    arrives: a greedy per-step optimizer (CG) tips, a lookahead search need not
-    (``scripts/srr-reversal-gap.py``). ``random`` and ``reversals`` seeds are separate streams.
+    arrives: a greedy per-step optimizer (CG) keeps less than a degree of margin, a lookahead
+    search several (``scripts/srr-sequence-gap.py``). ``random`` and ``reversals`` seeds are
+    separate streams.
 
     :param seed: an int in ``[0, MAX_SEED]``; the same seed gives the same map.
     """

@@ -295,13 +295,14 @@ def test_reversals_draw_a_replayable_terrain_of_the_split_at_each_reset():
     assert int(info["terrain"].split(":")[1]) in TRAIN_SEEDS
 
 
-def test_on_reversals_with_slow_joints_cg_tips_and_at_the_default_rates_it_does_not():
+def test_on_reversals_slow_joints_cost_cg_its_margin_and_at_the_default_rates_they_do_not():
     """What makes the variant one where sequence matters: the greedy optimizer cannot swing the
-    joints across a flip in time at a quarter of the rates (scripts/srr-sequence-gap.py shows a
-    lookahead search can)."""
+    joints across a flip in time at a quarter of the rates, and is left with under 2 deg of
+    margin (scripts/srr-sequence-gap.py shows a lookahead search keeps more); at the default
+    rates it keeps over 6."""
     from rough_terrain_gym.agents.evaluation import make_policy, run_episode
 
-    for rates, tips in (((1.5, 3.0), True), ((6.0, 12.0), False)):
-        env = make(terrain="reversals", terrain_split="test", shoulder_rate_deg_s=rates[0], arm_rate_deg_s=rates[1])
+    for (shoulder, arm), low, high in (((1.5, 3.0), 0.0, 2.0), ((6.0, 12.0), 6.0, 90.0)):
+        env = make(terrain="reversals", terrain_split="test", shoulder_rate_deg_s=shoulder, arm_rate_deg_s=arm)
         result = run_episode(env, make_policy("cg", env), 0)
-        assert (result.failure == "tipover") is tips, (rates, result.failure)
+        assert result.failure is None and low < min(result.min_stability_deg) < high, (shoulder, result)

@@ -305,7 +305,7 @@ def test_a_bad_scenario_yaml_value_is_refused_by_name(change, message):
 @pytest.mark.parametrize("seed", [0, 7, 1_000_003])
 def test_reversals_are_level_then_flip_their_cross_slope_over_less_than_a_wheelbase(seed):
     """The cross-slope, read off the map as dh/dy at each column: 0 over the lead-in, then
-    +-35 deg, flipping sign at each edge, each flip over 0.2 m, edges 0.8-1.6 m apart."""
+    +-35 deg, flipping sign at each edge, each flip over 0.3 m, edges 0.8-1.6 m apart."""
     terrain = cross_slope_reversals(seed)
     assert terrain.name == f"reversals:{seed}"
     assert make_terrain(terrain.name).heights.tobytes() == terrain.heights.tobytes()
@@ -320,7 +320,8 @@ def test_reversals_are_level_then_flip_their_cross_slope_over_less_than_a_wheelb
     # every column not at full slope lies in a transition: within 0.1 m of a sign change or the lead-in's
     crossing = xs[np.flatnonzero(np.diff(np.sign(slope)) != 0)]
     partial = xs[~full & (xs > REVERSAL_LEAD_IN + REVERSAL_TRANSITION / 2) & (xs < 10.0)]
-    assert np.all(np.min(np.abs(partial[:, None] - crossing[None, :]), axis=1) <= REVERSAL_TRANSITION / 2 + 1e-9)
+    near = np.min(np.abs(partial[:, None] - crossing[None, :]), axis=1)
+    assert np.all(near <= REVERSAL_TRANSITION / 2 + RESOLUTION)  # a crossing is located to a column
     gaps = np.diff(crossing[crossing > REVERSAL_LEAD_IN])
     assert np.all(gaps >= REVERSAL_SEGMENT[0] - RESOLUTION) and np.all(gaps <= REVERSAL_SEGMENT[1] + RESOLUTION)
     assert cross_slope_reversals(seed + 1).heights.tobytes() != terrain.heights.tobytes()
