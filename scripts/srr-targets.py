@@ -1,12 +1,15 @@
-"""Issue 14's SRR default-task targets, per training seed, from a sweep's results.
+"""Issue 14's SRR targets, per training seed, from a sweep's results.
 
     python scripts/srr-targets.py sweeps/srr-recipes [sweeps/srr-ablations ...] [--json]
+    python scripts/srr-targets.py sweeps/srr-reversals --suite srr-reversals-test-v0
 
-For each learned variant: per seed, the mean over srr-test-v0's episodes of each metric, against
-CG's (the reference job of the same sweep), and whether every seed meets each target:
-mean stability >= CG's; the mean of the episodes' minimum margins >= 95 % of CG's; no tipover;
-return >= 98 % of CG's; mean joint change per step <= CG's. The interval is a 95 % percentile
-bootstrap of the mean over seeds (2,000 resamples, seeded).
+For each learned variant: per seed, the mean over the suite's episodes of each metric, against
+CG's (the reference job of the first sweep), and whether every seed meets each target. On
+srr-test-v0 (the default task): mean stability >= CG's; the mean of the episodes' minimum
+margins >= 95 % of CG's; no tipover; return >= 98 % of CG's; mean joint change per step <= CG's.
+On srr-reversals-test-v0 (the task where sequence matters): tipovers, and failures of any
+kind, <= half of CG's; the mean of the episodes' minimum margins > CG's; return > CG's. The
+interval is a 95 % percentile bootstrap of the mean over seeds (2,000 resamples, seeded).
 """
 
 from __future__ import annotations
@@ -27,10 +30,34 @@ TARGETS = {
     "return": (">=", 0.98),
     "mean_joint_change_deg": ("<=", 1.0),
 }
+TARGETS_BY_SUITE = {
+    SUITE: TARGETS,
+    "srr-reversals-test-v0": {
+        "tipover": ("<=", 0.5),
+        "failed": ("<=", 0.5),
+        "episode_min_stability_deg": (">", 1.0),
+        "return": (">", 1.0),
+        "mean_joint_change_deg": ("report", None),
+    },
+}
 
 
-def _means(episodes: list[dict]) -> dict[str, float]:
-    return {m: float(np.mean([float(e[m]) for e in episodes])) for m in TARGETS}
+def _value(episode: dict, metric: str) -> float:
+    return float(episode["failure"] is not None) if metric == "failed" else float(episode[metric])
+
+
+def _means(episodes: list[dict], targets: dict = TARGETS) -> dict[str, float]:
+    return {m: float(np.mean([_value(e, m) for e in episodes])) for m in targets}
+
+
+def _meets(op: str, value: float, bar: float) -> bool:
+    return {
+        "==0": value == 0.0,
+        ">=": value >= bar,
+        ">": value > bar,
+        "<=": value <= bar,
+        "report": True,
+    }[op]
 
 
 def _interval(values: list[float], seed: int = 0) -> list[float]:
@@ -40,28 +67,30 @@ def _interval(values: list[float], seed: int = 0) -> list[float]:
     return [float(v) for v in np.percentile(boot, [2.5, 97.5])]
 
 
-def targets(outs: list[str]) -> dict:
+def targets(outs: list[str], suite: str = SUITE) -> dict:
+    wanted = TARGETS_BY_SUITE[suite]
     latest = [r for out in outs for r in latest_records(read_results(out)).values() if r.get("status") == "done"]
     cg = next(r for r in latest if r["params"]["kind"] == "reference" and r["params"]["algo"] == "cg")
-    reference = _means(cg["suites"][SUITE]["episodes"])
+    reference = _means(cg["suites"][suite]["episodes"], wanted)
     variants: dict[str, dict[int, dict[str, float]]] = {}
     for r in latest:
         p = r["params"]
         if p["kind"] == "train":
-            variants.setdefault(p["variant"], {})[int(p["seed"])] = _means(r["suites"][SUITE]["episodes"])
-    out_json = {"cg": reference, "variants": {}}
+            name = p["variant"] if p["algo"] == "ppo" else f"{p['algo']} ({p['variant']})"
+            variants.setdefault(name, {})[int(p["seed"])] = _means(r["suites"][suite]["episodes"], wanted)
+    out_json = {"suite": suite, "cg": reference, "variants": {}}
     for variant, seeds in sorted(variants.items()):
         rows = {}
-        for metric, (op, fraction) in TARGETS.items():
+        for metric, (op, fraction) in wanted.items():
             values = [seeds[s][metric] for s in sorted(seeds)]
-            bar = 0.0 if op == "==0" else fraction * reference[metric]
-            ok = [v == 0.0 if op == "==0" else (v >= bar if op == ">=" else v <= bar) for v in values]
+            bar = 0.0 if op in ("==0", "report") else fraction * reference[metric]
+            ok = [_meets(op, v, bar) for v in values]
             rows[metric] = {
-                "target": op if op == "==0" else f"{op} {bar:.4g}",
+                "target": op if op in ("==0", "report") else f"{op} {bar:.4g}",
                 "per_seed": dict(zip(sorted(seeds), values)),
                 "mean": float(np.mean(values)),
                 "ci95": _interval(values),
-                "ratio_to_cg": None if op == "==0" else float(np.mean(values)) / reference[metric],
+                "ratio_to_cg": float(np.mean(values)) / reference[metric] if reference[metric] else None,
                 "seeds_met": int(sum(ok)),
                 "every_seed": all(ok),
             }
@@ -73,7 +102,7 @@ def markdown(result: dict) -> str:
     lines = []
     for variant, data in result["variants"].items():
         n = len(data["seeds"])
-        lines.append(f"{variant} ({n} seeds): per-seed means over {SUITE}, CG's beside them")
+        lines.append(f"{variant} ({n} seeds): per-seed means over {result['suite']}, CG's beside them")
         lines.append("")
         header = "| target | CG | mean over seeds [95 % interval] | of CG's | lowest / highest seed | seeds met |"
         lines.append(header)
@@ -93,9 +122,10 @@ def markdown(result: dict) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", nargs="+", help="sweep folders (rtg sweep --out); CG's from the first")
+    parser.add_argument("--suite", default=SUITE, choices=sorted(TARGETS_BY_SUITE))
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    result = targets(args.out)
+    result = targets(args.out, args.suite)
     print(json.dumps(result, indent=2) if args.json else markdown(result))
 
 
