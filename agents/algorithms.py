@@ -17,6 +17,17 @@ ALGOS = ("ppo", "sac", "td3")
 DEFAULT_ALGO = "ppo"
 OFF_POLICY = ("sac", "td3")
 
+_OFF_POLICY_KEYS = {
+    "learning_rate",
+    "buffer_size",
+    "learning_starts",
+    "batch_size",
+    "tau",
+    "gamma",
+    "train_freq",
+    "gradient_steps",
+    "stats_window_size",
+}
 CONSTRUCTOR_KEYS = {
     "ppo": {
         "learning_rate",
@@ -36,37 +47,9 @@ CONSTRUCTOR_KEYS = {
         "target_kl",
         "stats_window_size",
     },
-    "sac": {
-        "learning_rate",
-        "buffer_size",
-        "learning_starts",
-        "batch_size",
-        "tau",
-        "gamma",
-        "train_freq",
-        "gradient_steps",
-        "ent_coef",
-        "target_update_interval",
-        "target_entropy",
-        "use_sde",
-        "sde_sample_freq",
-        "use_sde_at_warmup",
-        "stats_window_size",
-    },
-    "td3": {
-        "learning_rate",
-        "buffer_size",
-        "learning_starts",
-        "batch_size",
-        "tau",
-        "gamma",
-        "train_freq",
-        "gradient_steps",
-        "policy_delay",
-        "target_policy_noise",
-        "target_noise_clip",
-        "stats_window_size",
-    },
+    "sac": _OFF_POLICY_KEYS
+    | {"ent_coef", "target_update_interval", "target_entropy", "use_sde", "sde_sample_freq", "use_sde_at_warmup"},
+    "td3": _OFF_POLICY_KEYS | {"policy_delay", "target_policy_noise", "target_noise_clip"},
 }
 """Each algorithm's stable-baselines3 constructor arguments that a config may set."""
 

@@ -235,16 +235,32 @@ class SRROracle:
         self.seed = _checked("seed", seed, 0)
         self.rollouts = 0
 
-    def _score(self, real: Any, action: np.ndarray) -> float:
+    def _rollout(self, real: Any, actions: Any) -> float:
+        """The reward of ``actions`` taken in turn from ``real``'s state, on a copy of it."""
         trial = copy.deepcopy(real)
         self.rollouts += 1
         total = 0.0
-        for _ in range(self.horizon):
+        for action in actions:
             _obs, reward, terminated, _t, _info = trial.step(action)
             total += float(reward)
             if terminated:
                 break
         return total
+
+    def _score(self, real: Any, action: np.ndarray) -> float:
+        return self._rollout(real, [action] * self.horizon)
+
+    def _result(self, actions: list[list[float]], failure: str | None, total: float, start: float) -> OracleResult:
+        return OracleResult(
+            actions=actions,
+            success=failure is None,
+            failure=failure,
+            time_s=None,
+            episode_return=total,
+            steps=len(actions),
+            wall_time_s=time.perf_counter() - start,
+            rollouts=self.rollouts,
+        )
 
     def solve(self, env: Any, max_steps: int = 100, guide: Any = None) -> OracleResult:
         """Search from ``env``'s current state (just after ``reset``), on a copy of it.
@@ -281,49 +297,23 @@ class SRROracle:
             if terminated:
                 failure = info["failure"]
                 break
-        return OracleResult(
-            actions=actions,
-            success=not terminated,
-            failure=failure,
-            time_s=None,
-            episode_return=total,
-            steps=len(actions),
-            wall_time_s=time.perf_counter() - start,
-            rollouts=self.rollouts,
-        )
+        return self._result(actions, failure, total, start)
 
 
-class SRRSequenceOracle:
+class SRRSequenceOracle(SRROracle):
     """Receding-horizon cross-entropy search over joint-target *sequences* on ``SRRReconfig-v0``:
     at each step, the ``horizon`` targets (one a step) that maximize the reward of the next
     ``horizon`` steps on deep copies of the env; the first is taken, the rest seed the next
     step's search. Unlike :class:`SRROracle`, which holds one target over its horizon, it can
     move the joints ahead of terrain it has not reached.
 
-    :param guide: a policy whose own ``horizon``-step rollout (from a copy) is one more candidate
-        at every step: with CG as the guide, each step's plan scores at least CG's over the horizon.
+    :param guide: (of :meth:`solve`) a policy whose own ``horizon``-step rollout (from a copy) is
+        one more candidate at every step: with CG as the guide, each step's plan scores at least
+        CG's over the horizon.
     """
 
     def __init__(self, samples: int = 48, iterations: int = 4, elites: int = 8, horizon: int = 8, seed: int = 0):
-        self.samples = _checked("samples", samples, 2)
-        self.iterations = _checked("iterations", iterations, 1)
-        self.elites = _checked("elites", elites, 1)
-        if self.elites > self.samples:
-            raise ValueError(f"oracle elites ({elites}) must not exceed samples ({samples})")
-        self.horizon = _checked("horizon", horizon, 1)
-        self.seed = _checked("seed", seed, 0)
-        self.rollouts = 0
-
-    def _score(self, real: Any, plan: np.ndarray) -> float:
-        trial = copy.deepcopy(real)
-        self.rollouts += 1
-        total = 0.0
-        for action in plan:
-            _obs, reward, terminated, _t, _info = trial.step(action)
-            total += float(reward)
-            if terminated:
-                break
-        return total
+        super().__init__(samples, iterations, elites, horizon, seed)
 
     def _guide_plan(self, real: Any, obs: np.ndarray, guide: Any, previous: np.ndarray) -> np.ndarray:
         """The guide's own actions over the horizon from ``real``'s state (where it fails early,
@@ -353,7 +343,7 @@ class SRRSequenceOracle:
             if guide is not None:
                 fixed.append(self._guide_plan(real, obs, guide, plan)[None])
             plan = cross_entropy(
-                lambda p: self._score(real, p),
+                lambda p: self._rollout(real, p),
                 plan.astype(np.float64),
                 np.full(shape, 0.3),
                 fixed,
@@ -369,16 +359,7 @@ class SRRSequenceOracle:
                 failure = info["failure"]
                 break
             plan = np.concatenate([plan[1:], plan[-1:]])
-        return OracleResult(
-            actions=actions,
-            success=not terminated,
-            failure=failure,
-            time_s=None,
-            episode_return=total,
-            steps=len(actions),
-            wall_time_s=time.perf_counter() - start,
-            rollouts=self.rollouts,
-        )
+        return self._result(actions, failure, total, start)
 
 
 class ReplayActions:

@@ -90,7 +90,7 @@ def targets(outs: list[str], suite: str = SUITE) -> dict:
                 "per_seed": dict(zip(sorted(seeds), values)),
                 "mean": float(np.mean(values)),
                 "ci95": _interval(values),
-                "ratio_to_cg": float(np.mean(values)) / reference[metric] if reference[metric] else None,
+                "ratio_to_cg": float(np.mean(values)) / reference[metric] if reference[metric] > 0 else None,
                 "seeds_met": int(sum(ok)),
                 "every_seed": all(ok),
             }
