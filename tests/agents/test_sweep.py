@@ -251,3 +251,21 @@ def test_a_job_runs_torch_with_its_own_cpus_as_threads(tmp_path, monkeypatch, cp
     finally:
         torch.set_num_threads(before)
     assert record["status"] == "done" and seen == [cpus]
+
+
+def test_an_off_policy_job_trains_from_its_algorithms_config_and_scores_as_that_algorithm(tmp_path, monkeypatch):
+    """A sac job reads configs/sac.yml (the variant's overrides over it), trains SAC and scores
+    the run as ``sac:RUN``: the suite sees the algorithm's own policy name."""
+    import rough_terrain_gym.agents.suites as suites
+    from rough_terrain_gym.agents.sweep import Job, run_job
+    from rough_terrain_gym.agents.training import load_agent
+
+    scored = []
+    monkeypatch.setattr(suites, "run_suite", lambda name, policy: scored.append(policy) or [])
+    overrides = {"learning_starts": 50, "batch_size": 16, "rtg": {"eval_freq": 10**6, "checkpoint_freq": 10**6}}
+    job = Job("train", "SRRReconfig-v0", "sac", "tiny", 0, 120, overrides, ("srr-test-v0",), 1)
+    record = run_job(job, str(tmp_path))
+    assert record["status"] == "done", record["error"]
+    (policy,) = scored
+    assert policy.startswith("sac:") and load_agent(policy[4:], algo="sac").algo == "sac"
+    assert "__sac__0__" in record["run_dir"]
