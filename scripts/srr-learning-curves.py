@@ -1,7 +1,9 @@
-"""Learning curves of sweeps' SRR runs on srr-test-v0, with CG and the fixed pose as lines.
+"""Learning curves of sweeps' SRR runs on a suite (srr-test-v0), with CG and the fixed pose as lines.
 
     python scripts/srr-learning-curves.py sweeps/srr-recipes sweeps/srr-ablations \
         --plot docs/srr-recipes/learning-curves.png --json docs/srr-recipes/learning-curves.json
+    python scripts/srr-learning-curves.py sweeps/srr-reversals --suite srr-reversals-test-v0 \
+        --plot docs/srr-reversals/learning-curves.png --json docs/srr-reversals/learning-curves.json
 
 Every checkpoint of every training job (``checkpoints/step_N``, and the last model) is scored on
 the whole suite. Per variant the plot shows the mean over seeds of each metric against the PPO
@@ -43,16 +45,20 @@ def _targets_module():
     return module
 
 
-def _score(suite, policy) -> dict[str, float]:
-    records = run_suite(suite, policy)
+def _scores(records: list[dict]) -> dict[str, float]:
     out = {m: float(np.mean([r[m] for r in records])) for m in METRICS}
     out["tipover"] = float(np.mean([r["tipover"] for r in records]))
+    out["failed"] = float(np.mean([r["failure"] is not None for r in records]))
     return out
 
 
-def curves(outs: list[str]) -> dict:
-    suite = load_suite(SUITE)
-    result: dict = {"references": {}, "runs": {}}
+def _score(suite, policy) -> dict[str, float]:
+    return _scores(run_suite(suite, policy))
+
+
+def curves(outs: list[str], suite_name: str = SUITE) -> dict:
+    suite = load_suite(suite_name)
+    result: dict = {"suite": suite_name, "references": {}, "runs": {}}
     for out in outs:
         _add_sweep(result, out, suite)
     clones = result["runs"].get("bc", {})
@@ -69,11 +75,11 @@ def _add_sweep(result: dict, out: str, suite) -> None:
     latest = [r for r in latest_records(read_results(out)).values() if r.get("status") == "done"]
     for r in latest:
         p = r["params"]
-        episodes = r["suites"][SUITE]["episodes"]
+        if suite.name not in r.get("suites", {}):
+            continue  # a job of another env
+        episodes = r["suites"][suite.name]["episodes"]
         if p["kind"] == "reference":
-            scores = {m: float(np.mean([e[m] for e in episodes])) for m in METRICS}
-            scores["tipover"] = float(np.mean([e["tipover"] for e in episodes]))
-            result["references"].setdefault(p["algo"], scores)  # deterministic: each sweep's is the same
+            result["references"].setdefault(p["algo"], _scores(episodes))  # deterministic: each sweep's is the same
             continue
         run_dir = Path(out) / r["run_dir"]
         points = []
@@ -87,16 +93,19 @@ def _add_sweep(result: dict, out: str, suite) -> None:
 
 
 def _first_met(result: dict) -> dict:
-    targets = _targets_module().TARGETS
+    module = _targets_module()
+    targets = module.TARGETS_BY_SUITE[result.get("suite", SUITE)]
     cg = result["references"]["cg"]
     out: dict = {}
     for variant, seeds in result["runs"].items():
         for seed, points in seeds.items():
             for metric, (op, fraction) in targets.items():
+                if op == "report":
+                    continue
                 bar = 0.0 if op == "==0" else fraction * cg[metric]
 
                 def met(value, op=op, bar=bar):
-                    return value == 0.0 if op == "==0" else (value >= bar if op == ">=" else value <= bar)
+                    return module._meets(op, value, bar)
 
                 first = None
                 for k, point in enumerate(points):
@@ -133,7 +142,8 @@ def plot(result: dict, path: str) -> None:
     for ax in axes[1]:
         ax.set_xlabel("PPO steps (after behaviour cloning, where the recipe clones)")
     axes[0, 0].legend(fontsize=8, loc="lower right")
-    fig.suptitle("SRRReconfig-v0 on srr-test-v0: learning curves per recipe (thin: each seed), CG and fixed as lines")
+    suite = result.get("suite", SUITE)
+    fig.suptitle(f"SRRReconfig-v0 on {suite}: learning curves per recipe (thin: each seed), CG and fixed as lines")
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -145,11 +155,12 @@ def main() -> None:
     parser.add_argument("--plot", required=True)
     parser.add_argument("--json", required=True)
     parser.add_argument("--replot", action="store_true", help="plot the scores --json holds, scoring nothing")
+    parser.add_argument("--suite", default=SUITE, help=f"the suite the runs were scored on (default {SUITE})")
     args = parser.parse_args()
     if args.replot:
         result = json.loads(Path(args.json).read_text())
     else:
-        result = curves(args.out)
+        result = curves(args.out, args.suite)
         Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
     plot(result, args.plot)
     print(json.dumps(result["first_met"], indent=1))

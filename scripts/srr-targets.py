@@ -69,7 +69,12 @@ def _interval(values: list[float], seed: int = 0) -> list[float]:
 
 def targets(outs: list[str], suite: str = SUITE) -> dict:
     wanted = TARGETS_BY_SUITE[suite]
-    latest = [r for out in outs for r in latest_records(read_results(out)).values() if r.get("status") == "done"]
+    latest = [
+        r
+        for out in outs
+        for r in latest_records(read_results(out)).values()
+        if r.get("status") == "done" and suite in r.get("suites", {})  # a sweep may score other envs too
+    ]
     cg = next(r for r in latest if r["params"]["kind"] == "reference" and r["params"]["algo"] == "cg")
     reference = _means(cg["suites"][suite]["episodes"], wanted)
     variants: dict[str, dict[int, dict[str, float]]] = {}
