@@ -11,6 +11,7 @@ run of that name already exists) and holds:
 * ``model.*``: the last model (also written when the run is interrupted), ``best.*``: the best
   held-out evaluation so far, ``checkpoints/step_NNNNNNNNN.*``: periodic checkpoints, each a
   bundle of :mod:`agents.artifacts`;
+* ``replay.npz`` (SAC, TD3): the replay buffer at the latest save, as plain arrays;
 * ``eval/evaluations.npz`` (EvalCallback's, written atomically), ``progress.csv``, ``tb/``
   (TensorBoard) and ``monitor/session-N/`` (each session's Monitor files);
 * ``run.lock``: held (``flock``) by the one ``rtg train`` working in the folder.
@@ -745,6 +746,7 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
             if self.model.num_timesteps >= self.next_at:
                 stem = run_dir / "checkpoints" / f"step_{self.model.num_timesteps:09d}"
                 save_bundle(stem, self.model, meta, self.model.get_vec_normalize_env())
+                save_replay(run_dir, self.model)
                 self.next_at = next_multiple(self.model.num_timesteps, self.every)
             return True
 
@@ -1364,7 +1366,7 @@ def _session(
         venv = _wrap_normalize(venv, config, training=True)
         model = build_model(config, venv, (seed + done_steps) % (MAX_SEED + 1))
         if state is not None:
-            _restore(model, state)
+            _restore(model, state, run_dir)
             if state.normalization is not None:
                 apply_normalization(venv, state.normalization)
         if config.rtg.get("pretrain") is not None:
@@ -1388,6 +1390,7 @@ def _session(
     if model is not None:
         try:
             save_bundle(run_dir / "model", model, meta, model.get_vec_normalize_env())
+            save_replay(run_dir, model)
         except OSError as err:
             save_error = err
     reason = failure or save_error
@@ -1425,9 +1428,9 @@ def _session(
     return TrainResult(run_dir, int(steps), interrupted, run_dir / "model.zip")
 
 
-def _restore(model: Any, state: _ResumeState) -> None:
-    """Set a resumed run's weights, optimizers and step count on its new model. An off-policy
-    run's replay buffer is not in its bundles: it fills again from the resumed step on."""
+def _restore(model: Any, state: _ResumeState, run_dir: Path) -> None:
+    """Set a resumed run's weights, optimizers and step count on its new model, and an
+    off-policy run's replay buffer from ``replay.npz`` where that was saved at the same step."""
     import torch
 
     params = dict(state.params)
@@ -1437,13 +1440,79 @@ def _restore(model: Any, state: _ResumeState) -> None:
         with torch.no_grad():
             model.log_ent_coef.copy_(variables["log_ent_coef"])  # in place: the optimizer holds this tensor
     model.num_timesteps = state.steps
-    if hasattr(model, "replay_buffer"):
+    if hasattr(model, "replay_buffer") and not load_replay(run_dir, model, state.steps):
         _warn(
-            f"{model.__class__.__name__}'s replay buffer is not saved with its checkpoints: the resumed run "
-            f"learns from an empty buffer, refilled from step {state.steps} on"
+            f"{run_dir / REPLAY_FILE} is not of step {state.steps}: the resumed run learns from an empty "
+            f"replay buffer, refilled from step {state.steps} on"
         )
         # Learning waits for the buffer to hold learning_starts transitions again.
         model.learning_starts = state.steps + int(model.learning_starts)
+
+
+REPLAY_FILE = "replay.npz"
+"""An off-policy run's replay buffer, beside its bundles: the latest save's (a checkpoint's or
+the last model's), as plain arrays."""
+REPLAY_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+def save_replay(run_dir: Path, model: Any) -> None:
+    """Write an off-policy model's replay buffer (the part it has filled) as ``replay.npz``,
+    atomically, with the step it belongs to; nothing for PPO."""
+    buffer = getattr(model, "replay_buffer", None)
+    if buffer is None:
+        return
+    filled = buffer.buffer_size if buffer.full else buffer.pos
+    sink = io.BytesIO()
+    np.savez(
+        sink,
+        **{name: getattr(buffer, name)[:filled] for name in REPLAY_ARRAYS},
+        pos=np.int64(buffer.pos),
+        full=np.bool_(buffer.full),
+        num_timesteps=np.int64(model.num_timesteps),
+    )
+    artifacts.atomic_write_bytes(run_dir / REPLAY_FILE, sink.getvalue())
+
+
+def load_replay(run_dir: Path, model: Any, steps: int) -> bool:
+    """Fill ``model``'s replay buffer from ``run_dir``'s ``replay.npz`` if that was saved at
+    ``steps``; False if there is none of that step. Read without pickle, its size bounded by the
+    buffer the checked config allocates, every array checked for shape, dtype and finiteness
+    before it is used (:class:`ModelFileError` otherwise)."""
+    path = run_dir / REPLAY_FILE
+    if not path.is_file():
+        return False
+    buffer = model.replay_buffer
+    where = f"replay buffer {path}"
+    limit = sum(getattr(buffer, name).nbytes for name in REPLAY_ARRAYS) + 2**20
+    try:
+        with zipfile.ZipFile(path) as archive:
+            if sum(info.file_size for info in archive.infolist()) > limit:
+                raise ValueError("it unpacks to more than this run's buffer holds")
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as err:
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ModelFileError(f"{where} is unreadable ({reason}); remove it to resume with an empty buffer") from None
+    if set(arrays) != {*REPLAY_ARRAYS, "pos", "full", "num_timesteps"}:
+        raise ModelFileError(f"{where} is not an rtg replay buffer; remove it to resume with an empty buffer")
+    if arrays["num_timesteps"].shape != () or int(arrays["num_timesteps"]) != steps:
+        return False
+    pos, full = int(arrays["pos"]), bool(arrays["full"])
+    if not 0 <= pos < buffer.buffer_size:
+        raise ModelFileError(f"{where}: its position {pos} is outside the buffer of {buffer.buffer_size}")
+    filled = buffer.buffer_size if full else pos
+    for name in REPLAY_ARRAYS:
+        ours, theirs = getattr(buffer, name), arrays[name]
+        if theirs.shape != (filled, *ours.shape[1:]) or theirs.dtype != ours.dtype:
+            raise ModelFileError(
+                f"{where}: {name} is {theirs.shape} {theirs.dtype}, not {(filled, *ours.shape[1:])} {ours.dtype}"
+            )
+        if theirs.dtype.kind == "f" and not np.isfinite(theirs).all():
+            raise ModelFileError(f"{where}: {name} is not finite")
+    for name in REPLAY_ARRAYS:
+        getattr(buffer, name)[:filled] = arrays[name]
+    buffer.pos, buffer.full = pos, full
+    return True
 
 
 def _save_on_sigterm() -> Any:

@@ -172,6 +172,8 @@ def test_resume_restores_weights_optimizers_and_the_entropy_coefficient(tmp_path
 
     result = training.train(TRAVERSE, 400, 0, config_path=_config(tmp_path, "sac"), out=tmp_path, progress=False)
     saved = SAC.load(result.model, device="cpu")
+    with np.load(result.run_dir / training.REPLAY_FILE) as data:
+        replay = {key: data[key] for key in data.files}
     seen = {}
 
     def capture(model):
@@ -180,6 +182,8 @@ def test_resume_restores_weights_optimizers_and_the_entropy_coefficient(tmp_path
         seen["critic_opt"] = copy.deepcopy(model.critic.optimizer.state_dict())  # Adam updates in place
         seen["learning_starts"] = model.learning_starts
         seen["same_tensor"] = model.ent_coef_optimizer.param_groups[0]["params"][0] is model.log_ent_coef
+        seen["buffer"] = {name: getattr(model.replay_buffer, name)[:400].copy() for name in training.REPLAY_ARRAYS}
+        seen["pos"] = model.replay_buffer.pos
 
     resumed = training.train(TRAVERSE, 600, resume=result.run_dir, progress=False, learn_hook=capture)
     assert resumed.num_timesteps == 600
@@ -191,7 +195,47 @@ def test_resume_restores_weights_optimizers_and_the_entropy_coefficient(tmp_path
     want = saved.critic.optimizer.state_dict()["state"]
     for index, state in seen["critic_opt"]["state"].items():
         torch.testing.assert_close(state["exp_avg"], want[index]["exp_avg"], rtol=0, atol=0)
-    assert seen["learning_starts"] == 400 + 100  # the empty buffer fills before learning again
+    # The replay buffer was saved with the model: the resumed run learns on from all 400 transitions.
+    assert seen["learning_starts"] == 100 and seen["pos"] == 400
+    with np.load(result.run_dir / training.REPLAY_FILE) as saved_replay:
+        assert int(saved_replay["num_timesteps"]) == 600  # the resumed session's own save
+    assert int(replay["num_timesteps"]) == 400 and int(replay["pos"]) == 400
+    for name, values in seen["buffer"].items():
+        np.testing.assert_array_equal(values, replay[name])
+    assert np.any(seen["buffer"]["observations"] != 0)
+
+
+def test_a_resume_from_an_earlier_checkpoint_refills_the_buffer_and_says_so(tmp_path, capsys):
+    """The replay file is the latest save's: a checkpoint of another step resumes with an empty
+    buffer, learning_starts counted from there, and a warning."""
+    result = training.train(TRAVERSE, 400, 0, config_path=_config(tmp_path, "sac"), out=tmp_path, progress=False)
+    seen = {}
+    checkpoint = result.run_dir / "checkpoints" / "step_000000200.zip"
+    training.train(
+        TRAVERSE, 450, resume=checkpoint, progress=False, learn_hook=lambda m: seen.update(pos=m.replay_buffer.pos)
+    )
+    assert seen["pos"] == 0 and "empty replay buffer" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda a: a.update(rewards=np.full_like(a["rewards"], np.nan)), "rewards is not finite"),
+        (lambda a: a.update(actions=a["actions"][:, :, :0]), "actions is"),
+        (lambda a: a.update(pos=np.int64(10**9)), "outside the buffer"),
+        (lambda a: a.pop("timeouts"), "not an rtg replay buffer"),
+    ],
+    ids=["nan", "shape", "position", "missing"],
+)
+def test_a_tampered_replay_buffer_is_refused_on_resume(tmp_path, change, message):
+    result = training.train(TRAVERSE, 150, 0, config_path=_config(tmp_path, "sac"), out=tmp_path, progress=False)
+    path = result.run_dir / training.REPLAY_FILE
+    with np.load(path) as data:
+        arrays = {key: data[key] for key in data.files}
+    change(arrays)
+    np.savez(path, **arrays)
+    with pytest.raises(ModelFileError, match=message):
+        training.train(TRAVERSE, 200, resume=result.run_dir, progress=False)
 
 
 @pytest.mark.parametrize(
