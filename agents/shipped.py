@@ -67,7 +67,7 @@ SHIPPED: dict[str, ShippedModel] = {
 
 
 def load_shipped(env_id: str, env: Any = None) -> Any:
-    """The shipped PPO agent for ``env_id`` (an :class:`~rough_terrain_gym.agents.training.PPOAgent`)."""
+    """The shipped PPO agent for ``env_id`` (an :class:`~rough_terrain_gym.agents.training.Agent`)."""
     from rough_terrain_gym.agents.training import load_agent
 
     if env_id not in SHIPPED:

@@ -78,7 +78,6 @@ from rough_terrain_gym.agents.wrappers import action_map, check_env_wrapper, wra
 ZOO_KEYS = {"policy", "n_envs", "n_timesteps", "normalize", "policy_kwargs", "env_wrapper"}
 """rl-baselines3-zoo keys that are not constructor arguments (the off-policy algorithms' also
 :data:`~rough_terrain_gym.agents.algorithms.NOISE_KEYS`)."""
-PPO_KEYS = CONSTRUCTOR_KEYS["ppo"]
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 NUMBER_KEYS = ("gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm")
 WHOLE_KEYS = (
@@ -215,12 +214,6 @@ class TrainConfig:
             kwargs["train_freq"] = (int(kwargs["train_freq"][0]), kwargs["train_freq"][1])
         kwargs["policy_kwargs"] = policy_kwargs(self.entry.get("policy_kwargs", {}))
         return kwargs
-
-    def ppo_kwargs(self) -> dict[str, Any]:
-        """:meth:`model_kwargs` of a PPO config."""
-        if self.algo != "ppo":
-            raise ValueError(f"{self.env_id}: this config trains {self.algo}, not ppo")
-        return self.model_kwargs()
 
     def action_noise(self, action_dim: int) -> Any:
         """The off-policy algorithms' exploration noise (the zoo's ``noise_type``, ``noise_std``), or None."""
@@ -647,7 +640,9 @@ def _wrap_normalize(venv: Any, config: TrainConfig, training: bool) -> Any:
     return VecNormalize(venv, **kwargs)
 
 
-def policy_parameter_count(observation_space: Any, action_space: Any, entry: dict[str, Any], algo: str = "ppo") -> int:
+def policy_parameter_count(
+    observation_space: Any, action_space: Any, entry: dict[str, Any], algo: str = DEFAULT_ALGO
+) -> int:
     """An upper bound (exact without gSDE) on the parameters of the MlpPolicy that ``entry``
     builds for these spaces, counted without building it: PPO's actor and value networks; SAC's
     and TD3's actor, critics and the target copies."""
@@ -913,17 +908,23 @@ def _warn(message: str) -> None:
     print(f"rtg: warning: {message}", file=sys.stderr)
 
 
+def _read_plain_npz(path: Path, limit: int) -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` written by rtg, read without pickle, refused (ValueError, one
+    line) when torn, foreign or unpacking to more than ``limit`` bytes."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            if sum(info.file_size for info in archive.infolist()) > limit:
+                raise ValueError(f"it unpacks to more than {limit / 2**20:g} MiB")
+        with np.load(path, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as err:
+        raise ValueError(str(err).splitlines()[0] if str(err) else type(err).__name__) from None
+
+
 def read_evaluations(path: Path) -> dict[str, np.ndarray]:
     """An ``evaluations.npz``, checked: ``timesteps`` (n,), ``results`` and ``ep_lengths``
     (n, episodes), finite. Raises ValueError for a torn or foreign file."""
-    try:
-        with zipfile.ZipFile(path) as archive:
-            if sum(info.file_size for info in archive.infolist()) > 64 * 2**20:
-                raise ValueError("it unpacks to more than 64 MiB")
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as err:
-        raise ValueError(str(err).splitlines()[0] if str(err) else type(err).__name__) from None
+    arrays = _read_plain_npz(path, 64 * 2**20)
     missing = sorted({"timesteps", "results", "ep_lengths"} - set(arrays))
     if missing:
         raise ValueError(f"it has no {missing[0]!r}")
@@ -1485,14 +1486,9 @@ def load_replay(run_dir: Path, model: Any, steps: int) -> bool:
     where = f"replay buffer {path}"
     limit = sum(getattr(buffer, name).nbytes for name in REPLAY_ARRAYS) + 2**20
     try:
-        with zipfile.ZipFile(path) as archive:
-            if sum(info.file_size for info in archive.infolist()) > limit:
-                raise ValueError("it unpacks to more than this run's buffer holds")
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as err:
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise ModelFileError(f"{where} is unreadable ({reason}); remove it to resume with an empty buffer") from None
+        arrays = _read_plain_npz(path, limit)
+    except ValueError as err:
+        raise ModelFileError(f"{where} is unreadable ({err}); remove it to resume with an empty buffer") from None
     if set(arrays) != {*REPLAY_ARRAYS, "pos", "full", "num_timesteps"}:
         raise ModelFileError(f"{where} is not an rtg replay buffer; remove it to resume with an empty buffer")
     if arrays["num_timesteps"].shape != () or int(arrays["num_timesteps"]) != steps:
@@ -1758,10 +1754,6 @@ class Agent:
     @property
     def algo(self) -> str:
         return algo_of(self.sidecar["rtg"])
-
-
-PPOAgent = Agent
-"""The name :class:`Agent` had when rtg trained PPO alone."""
 
 
 def load_agent(

@@ -47,8 +47,6 @@ def test_a_config_of_one_algorithm_is_refused_as_another(tmp_path):
         training.load_config(TRAVERSE, training.default_config_path("sac"), algo="td3")
     with pytest.raises(ValueError, match="algo must be one of"):
         training.load_config(TRAVERSE, algo="a2c")
-    with pytest.raises(ValueError, match="not ppo"):
-        training.load_config(TRAVERSE, algo="sac").ppo_kwargs()
 
 
 @pytest.mark.parametrize(

@@ -80,7 +80,7 @@ def test_shipped_config_has_every_id_and_valid_entries():
     for env_id in envs.ENV_IDS:
         config = load_config(env_id)
         assert config.n_envs >= 1 and config.n_timesteps >= 1
-        kwargs = config.ppo_kwargs()
+        kwargs = config.model_kwargs()
         if env_id == "SRRReconfig-v0":
             # The clone of CG, kept: PPO's one rollout at learning rate 0 moves nothing.
             assert kwargs["learning_rate"] == 0.0 and config.rtg["pretrain"]["reference"] == "cg"
