@@ -51,6 +51,7 @@ VARIANTS = {
         {"vehicle_set": "mars_rover", "terrain": "rough"},
         {"terrain": "two_ramps", "vehicle": {"mu": 0.5}},
         {"terrain": "rough", "difficulty": 0.3, "start_suspension_noise": 0.05, "time_weight": 5.0},
+        {"terrain": "features", "difficulty": (0.0, 0.7)},
     ),
 }
 """Keyword sets that the checkers and reliability tests run each id with."""

@@ -13,7 +13,14 @@ from numba import njit
 
 from rough_terrain_gym.envs.common import OwnsRenderer, checked_action, ended_episode_error
 from rough_terrain_gym.envs.params import checked_number, flag_setting
-from rough_terrain_gym.envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS, TerrainProfile, heights_at, make_profile
+from rough_terrain_gym.envs.traverse.terrain import (
+    RANDOM_GENERATORS,
+    TEST_SEEDS,
+    TRAIN_SEEDS,
+    TerrainProfile,
+    heights_at,
+    make_profile,
+)
 from rough_terrain_gym.envs.traverse.vehicle import (
     BODY_PITCH,
     BODY_PITCH_RATE,
@@ -113,7 +120,20 @@ def _finite(value: float) -> float:
 
 def _is_random(spec: Any) -> bool:
     """Whether a terrain spec asks for a random profile at each reset."""
-    return isinstance(spec, str) and spec == "rough"
+    return isinstance(spec, str) and spec in RANDOM_GENERATORS
+
+
+def _difficulty_setting(value: Any) -> float | tuple[float, float]:
+    """``difficulty``: a number in [0, 1], or a pair ``(low, high)`` of them with low <= high."""
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise ValueError(f"difficulty must be a number in [0, 1] or a pair (low, high), got {len(value)} values")
+        low = checked_number("difficulty low", value[0], 0.0, 1.0)
+        high = checked_number("difficulty high", value[1], 0.0, 1.0)
+        if low > high:
+            raise ValueError(f"difficulty (low, high) must have low <= high, got ({low:g}, {high:g})")
+        return (float(low), float(high))
+    return float(checked_number("difficulty", value, 0.0, 1.0))
 
 
 def _startable(profile: TerrainProfile) -> TerrainProfile:
@@ -222,16 +242,19 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | ``control_hz`` | float | 20.0 | control rate |
     | ``dt`` | float | 0.002 | physics step, s, in [1e-5, 0.01] and within the vehicle's stable step (below) |
     | ``per_wheel_torque`` | bool | False | one torque per wheel |
-    | ``difficulty`` | float | 0.5 | of ``"rough"`` terrains |
-    | ``terrain_split`` | str | ``"train"`` | seed range of ``"rough"`` terrains (``"test"`` held out) |
+    | ``difficulty`` | float or pair | 0.5 | of random terrains; a pair (low, high): drawn each reset, to 0.01 |
+    | ``terrain_split`` | str | ``"train"`` | seed range of random terrains (``"test"`` held out) |
     | ``start_suspension_noise`` | float | 0.01 | half-width of the uniform start perturbation of each wheel, m |
     | ``time_weight`` | float | 1.0 | reward lost per second (``max_velocity``): the price of time against safety |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
     ``terrain`` is a library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``,
-    ``hill_ditch``, ``rough[:seed[:difficulty]]``), ``"rough"`` for a random profile drawn at each
-    reset from the ``terrain_split`` seeds, ``{"x": [...], "y": [...]}``, or a CSV path with
-    columns x,y; it must contain the start, x = 0, and put its goal past it.
+    ``hill_ditch``, ``rough[:seed[:difficulty]]``, ``features[:seed[:difficulty]]``), ``"rough"``
+    or ``"features"`` for a random profile of that generator drawn at each reset from the
+    ``terrain_split`` seeds (``features`` is rough ground with, at a random place, a big hill,
+    take-off ramps, a ledge and ditch or a climb, sized around the library's own: a training
+    distribution), ``{"x": [...], "y": [...]}``, or a CSV path with columns x,y; it must contain
+    the start, x = 0, and put its goal past it.
     ``reset(options={"terrain": ...})`` takes the same forms.
 
     Numbers are Python's or numpy's (not bools); flags are bools. ``dt`` must also keep the
@@ -248,6 +271,9 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     * The id is ``rough_terrain_gym:HighSpeedTraverse-v0``, formerly ``envs:HighSpeedTraverse-v0``:
       the package installs one import name, and the id carries it, so that ``gym.make``
       imports it in any process.
+    * Added without a new version (issue 14), since no earlier argument's episodes change:
+      ``terrain="features"`` and the ``features:SEED:DIFFICULTY`` profiles, and ``difficulty``
+      as a pair ``(low, high)``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
@@ -275,7 +301,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         control_hz: float = 20.0,
         dt: float = 0.002,
         per_wheel_torque: bool = False,
-        difficulty: float = 0.5,
+        difficulty: float | tuple[float, float] = 0.5,
         terrain_split: str = "train",
         start_suspension_noise: float = 0.01,
         time_weight: float | None = None,
@@ -291,7 +317,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             raise ValueError(f"terrain_split must be 'train' or 'test', got {terrain_split!r}")
         control_hz = checked_number("control_hz", control_hz, 1.0, 1000.0, unit="Hz")
         per_wheel_torque = flag_setting("per_wheel_torque", per_wheel_torque)
-        difficulty = checked_number("difficulty", difficulty, 0.0, 1.0)
+        difficulty = _difficulty_setting(difficulty)
         if vehicle is not None and not isinstance(vehicle, dict):
             raise ValueError(f"vehicle must be a dict of parameter overrides or None, got {vehicle!r}")
         self.params = VehicleParams.load(vehicle_set, **(vehicle or {}))
@@ -312,7 +338,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.substeps = int(substeps)
         self.control_dt = self.substeps * self.dt
         self.per_wheel_torque = bool(per_wheel_torque)
-        self.difficulty = float(difficulty)
+        self.difficulty = difficulty
         self.terrain_split = terrain_split
         self.start_suspension_noise = float(start_suspension_noise)
         self.time_weight = float(time_weight)
@@ -336,7 +362,12 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         spec = options.get("terrain", self.terrain_spec)
         if _is_random(spec):
             seeds = TRAIN_SEEDS if self.terrain_split == "train" else TEST_SEEDS
-            spec = f"rough:{int(self.np_random.integers(seeds.start, seeds.stop))}:{self.difficulty:g}"
+            seed_drawn = int(self.np_random.integers(seeds.start, seeds.stop))
+            if isinstance(self.difficulty, tuple):
+                difficulty = round(float(self.np_random.uniform(*self.difficulty)), 2)
+            else:
+                difficulty = self.difficulty
+            spec = f"{spec}:{seed_drawn}:{difficulty:g}"
         profile = self._fixed_profile if spec is self.terrain_spec else _startable(make_profile(spec))
         if self.sim is None or self.sim.terrain is not profile:
             self.sim = VehicleSim(self.params, profile, self.dt)

@@ -358,8 +358,12 @@ def rough(seed: int, difficulty: float = 0.5, length: float = 100.0) -> TerrainP
     seed = checked_number("terrain seed", seed, 0, MAX_SEED, integer=True)
     difficulty = checked_number("terrain difficulty", difficulty, 0.0, 1.0)
     length = _length("rough", length, ROUGH_START + 5.0)
-    rng = np.random.default_rng(seed)
     xs = np.linspace(0.0, length, int(length / 0.25) + 1)
+    ys = _calm_start(xs, _rough_heights(np.random.default_rng(seed), xs, difficulty, length))
+    return TerrainProfile(xs, ys, name=_name("rough", seed, difficulty, length=length))
+
+
+def _rough_heights(rng: np.random.Generator, xs: np.ndarray, difficulty: float, length: float) -> np.ndarray:
     ys = np.zeros_like(xs)
     for _ in range(int(3 + 10 * difficulty)):
         ys += _hill(
@@ -372,8 +376,92 @@ def rough(seed: int, difficulty: float = 0.5, length: float = 100.0) -> TerrainP
         ys += _hill(
             xs, rng.uniform(ROUGH_START, length - 5), rng.uniform(0.05, 0.1 + 0.3 * difficulty), rng.uniform(0.3, 1.0)
         )
-    ys[xs < 12.0] *= np.clip(xs[xs < 12.0] / 12.0, 0, 1) ** 2  # a calm start
-    return TerrainProfile(xs, ys, name=_name("rough", seed, difficulty, length=length))
+    return ys
+
+
+def _calm_start(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    ys[xs < 12.0] *= np.clip(xs[xs < 12.0] / 12.0, 0, 1) ** 2  # the rough hills' tails eased to 0 at the start
+    return ys
+
+
+def _smoothstep(u: np.ndarray) -> np.ndarray:
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _big_hill(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
+    """A hill like Fig 38's, 2-7 m high with its face at most 26 deg (Fig 38's own steepest): a
+    raised cosine, so that it begins at ``x0``, where a Gaussian's tails would reach the start."""
+    height = rng.uniform(2.0, 7.0)
+    # A raised cosine's steepest grade is height * pi / (2 * half_width): <= 0.49 from 3.2 heights.
+    half_width = max(8.0, height * rng.uniform(3.2, 3.9))
+    u = np.clip((xs - x0 - half_width) / half_width, -1.0, 1.0)
+    return 0.5 * height * (1.0 + np.cos(np.pi * u))
+
+
+def _ramps(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
+    """One or two take-off ramps like Figs 32-33's, each dropping straight back to the ground."""
+    ys = np.zeros_like(xs)
+    start = x0
+    for _ in range(int(rng.integers(1, 3))):
+        run, height = rng.uniform(5.0, 10.0), rng.uniform(0.8, 2.0)
+        inside = (xs >= start) & (xs <= start + run)
+        ys[inside] = height * (xs[inside] - start) / run
+        start += run + rng.uniform(10.0, 20.0)
+    return np.convolve(ys, np.ones(3) / 3, mode="same")
+
+
+def _ledge_ditch(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
+    """Fig 26's shape: a rise to a ledge, a ditch to jump and a lower far lip, then down again.
+
+    The rise is 2-5 m over 20 m, the ditch 2-6 m across and up to 4 m deep, the far lip 0-1.5 m
+    below the ledge; at Fig 26's own sizes (5, 6, 1.5) it takes about 13 m/s to clear.
+    """
+    rise, gap, drop = rng.uniform(2.0, 5.0), rng.uniform(2.0, 6.0), rng.uniform(0.0, 1.5)
+    lip = x0 + 20.0 + rng.uniform(2.0, 6.0)
+    ys = rise * _smoothstep((xs - x0) / 20.0)
+    ditch = (xs > lip) & (xs < lip + gap)
+    ys[ditch] = rise - min(4.0, rise) * np.sin(np.pi * (xs[ditch] - lip) / gap) ** 0.5
+    far = xs >= lip + gap
+    ys[far] = (rise - drop) * (1.0 - _smoothstep((xs[far] - lip - gap) / 20.0))
+    return ys
+
+
+def _climb(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
+    """A straight climb of 8-25 deg for 10-30 m to a plateau, eased in and out over 3 m each."""
+    grade = math.tan(math.radians(rng.uniform(8.0, 25.0)))
+    run = rng.uniform(10.0, 30.0)
+    slope = grade * _smoothstep((xs - x0) / 3.0) * (1.0 - _smoothstep((xs - x0 - run) / 3.0))
+    return np.concatenate([[0.0], np.cumsum(0.5 * (slope[1:] + slope[:-1]) * np.diff(xs))])
+
+
+FEATURES = {"none": 0.4, "hill": 0.15, "ramps": 0.15, "ledge_ditch": 0.15, "climb": 0.15}
+"""The features :func:`features` draws from, with their probabilities (``none``: rough ground alone)."""
+_FEATURE_MAKERS = {"hill": _big_hill, "ramps": _ramps, "ledge_ditch": _ledge_ditch, "climb": _climb}
+FEATURE_SPAN = 55.0
+"""Longest stretch a feature takes, m: the ledge and ditch (20 m up, 6 m to the lip, 6 m across, 20 m down)."""
+
+
+def features(seed: int, difficulty: float = 0.5, length: float = 100.0) -> TerrainProfile:
+    """:func:`rough` ground with, at a random place, one of the library's kinds of feature, drawn
+    with :data:`FEATURES`' probabilities: a big hill, take-off ramps, a ledge and ditch, a climb.
+
+    A training distribution: each feature's sizes are drawn around the library's own
+    (:func:`single_hill`, :func:`two_ramps`, :func:`hill_ditch`, :func:`incline`), so that a
+    policy meets ledges and ramps before a held-out suite's, not those profiles themselves.
+    Nothing checks that a profile can be crossed; some cannot, as some ``rough`` ones cannot.
+    """
+    seed = checked_number("terrain seed", seed, 0, MAX_SEED, integer=True)
+    difficulty = checked_number("terrain difficulty", difficulty, 0.0, 1.0)
+    length = _length("features", length, ROUGH_START + 5.0 + FEATURE_SPAN)
+    rng = np.random.default_rng(seed)
+    xs = np.linspace(0.0, length, int(length / 0.25) + 1)
+    ys = _rough_heights(rng, xs, difficulty, length)
+    kind = str(rng.choice(list(FEATURES), p=list(FEATURES.values())))
+    if kind != "none":
+        x0 = rng.uniform(ROUGH_START, length - 5.0 - FEATURE_SPAN)
+        ys = ys + _FEATURE_MAKERS[kind](rng, xs, x0)
+    return TerrainProfile(xs, _calm_start(xs, ys), name=_name("features", seed, difficulty, length=length))
 
 
 LIBRARY = {
@@ -385,8 +473,11 @@ LIBRARY = {
     "hill_ditch": hill_ditch,
     "slip_hill": slip_hill,
     "rough": rough,
+    "features": features,
 }
 """Named profiles; parameters follow the name after colons, e.g. ``incline:25`` or ``rough:7:0.8``."""
+RANDOM_GENERATORS = ("rough", "features")
+"""The generators of random profiles: ``name:seed:difficulty``, drawn afresh at each reset when named alone."""
 TRAIN_SEEDS = range(0, 1_000_000)
 TEST_SEEDS = range(1_000_000, 2_000_000)
 
@@ -415,7 +506,7 @@ def make_profile(spec: str | Mapping[str, Any] | TerrainProfile | Path) -> Terra
             raise ValueError(f"unknown terrain {spec!r}; library: {sorted(LIBRARY)}, or a CSV path")
         try:
             values = [
-                int(a) if a.lstrip("-").isdigit() and name == "rough" and k == 0 else float(a)
+                int(a) if a.lstrip("-").isdigit() and name in RANDOM_GENERATORS and k == 0 else float(a)
                 for k, a in enumerate(args)
             ]
         except ValueError:

@@ -11,6 +11,7 @@ import pytest
 
 from rough_terrain_gym import envs
 from rough_terrain_gym.envs.traverse.env import HighSpeedTraverseEnv
+from rough_terrain_gym.envs.traverse.terrain import TEST_SEEDS, TRAIN_SEEDS
 from rough_terrain_gym.planners.traverse_policies import FullThrottlePolicy, SpeedHoldPolicy, ZeroTorquePolicy
 
 ENV_ID = "HighSpeedTraverse-v0"
@@ -190,6 +191,11 @@ def test_bad_actions_raise_value_error(bad):
         ({"time_weight": -1.0}, "time_weight"),
         ({"start_suspension_noise": 0.5}, "start_suspension_noise"),
         ({"start_suspension_noise": "1cm"}, "start_suspension_noise"),
+        ({"difficulty": 1.5}, "difficulty"),
+        ({"difficulty": (0.7, 0.2)}, "low <= high"),
+        ({"difficulty": (0.1, 0.2, 0.3)}, "pair"),
+        ({"difficulty": (0.0, float("nan"))}, "difficulty high"),
+        ({"difficulty": ("0", 0.5)}, "difficulty low"),
     ],
 )
 def test_bad_settings_raise_value_error_naming_them(kwargs, message):
@@ -366,3 +372,31 @@ def test_a_snapshot_returns_the_episode_to_where_it_was():
         other.set_snapshot(snapshot)
     with pytest.raises(RuntimeError, match="reset"):
         HighSpeedTraverseEnv().get_snapshot()
+
+
+def test_a_random_terrain_is_drawn_from_its_split_with_a_difficulty_from_the_range():
+    env = gym.make(ENV_ID, terrain="features", difficulty=(0.2, 0.6))
+    difficulties = set()
+    for seed in range(40):
+        _, info = env.reset(seed=seed)
+        name, drawn_seed, difficulty = env.unwrapped.profile.name.split(":")
+        assert name == "features" and int(drawn_seed) in TRAIN_SEEDS
+        assert 0.2 <= float(difficulty) <= 0.6 and float(difficulty) == round(float(difficulty), 2)
+        difficulties.add(float(difficulty))
+    assert len(difficulties) > 20  # drawn, not fixed
+    env.reset(seed=3)
+    first = env.unwrapped.profile.name
+    env.reset(seed=3)
+    assert env.unwrapped.profile.name == first
+    test = gym.make(ENV_ID, terrain="features", terrain_split="test", difficulty=[0.3, 0.3])
+    test.reset(seed=0)
+    assert int(test.unwrapped.profile.name.split(":")[1]) in TEST_SEEDS
+    assert test.unwrapped.profile.name.endswith(":0.3")
+
+
+def test_a_fixed_difficulty_draws_as_before():
+    """A scalar difficulty draws only the seed: the profiles of runs made before the range existed."""
+    env = gym.make(ENV_ID, terrain="rough", difficulty=0.3)
+    env.reset(seed=11)
+    rng = np.random.default_rng(11)
+    assert env.unwrapped.profile.name == f"rough:{int(rng.integers(TRAIN_SEEDS.start, TRAIN_SEEDS.stop))}:0.3"

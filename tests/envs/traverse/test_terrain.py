@@ -54,7 +54,7 @@ def _refused_quickly(call, *names):
 
 @pytest.mark.parametrize("name", sorted(LIBRARY))
 def test_every_library_profile_builds(name):
-    spec = "rough:3:0.7" if name == "rough" else name
+    spec = f"{name}:3:0.7" if name in ("rough", "features") else name
     profile = make_profile(spec)
     x0, dx, ys = profile.polyline()
     assert np.all(np.isfinite(ys)) and dx == pytest.approx(0.05)
@@ -172,13 +172,16 @@ def test_every_generator_parameter_takes_numpy_scalars(name, param):
 )
 def test_every_length_builds_a_profile_or_is_refused_by_name(name):
     """Over the whole range, from too short for the generator to far past MAX_LENGTH."""
+    from rough_terrain_gym.envs.traverse.terrain import FEATURE_SPAN, ROUGH_START
+
+    shortest = ROUGH_START + 5.0 + FEATURE_SPAN if name == "features" else 20.0  # room for a feature
     for length in [*np.geomspace(1e-9, 2 * MAX_LENGTH, 25), 10.0, 15.0, 19.99, 20.0, MAX_LENGTH, -1.0, 0.0]:
         args = _valid_args(name) | {"length": float(length)}
         try:
             profile = LIBRARY[name](**args)
         except ValueError as err:
             assert "length" in str(err)
-            assert length <= 20.0 or length > MAX_LENGTH or "rises" in str(err)
+            assert length < shortest or (length == shortest == 20.0) or length > MAX_LENGTH or "rises" in str(err)
         else:
             assert 0 < length <= MAX_LENGTH
             assert profile.x[-1] == pytest.approx(length) and np.all(np.isfinite(profile.polyline()[2]))
@@ -423,3 +426,66 @@ def test_the_compiled_heights_are_height_bit_for_bit(spec):
     xs = np.concatenate([rng.uniform(profile.x[0] - 60, profile.x[-1] + 60, 3000), breaks, profile.x, [-1e9, 1e9]])
     expected = np.asarray(profile.height(xs))
     assert np.array_equal(heights_at(breaks, coefficients, xs, np.empty_like(xs)), expected)
+
+
+# ---------------------------------------------------------------- the features training distribution (issue 14)
+
+
+def _feature_of(seed: int, difficulty: float = 0.3):
+    """The feature ``features(seed)`` adds to ``rough(seed)``'s ground: its x and heights."""
+    from rough_terrain_gym.envs.traverse.terrain import features, rough
+
+    with_feature, ground = features(seed, difficulty), rough(seed, difficulty)
+    np.testing.assert_array_equal(with_feature.x, ground.x)
+    return ground.x, with_feature.y - ground.y
+
+
+def test_features_is_rough_ground_plus_one_feature_inside_its_span():
+    from rough_terrain_gym.envs.traverse.terrain import FEATURE_SPAN, ROUGH_START
+
+    plain = 0
+    for seed in range(60):
+        xs, added = _feature_of(seed)
+        moved = np.flatnonzero(np.abs(added) > 1e-9)
+        if moved.size == 0:
+            plain += 1  # "none": the very profile rough(seed) makes
+            continue
+        assert xs[moved[0]] >= ROUGH_START - 0.25  # ramps are smoothed over one point
+        # A climb leaves a plateau to the end; anything else is back to the ground within its span.
+        if not np.allclose(added[xs > xs[moved[0]] + FEATURE_SPAN], added[-1]):
+            raise AssertionError(f"seed {seed}: the feature changes past its {FEATURE_SPAN} m span")
+    # FEATURES gives "none" 40 %: 60 draws land within 12 to 36 about as surely as anything.
+    assert 12 <= plain <= 36
+
+
+def test_each_kind_of_feature_has_its_library_shape():
+    from rough_terrain_gym.envs.traverse import terrain as t
+    from rough_terrain_gym.envs.traverse.terrain import FEATURE_SPAN
+
+    xs = np.linspace(0.0, 100.0, 401)
+    for seed in range(30):
+        rng = np.random.default_rng(seed)
+        hill = t._big_hill(rng, xs, 20.0)
+        assert 2.0 <= hill.max() <= 7.0 and np.abs(np.gradient(hill, xs)).max() <= math.tan(math.radians(26.2))
+        assert hill[xs <= 20.0].max() == 0.0 and hill[xs >= 20.0 + FEATURE_SPAN].max() == 0.0
+        ramps = t._ramps(rng, xs, 20.0)
+        assert 0.5 < ramps.max() <= 2.0 and ramps.min() >= 0.0 and ramps[xs < 19.0].max() == 0.0
+        ledge = t._ledge_ditch(rng, xs, 20.0)
+        top = ledge[(xs > 40.0) & (xs < 42.0)].max()
+        assert 2.0 <= top <= 5.0 and ledge.min() < top - 1.0  # a ditch below the ledge
+        assert abs(ledge[-1]) < 1e-9 and ledge[xs < 20.0].max() == 0.0
+        climb = t._climb(rng, xs, 20.0)
+        steepest = math.degrees(math.atan(np.diff(climb).max() / 0.25))
+        assert 8.0 - 0.5 <= steepest <= 25.0 + 0.5
+        assert np.diff(climb).min() >= 0.0 and np.ptp(climb[xs > 20.0 + 30.0 + 3.5]) < 1e-9  # then level
+
+
+def test_features_name_replays_it_and_short_profiles_are_refused():
+    from rough_terrain_gym.envs.traverse.terrain import features
+
+    profile = features(7, 0.45)
+    assert profile.name == "features:7:0.45"
+    np.testing.assert_array_equal(make_profile(profile.name).y, profile.y)
+    np.testing.assert_array_equal(make_profile("features:7:0.45:150").x, features(7, 0.45, 150.0).x)
+    with pytest.raises(ValueError, match="features length"):
+        features(7, 0.45, 60.0)
