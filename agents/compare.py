@@ -44,14 +44,12 @@ def _open_loop_dfs(nominal_kwargs: dict[str, Any]) -> Callable[[gym.Env], Any]:
     return lambda env: ReplanEachEpisode(plan)
 
 
-def robustness(episodes: int, seed: int, progress: Any = None) -> dict[str, Any]:
-    """PPO (closed loop) against the open-loop DFS replay with friction ±20 % and a perturbed
-    initial suspension state."""
+def robustness_cases() -> dict[str, dict[str, Any]]:
+    """The robustness cases, by label: each one's change to the nominal env's keyword arguments."""
     from rough_terrain_gym.envs.traverse.vehicle import VehicleParams
 
     mu = VehicleParams.load("passenger").mu
-    nominal = {**TRAVERSE_ENV_KWARGS, "terrain_split": "test"}
-    cases = {
+    return {
         "nominal": {},
         f"friction -{FRICTION_CHANGE:.0%} (mu = {mu * (1 - FRICTION_CHANGE):.2f})": {
             "vehicle": {"mu": mu * (1 - FRICTION_CHANGE)}
@@ -61,11 +59,20 @@ def robustness(episodes: int, seed: int, progress: Any = None) -> dict[str, Any]
         },
         f"suspension start +-{PERTURBED_SUSPENSION_M * 100:.0f} cm": {"start_suspension_noise": PERTURBED_SUSPENSION_M},
     }
+
+
+def robustness(
+    episodes: int, seed: int, progress: Any = None, policy: str | None = "ppo", open_loop_dfs: bool = True
+) -> dict[str, Any]:
+    """``policy`` (closed loop; the shipped PPO by default, ``ALGO:PATH``, or None) against the
+    open-loop DFS replay (unless ``open_loop_dfs`` is False) with friction ±20 % and a perturbed
+    initial suspension state, on ``episodes`` held-out profiles of :data:`TRAVERSE_ENV_KWARGS`."""
+    nominal = {**TRAVERSE_ENV_KWARGS, "terrain_split": "test"}
     out: dict[str, Any] = {}
-    for label, change in cases.items():
+    for label, change in robustness_cases().items():
         report = evaluate(
             "HighSpeedTraverse-v0",
-            ["ppo", "dfs_open_loop"],
+            [name for name in (policy, "dfs_open_loop" if open_loop_dfs else None) if name],
             episodes,
             seed,
             {**nominal, **change},

@@ -90,8 +90,8 @@ def terrain_words(name: Any) -> str:
     name = str(getattr(name, "name", name))
     head, *args = name.split(":")
     args = [_number(a) for a in args]
-    if head == "rough" and args:
-        words = [f"rough profile, seed {args[0]}"]
+    if head in ("rough", "features") and args:
+        words = [f"{'rough profile' if head == 'rough' else 'rough profile with a feature'}, seed {args[0]}"]
         if len(args) > 1:
             words.append(f"difficulty {args[1]}")
         if len(args) > 2:
@@ -137,11 +137,14 @@ def report_terrain_words(report: dict) -> str:
     difficulty 0.3``), from its env kwargs and the env's defaults."""
     kwargs = {**_env_defaults(report["env"]), **report.get("env_kwargs", {})}
     terrain = kwargs.get("terrain")
-    if terrain in ("rough", "random"):
-        kind = "profiles" if terrain == "rough" else "terrain"
+    if terrain in ("rough", "random", "features"):
+        kind = {"rough": "profiles", "random": "terrain", "features": "profiles with features"}[terrain]
         words = f"random rough {kind}"
-        if "difficulty" in kwargs:
-            words += f", difficulty {kwargs['difficulty']:g}"
+        difficulty = kwargs.get("difficulty")
+        if isinstance(difficulty, (list, tuple)) and len(difficulty) == 2:
+            words += f", difficulty {difficulty[0]:g} to {difficulty[1]:g}"
+        elif difficulty is not None:
+            words += f", difficulty {difficulty:g}"
         return words
     if terrain is None:
         return ""

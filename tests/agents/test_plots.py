@@ -270,6 +270,14 @@ def test_terrain_words_spell_out_a_replay_spec():
     assert plots.terrain_words(make_profile("single_hill")) == "single hill"
     assert "50 m" in plots.terrain_words("rough:3:0.5:50")
     assert plots.terrain_words("data/my_profile.csv") == "profile from my_profile.csv"
+    assert plots.terrain_words("features:12:0.45") == "rough profile with a feature, seed 12, difficulty 0.45"
+
+
+def test_report_terrain_words_read_a_difficulty_range():
+    report = {"env": "HighSpeedTraverse-v0", "env_kwargs": {"terrain": "features", "difficulty": [0.0, 0.7]}}
+    assert plots.report_terrain_words(report) == "random rough profiles with features, difficulty 0 to 0.7"
+    report["env_kwargs"] = {"terrain": "rough", "difficulty": 0.3}
+    assert plots.report_terrain_words(report) == "random rough profiles, difficulty 0.3"
 
 
 def test_policy_labels_are_short_wrapped_and_still_distinct():

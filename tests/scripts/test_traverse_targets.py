@@ -1,0 +1,55 @@
+"""scripts/traverse-targets.py: issue 14's traverse targets, scored on made-up suite episodes."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "traverse-targets.py"
+
+
+@pytest.fixture(scope="module")
+def targets():
+    spec = importlib.util.spec_from_file_location("traverse_targets", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _episode(id_, feature, difficulty, success, time_s):
+    return {"id": id_, "feature": feature, "difficulty": difficulty, "success": success, "time_s": time_s}
+
+
+def _dfs():
+    episodes = [_episode(f"rough-0.5-{k}", "rough", 0.5, k < 5, 10.0 if k < 5 else None) for k in range(6)]
+    episodes += [_episode("single_hill-0", "single_hill", None, True, 8.0)]
+    episodes += [_episode("incline-30-0", "incline", None, False, None)]
+    return {e["id"]: e for e in episodes}
+
+
+def test_success_at_a_difficulty_is_measured_against_dfs_there(targets):
+    dfs = _dfs()
+    by_group = targets.seed_scores(list(dfs.values()), dfs)["success_by_group"]
+    assert by_group == {"library": 0.5, "rough 0.5": pytest.approx(5 / 6)}
+    # 5 of 6 where DFS crosses 5 of 6 meets 95 % of DFS's; 4 of 6 does not.
+    for crossed, expected in ((5, True), (4, False)):
+        run = [_episode(f"rough-0.5-{k}", "rough", 0.5, k < crossed, 10.0 if k < crossed else None) for k in range(6)]
+        run += [_episode("single_hill-0", "single_hill", None, True, 8.0), _episode("incline-30-0", "incline", None, False, None)]
+        met = targets._met(targets.seed_scores(run, dfs), by_group)
+        assert met["success rough 0.5 >= 95% of DFS's (0.833)"] is expected
+
+
+def test_the_library_and_time_targets(targets):
+    dfs = _dfs()
+    run = [_episode(f"rough-0.5-{k}", "rough", 0.5, k in (0, 5), 12.0 if k in (0, 5) else None) for k in range(6)]
+    run += [_episode("single_hill-0", "single_hill", None, True, 8.4), _episode("incline-30-0", "incline", None, False, None)]
+    scores = targets.seed_scores(run, dfs)
+    # Paired over profiles both crossed only: rough-0.5-5 (DFS failed) and the incline drop out.
+    assert scores["time_ratio"] == pytest.approx((12.0 + 8.4) / (10.0 + 8.0))
+    assert scores["single_hill_time_ratio"] == pytest.approx(8.4 / 8.0)
+    assert scores["library_crossed"] == {"single_hill-0": True}  # the incline DFS fails is not asked for
+    met = targets._met(scores, scores["success_by_group"] | {"rough 0.5": 5 / 6})
+    assert met["every library profile DFS crosses"] and met["single_hill time <= 1.1 x DFS"]
+    assert not met["time <= 1.1 x DFS"]
+    run[-2]["success"] = False
+    assert not targets._met(targets.seed_scores(run, dfs), {"library": 0.5})["every library profile DFS crosses"]
