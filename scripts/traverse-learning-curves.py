@@ -93,16 +93,28 @@ def plot(result: dict, path: str) -> None:
         for variant, seeds in sorted(result["runs"].items()):
             steps = sorted({p["step"] for points in seeds.values() for p in points})
             for points in seeds.values():
-                ax.plot([p["step"] for p in points], [_panel_value(p, panel) for p in points], color=colours[variant], alpha=0.25)
-            mean = [np.nanmean([_panel_value(p, panel) for pts in seeds.values() for p in pts if p["step"] == s]) for s in steps]
-            ax.plot(steps, mean, color=colours[variant], marker="o", markersize=3, label=f"{variant} (mean of {len(seeds)})")
+                ax.plot(
+                    [p["step"] for p in points],
+                    [_panel_value(p, panel) for p in points],
+                    color=colours[variant],
+                    alpha=0.25,
+                )
+            mean = [
+                np.nanmean([_panel_value(p, panel) for pts in seeds.values() for p in pts if p["step"] == s])
+                for s in steps
+            ]
+            ax.plot(
+                steps, mean, color=colours[variant], marker="o", markersize=3, label=f"{variant} (mean of {len(seeds)})"
+            )
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("PPO steps")
     axes[0, 0].legend(fontsize=8, loc="lower right")
     axes[1, 1].legend(fontsize=8, loc="upper right")
-    fig.suptitle(f"HighSpeedTraverse-v0 on {result['suite']}: learning curves per recipe (thin: each seed), DFS as lines")
+    fig.suptitle(
+        f"HighSpeedTraverse-v0 on {result['suite']}: learning curves per recipe (thin: each seed), DFS as lines"
+    )
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

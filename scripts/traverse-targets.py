@@ -48,9 +48,7 @@ def _group(episode: dict) -> str:
 def _time_ratio(episodes: list[dict], dfs: dict[str, dict], where=lambda e: True) -> float | None:
     """Mean time over the profiles both crossed, over DFS's mean time on them."""
     pairs = [
-        (e["time_s"], dfs[e["id"]]["time_s"])
-        for e in episodes
-        if where(e) and e["success"] and dfs[e["id"]]["success"]
+        (e["time_s"], dfs[e["id"]]["time_s"]) for e in episodes if where(e) and e["success"] and dfs[e["id"]]["success"]
     ]
     return sum(a for a, _ in pairs) / sum(b for _, b in pairs) if pairs else None
 

@@ -34,7 +34,10 @@ def test_success_at_a_difficulty_is_measured_against_dfs_there(targets):
     # 5 of 6 where DFS crosses 5 of 6 meets 95 % of DFS's; 4 of 6 does not.
     for crossed, expected in ((5, True), (4, False)):
         run = [_episode(f"rough-0.5-{k}", "rough", 0.5, k < crossed, 10.0 if k < crossed else None) for k in range(6)]
-        run += [_episode("single_hill-0", "single_hill", None, True, 8.0), _episode("incline-30-0", "incline", None, False, None)]
+        run += [
+            _episode("single_hill-0", "single_hill", None, True, 8.0),
+            _episode("incline-30-0", "incline", None, False, None),
+        ]
         met = targets._met(targets.seed_scores(run, dfs), by_group)
         assert met["success rough 0.5 >= 95% of DFS's (0.833)"] is expected
 
@@ -42,7 +45,10 @@ def test_success_at_a_difficulty_is_measured_against_dfs_there(targets):
 def test_the_library_and_time_targets(targets):
     dfs = _dfs()
     run = [_episode(f"rough-0.5-{k}", "rough", 0.5, k in (0, 5), 12.0 if k in (0, 5) else None) for k in range(6)]
-    run += [_episode("single_hill-0", "single_hill", None, True, 8.4), _episode("incline-30-0", "incline", None, False, None)]
+    run += [
+        _episode("single_hill-0", "single_hill", None, True, 8.4),
+        _episode("incline-30-0", "incline", None, False, None),
+    ]
     scores = targets.seed_scores(run, dfs)
     # Paired over profiles both crossed only: rough-0.5-5 (DFS failed) and the incline drop out.
     assert scores["time_ratio"] == pytest.approx((12.0 + 8.4) / (10.0 + 8.0))
