@@ -889,8 +889,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     from rough_terrain_gym.agents.report import build_report, markdown, plot_report
     from rough_terrain_gym.agents.sweep import SweepError
 
-    if not Path(args.out).is_dir():
-        raise CLIError(f"{args.out} is not a sweep's output folder")
+    for out in args.out:
+        if not Path(out).is_dir():
+            raise CLIError(f"{out} is not a sweep's output folder")
     if args.plot_dir is not None:
         _needs_matplotlib("--plot-dir")
         _output_dir("--plot-dir", args.plot_dir)
@@ -1313,7 +1314,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_suite)
 
     p = sub.add_parser("report", help="aggregate a sweep's results across seeds: IQM, 95 %% intervals, P(improvement)")
-    p.add_argument("out", help="a sweep's output folder (it holds results.jsonl)")
+    p.add_argument(
+        "out",
+        nargs="+",
+        help="a sweep's output folder (it holds results.jsonl); several are reported as one, "
+        "a job they share taken once (refused where its runs differ)",
+    )
     p.add_argument("--plot-dir", help="write performance profiles and IQM plots here (needs the 'plot' extra)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_report, compiles=False)

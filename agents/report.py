@@ -97,12 +97,48 @@ def _summary(matrix: np.ndarray | None, reps: int, seed: int, statistic: str = "
     }
 
 
-def build_report(out: str | os.PathLike[str], reps: int = 2000, seed: int = 0) -> dict[str, Any]:
-    """The report of the sweep in ``out`` (its ``results.jsonl``), as ``rtg report --json`` prints it."""
-    records = read_results(out)
-    if not records:
-        raise SweepError(f"{Path(out) / 'results.jsonl'}: no results (run rtg sweep first)")
-    latest = latest_records(records)
+Outs = str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
+"""One sweep's output folder, or several, reported as one."""
+
+
+def _folders(outs: Outs) -> list[Path]:
+    return [Path(outs)] if isinstance(outs, (str, os.PathLike)) else [Path(o) for o in outs]
+
+
+def merged_records(outs: Outs) -> dict[str, Mapping[str, Any]]:
+    """The last record of each job over the sweeps in ``outs``, so that a report can set one
+    sweep's runs beside another's (PPO's and SAC's, say). A job two sweeps both ran is taken
+    from the first that has it when it ran with the same parameters and scored the same
+    episodes (a reference, a shared run); one that differs in either is refused: its name alone
+    cannot tell the two apart in a table."""
+    merged: dict[str, Mapping[str, Any]] = {}
+    where: dict[str, Path] = {}
+    for folder in _folders(outs):
+        records = read_results(folder)
+        if not records:
+            raise SweepError(f"{folder / 'results.jsonl'}: no results (run rtg sweep first)")
+        for job, record in latest_records(records).items():
+            if job not in merged:
+                merged[job], where[job] = record, folder
+                continue
+            first = merged[job]
+            same = first.get("key") == record.get("key") and _episodes(first) == _episodes(record)
+            if not same:
+                raise SweepError(
+                    f"job {job} is in both {where[job]} and {folder} with other parameters or scores: "
+                    "report them apart, or rename one sweep's variant"
+                )
+    return merged
+
+
+def _episodes(record: Mapping[str, Any]) -> dict[str, Any]:
+    return {suite: result.get("episodes") for suite, result in record.get("suites", {}).items()}
+
+
+def build_report(out: Outs, reps: int = 2000, seed: int = 0) -> dict[str, Any]:
+    """The report of the sweep in ``out`` (its ``results.jsonl``), or of several sweeps' as one,
+    as ``rtg report --json`` prints it."""
+    latest = merged_records(out)
     done = [r for r in latest.values() if r.get("status") == "done"]
     failed = [r for r in latest.values() if r.get("status") != "done"]
     names = sorted({str(r.get("sweep")) for r in latest.values() if r.get("sweep")})
@@ -126,7 +162,7 @@ def build_report(out: str | os.PathLike[str], reps: int = 2000, seed: int = 0) -
     for (env, algo, variant, suite), by_seed in sorted(learned.items()):
         groups.append(_group(env, algo, variant, suite, by_seed, references, reps, seed, learned=True))
     return {
-        "sweep": ", ".join(names) if names else Path(out).name,
+        "sweep": ", ".join(names) if names else ", ".join(f.name for f in _folders(out)),
         "jobs": {"done": len(done), "failed": len(failed)},
         "groups": groups,
     }
@@ -230,7 +266,7 @@ def markdown(report: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def plot_report(out: str | os.PathLike[str], report: Mapping[str, Any], plot_dir: str | os.PathLike[str]) -> list[str]:
+def plot_report(out: Outs, report: Mapping[str, Any], plot_dir: str | os.PathLike[str]) -> list[str]:
     """Per env and suite: the performance profile of the (normalized, where possible) return
     with 95 % bands, and each metric's IQM with its interval. Returns the PNG paths."""
     import matplotlib
@@ -240,7 +276,7 @@ def plot_report(out: str | os.PathLike[str], report: Mapping[str, Any], plot_dir
 
     plot_dir = Path(plot_dir)
     plot_dir.mkdir(parents=True, exist_ok=True)
-    latest = latest_records(read_results(out))
+    latest = merged_records(out)
     paths = []
     tables: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
     for group in report["groups"]:

@@ -172,3 +172,37 @@ def test_rtg_report_refuses_a_folder_without_results(tmp_path, capsys):
     assert main(["report", str(tmp_path)]) == 2
     assert "no results" in capsys.readouterr().err
     assert main(["report", str(tmp_path / "missing")]) == 2
+
+
+def _second_sweep(folder, sac_returns=(2, 2, 2, 2), cg_returns=(10, 10, 10, 10)):
+    """A second sweep beside the fixture's: SAC on the SRR, with its own copy of CG's job."""
+    srr = "SRRReconfig-v0"
+    folder.mkdir()
+    lines = [
+        record(srr, SRR_SUITE, "reference", "cg", None, srr_episodes(list(cg_returns))),
+        record(srr, SRR_SUITE, "reference", "fixed", None, srr_episodes([0, 0, 0, 0])),
+        *(record(srr, SRR_SUITE, "train", "sac", s, srr_episodes(list(sac_returns))) for s in range(3)),
+    ]
+    (folder / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in lines))
+    return folder
+
+
+def test_several_sweeps_report_as_one(sweep_dir, tmp_path, capsys):
+    other = _second_sweep(tmp_path / "sac-sweep")
+    both = build_report([sweep_dir, other])
+    assert group(both, "SRRReconfig-v0", "sac", "default")["seeds"] == [0, 1, 2]
+    # The fixture's own groups come out as they do alone: CG's shared job is counted once.
+    alone = build_report(sweep_dir)
+    for g in alone["groups"]:
+        assert group(both, g["env"], g["algo"], g["variant"]) == g
+    assert both["jobs"]["done"] == alone["jobs"]["done"] + 3
+    assert main(["report", str(sweep_dir), str(other), "--json"]) == 0
+    assert {g["algo"] for g in json.loads(capsys.readouterr().out)["groups"]} == {"ppo", "sac", "reference"}
+
+
+def test_a_job_two_sweeps_ran_differently_is_refused(sweep_dir, tmp_path, capsys):
+    other = _second_sweep(tmp_path / "sac-sweep", cg_returns=(9, 10, 10, 10))
+    assert main(["report", str(sweep_dir), str(other)]) == 2
+    err = capsys.readouterr().err
+    assert "SRRReconfig-v0/reference/cg" in err and "sac-sweep" in err
+    assert main(["report", str(sweep_dir), str(tmp_path / "missing")]) == 2
