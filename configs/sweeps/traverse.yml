@@ -2,7 +2,8 @@
 # trained on two distributions, scored on the frozen suite traverse-test-v0 beside every reference.
 #   rtg sweep configs/sweeps/traverse.yml --out sweeps/traverse
 #   rtg report sweeps/traverse --plot-dir docs/traverse
-# rough03:  configs/ppo.yml's recipe as it stands: random rough profiles at difficulty 0.3 only.
+# rough03:  the recipe before issue 14: random rough profiles at difficulty 0.3 only, spelled out
+#           so that this sweep means the same whatever configs/ppo.yml's traverse entry becomes.
 # features: the same PPO on `terrain: features` (rough ground with a big hill, take-off ramps, a
 #           ledge and ditch or a climb at a random place; rough alone 40 % of the time) at a
 #           difficulty drawn from [0, 0.7] each episode: the suite's kinds of ground, never its
@@ -14,7 +15,9 @@ variants:
   features:
     rtg:
       env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0}
-  rough03: {}
+  rough03:
+    rtg:
+      env_kwargs: {terrain: rough, difficulty: 0.3, time_weight: 1.0}
 cpus_per_job: 1
 retries: 2
 envs:
