@@ -1,9 +1,13 @@
-# The runs behind the README's "PPO against the references" tables:
+# The SRR runs behind the README's "PPO against the references" tables, reported beside the
+# traverse sweep's and the SAC sweep's as one:
 #   rtg sweep configs/sweeps/baselines.yml --out sweeps/baselines
-#   rtg report sweeps/baselines --plot-dir docs/baselines
-# PPO with configs/ppo.yml's recipe per env (its n_timesteps), five training seeds each, every
-# run scored on the env's frozen held-out suite beside the references (scored once: they are
-# deterministic). A rerun skips what is done, so the sweep can run in parts.
+#   rtg sweep configs/sweeps/traverse.yml --out sweeps/traverse
+#   rtg sweep configs/sweeps/sac.yml --out sweeps/sac
+#   rtg report sweeps/baselines sweeps/traverse sweeps/sac --plot-dir docs/baselines
+# PPO with configs/ppo.yml's SRR recipe (CG cloned), five training seeds, each run scored on the
+# frozen held-out suite beside the references (scored once: they are deterministic). The
+# traverse's PPO runs are the traverse sweep's (its two training distributions, five seeds each).
+# A rerun skips what is done, so the sweep can run in parts.
 name: baselines
 algos: [ppo]
 seeds: [0, 1, 2, 3, 4]
@@ -15,6 +19,3 @@ envs:
   SRRReconfig-v0:
     suites: [srr-test-v0]
     references: [cg, fixed]
-  HighSpeedTraverse-v0:
-    suites: [traverse-test-v0]
-    references: [dfs, point_mass, speed_hold, full_throttle, zero]

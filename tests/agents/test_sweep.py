@@ -189,14 +189,17 @@ def test_sweep_files_are_checked_naming_the_bad_key(tmp_path):
             load_sweep(path)
 
 
-def test_the_shipped_baselines_sweep_expands_to_five_seeds_per_env_and_its_references():
+def test_the_readmes_baselines_sweeps_give_five_seeds_per_env_and_recipe_and_every_reference():
+    """The README's "PPO against the references" is rtg report over the baselines and traverse
+    sweeps (and SAC's): between them, five seeds of each env's recipe, and their references."""
     from importlib.resources import files
 
-    path = Path(str(files("rough_terrain_gym.configs").joinpath("sweeps/baselines.yml")))
-    jobs = expand(load_sweep(path))
+    folder = Path(str(files("rough_terrain_gym.configs").joinpath("sweeps")))
+    jobs = [j for name in ("baselines.yml", "traverse.yml") for j in expand(load_sweep(folder / name))]
     trained = [j for j in jobs if j.kind == "train"]
     for env in ("SRRReconfig-v0", "HighSpeedTraverse-v0"):
-        assert len({j.seed for j in trained if j.env == env}) >= 5
+        for variant in {j.variant for j in trained if j.env == env}:
+            assert len({j.seed for j in trained if (j.env, j.variant) == (env, variant)}) >= 5
     assert {j.algo for j in jobs if j.kind == "reference"} >= {"cg", "fixed", "dfs", "zero"}
     assert len({j.id for j in jobs}) == len(jobs) and len({j.key for j in jobs}) == len(jobs)
 
