@@ -1269,11 +1269,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "export",
         help="write a model in rl-baselines3-zoo's layout, for the zoo's enjoy and plain stable-baselines3",
-        description="Check a model as loading does, then write it under OUT/ppo/ENV_N/ as rl-baselines3-zoo "
+        description="Check a model as loading does, then write it under OUT/ALGO/ENV_N/ (ALGO: ppo, sac or td3) "
+        "as rl-baselines3-zoo "
         "lays out a run: ENV.zip (stable-baselines3's model file, copied byte for byte), ENV/vecnormalize.pkl "
         "(a VecNormalize with the model's statistics), ENV/config.yml and ENV/args.yml (what rl_zoo3.enjoy "
         "reads, env kwargs included). N is the next free experiment id, 1 in a new folder. In plain "
-        "stable-baselines3, PPO.load the zip with custom_objects for learning_rate and lr_schedule, as the "
+        "stable-baselines3, PPO.load (SAC.load, TD3.load) the zip with custom_objects for learning_rate and "
+        "lr_schedule, as the "
         "zoo's enjoy does (see the README). These are "
         "stable-baselines3's and the zoo's pickle-based formats: loading them executes code, so load them only "
         "where you trust the model. rtg itself never loads them.",
@@ -1281,9 +1283,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "model",
         metavar="MODEL",
-        help="ppo (the shipped model of --env), or ppo:PATH or PATH: a bundle's zip or sidecar, or a run folder",
+        help="ppo (the shipped model of --env), or ALGO:PATH (ppo:, sac:, td3:: the bundle must be of it) or "
+        "PATH: a bundle's zip or sidecar, or a run folder",
     )
-    p.add_argument("out", metavar="OUT", help="the zoo's log folder to write ppo/ENV_N/ in (made if missing)")
+    p.add_argument("out", metavar="OUT", help="the zoo's log folder to write ALGO/ENV_N/ in (made if missing)")
     p.add_argument("--env", help="the env id: which shipped model; for a PATH, the env the model must be of")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_export)

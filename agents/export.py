@@ -7,16 +7,16 @@ Two things live here:
   its ``rtg:`` entry (the env kwargs, evaluation and checkpoint frequencies), so those become
   flags. It is the one source of the commands in ``configs/ppo.yml``'s comment and the README;
   ``tests/agents/test_zoo.py`` runs what it returns and checks both texts against it.
-* :func:`export_model` (``rtg export``): a shipped model or any ``rtg train`` bundle written in
-  the zoo's log-folder layout, ``OUT/ppo/ENV_N/``::
+* :func:`export_model` (``rtg export``): a shipped model or any ``rtg train`` bundle (PPO, SAC
+  or TD3) written in the zoo's log-folder layout, ``OUT/ALGO/ENV_N/``::
 
       ENV.zip                   stable-baselines3's model file, byte for byte the bundle's
       ENV/vecnormalize.pkl      a VecNormalize with the bundle's statistics (VecNormalize.save)
       ENV/config.yml            the hyperparameters, as the zoo's train.py saves them
       ENV/args.yml              the arguments rl_zoo3.enjoy reads (env_kwargs among them)
 
-  which ``rl_zoo3.enjoy`` (``-f OUT --exp-id N``), ``PPO.load`` and ``VecNormalize.load``
-  read. The bundle is checked first exactly as :func:`~rough_terrain_gym.agents.training.load_agent`
+  which ``rl_zoo3.enjoy`` (``--algo ALGO -f OUT --exp-id N``), ``PPO.load`` (``SAC.load``,
+  ``TD3.load``) and ``VecNormalize.load`` read. The bundle is checked first exactly as :func:`~rough_terrain_gym.agents.training.load_agent`
   checks it (checksums, and for a shipped model the checksums listed in
   :mod:`~rough_terrain_gym.agents.shipped`; settings; weights read weights-only), and the zip's
   bytes are hashed again as they are copied.
@@ -155,14 +155,14 @@ def zoo_train_command(env_id: str, config: str | os.PathLike[str] = CONFIG_IN_A_
     return shell_line(["python", "-m", "rl_zoo3.train", *zoo_train_args(env_id, config, seed)])
 
 
-def zoo_enjoy_args(env_id: str, folder: str | os.PathLike[str], exp_id: int = 1) -> list[str]:
+def zoo_enjoy_args(env_id: str, folder: str | os.PathLike[str], exp_id: int = 1, algo: str = ZOO_ALGO) -> list[str]:
     """The arguments of ``python -m rl_zoo3.enjoy`` that run an exported model, deterministically
     and without rendering, for ``-n 1000`` steps (the zoo's default)."""
     from rough_terrain_gym import envs
 
     return [
         "--algo",
-        ZOO_ALGO,
+        algo,
         "--env",
         envs.registered_id(env_id),
         "--gym-packages",
@@ -176,8 +176,8 @@ def zoo_enjoy_args(env_id: str, folder: str | os.PathLike[str], exp_id: int = 1)
     ]
 
 
-def zoo_enjoy_command(env_id: str, folder: str | os.PathLike[str], exp_id: int = 1) -> str:
-    return shell_line(["python", "-m", "rl_zoo3.enjoy", *zoo_enjoy_args(env_id, folder, exp_id)])
+def zoo_enjoy_command(env_id: str, folder: str | os.PathLike[str], exp_id: int = 1, algo: str = ZOO_ALGO) -> str:
+    return shell_line(["python", "-m", "rl_zoo3.enjoy", *zoo_enjoy_args(env_id, folder, exp_id, algo)])
 
 
 # ---------------------------------------------------------------------- rtg export
@@ -187,12 +187,14 @@ class ExportResult:
     source: str
     """What was exported: ``ppo`` (the shipped model) or the bundle's zip."""
     folder: Path
-    """``OUT/ppo/ENV_N``: the zoo's experiment folder."""
+    """``OUT/ALGO/ENV_N``: the zoo's experiment folder."""
     exp_id: int
     files: list[Path]
     """Every file written, in the order listed in the module docstring."""
     env_wrapper: str | None = None
     """The wrapper the policy acts through (its config's ``env_wrapper``), or None."""
+    algo: str = ZOO_ALGO
+    """The model's algorithm: ``ppo``, ``sac`` or ``td3``, the zoo's folder name for it."""
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -201,7 +203,8 @@ class ExportResult:
             "folder": str(self.folder),
             "exp_id": self.exp_id,
             "files": [str(path) for path in self.files],
-            "enjoy": zoo_enjoy_command(self.env_id, self.folder.parent.parent, self.exp_id),
+            "algo": self.algo,
+            "enjoy": zoo_enjoy_command(self.env_id, self.folder.parent.parent, self.exp_id, self.algo),
             "env_wrapper": self.env_wrapper,
         }
 
@@ -209,12 +212,13 @@ class ExportResult:
 def _resolve_model(model: str, env_id: str | None) -> tuple[Path, dict[str, str] | None, str, str | None]:
     """``(bundle path, checksums to hold it to, source label, env id)`` of ``rtg export``'s MODEL."""
     from rough_terrain_gym import envs
+    from rough_terrain_gym.agents.evaluation import learned_prefix
     from rough_terrain_gym.agents.shipped import SHIPPED
 
     if env_id is not None:
         env_id = envs.registered_id(env_id)
     if not isinstance(model, str) or not model:
-        raise ValueError("MODEL must be 'ppo' (the shipped model of --env), ppo:PATH or a bundle's PATH")
+        raise ValueError("MODEL must be 'ppo' (the shipped model of --env), ALGO:PATH or a bundle's PATH")
     if model == "ppo":
         if env_id is None:
             raise ValueError(f"MODEL ppo is the shipped model of --env ENV_ID; choose from {list(envs.ENV_IDS)}")
@@ -222,9 +226,10 @@ def _resolve_model(model: str, env_id: str | None) -> tuple[Path, dict[str, str]
             raise ValueError(f"no shipped PPO model for {env_id}; shipped: {sorted(SHIPPED)}")
         entry = SHIPPED[env_id]
         return entry.model_path, entry.expected_sha256, "ppo", env_id
-    text = model[4:] if model.startswith("ppo:") else model
+    prefix = learned_prefix(model)
+    text = model[len(prefix) + 1 :] if prefix is not None else model
     if not text:
-        raise ValueError("ppo: needs a path, e.g. ppo:runs/RUN/model.zip")
+        raise ValueError(f"{prefix}: needs a path, e.g. {prefix}:runs/RUN/model.zip")
     path = Path(text)
     if not path.exists():
         raise ValueError(
@@ -272,7 +277,7 @@ def _latest_exp_id(algo_dir: Path, env_id: str) -> int:
 
 
 def _zoo_files(
-    staging: Path, env_id: str, model_bytes: bytes, sidecar: dict[str, Any], normalization: Any
+    staging: Path, env_id: str, model_bytes: bytes, sidecar: dict[str, Any], normalization: Any, algo: str = ZOO_ALGO
 ) -> list[str]:
     """Write the experiment folder's files into ``staging``; returns their paths relative to it."""
     import yaml
@@ -295,7 +300,7 @@ def _zoo_files(
     rtg = sidecar["rtg"]
     eval_env_kwargs = {**sidecar["env_kwargs"], **rtg.get("eval_env_kwargs", {})}
     args = {
-        "algo": ZOO_ALGO,
+        "algo": algo,
         "conf_file": None,
         "device": "cpu",
         "env": env_id,
@@ -365,11 +370,12 @@ def export_model(model: str, out: str | os.PathLike[str], env_id: str | None = N
         raise ValueError("OUT must not be empty")
     out = Path(out)
     _check_out(out)
+    from rough_terrain_gym.agents.evaluation import learned_prefix
+
     path, expected, source, env_id = _resolve_model(model, env_id)
-    agent = load_agent(path, expected_sha256=expected)  # every check loading does
+    prefix = learned_prefix(model) if isinstance(model, str) else None
+    agent = load_agent(path, expected_sha256=expected, algo=prefix)  # every check loading does
     sidecar = agent.sidecar
-    if agent.algo != ZOO_ALGO:
-        raise ValueError(f"model {path} is a {agent.algo} model; rtg export writes PPO models only")
     if env_id is not None and sidecar["env_id"] != env_id:
         raise ValueError(f"model {path} was trained on {sidecar['env_id']}, not {env_id}")
     env_id = sidecar["env_id"]
@@ -379,7 +385,7 @@ def export_model(model: str, out: str | os.PathLike[str], env_id: str | None = N
     if hashlib.sha256(model_bytes).hexdigest() != wanted:
         raise ModelFileError(f"model file {zip_path} changed while it was exported; refusing to copy it")
 
-    algo_dir = out / ZOO_ALGO
+    algo_dir = out / agent.algo
     created: list[Path] = []
     staging = None
     try:
@@ -391,7 +397,7 @@ def export_model(model: str, out: str | os.PathLike[str], env_id: str | None = N
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(staging, 0o777 & ~umask)  # as mkdir would make it, not mkdtemp's 0700
-        names = _zoo_files(staging, env_id, model_bytes, sidecar, agent.normalization)
+        names = _zoo_files(staging, env_id, model_bytes, sidecar, agent.normalization, agent.algo)
         exp_id = _latest_exp_id(algo_dir, env_id) + 1
         while True:  # claim ENV_N with mkdir (atomic), then rename the whole folder onto it
             if exp_id > MAX_EXP_ID:
@@ -419,16 +425,18 @@ def export_model(model: str, out: str | os.PathLike[str], env_id: str | None = N
                 pass
         raise
     wrapper = sidecar["hyperparams"].get("env_wrapper")
-    return ExportResult(env_id, source, folder, exp_id, [folder / name for name in names], wrapper)
+    return ExportResult(env_id, source, folder, exp_id, [folder / name for name in names], wrapper, agent.algo)
 
 
 def describe(result: ExportResult) -> str:
     """``rtg export``'s text report."""
     lines = [f"exported {result.source} ({result.env_id}) to {result.folder}:"]
     lines += [f"  {path}" for path in result.files]
-    lines.append(f"run it with the zoo: {zoo_enjoy_command(result.env_id, result.folder.parent.parent, result.exp_id)}")
+    enjoy = zoo_enjoy_command(result.env_id, result.folder.parent.parent, result.exp_id, result.algo)
+    lines.append(f"run it with the zoo: {enjoy}")
     lines.append(
-        'or in stable-baselines3: PPO.load(ZIP, custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0}) '
+        f"or in stable-baselines3: {result.algo.upper()}.load(ZIP, "
+        'custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0}) '
         "and VecNormalize.load(PKL, venv), then training and norm_reward False"
     )
     wrapper = result.env_wrapper

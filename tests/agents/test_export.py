@@ -3,7 +3,7 @@ by plain stable-baselines3 (``PPO.load``, ``VecNormalize.load``) and by ``rl_zoo
 input refused in one line with nothing written."""
 
 import errno
-import importlib
+import importlib.util
 import json
 import os
 import shutil
@@ -21,6 +21,7 @@ from rough_terrain_gym.agents.artifacts import bundle_paths, load_normalization_
 from rough_terrain_gym.agents.cli import main
 from rough_terrain_gym.agents.export import export_model, zoo_enjoy_args
 from rough_terrain_gym.agents.shipped import SHIPPED, ShippedModel, load_shipped
+from rough_terrain_gym.agents import training as training_module
 from rough_terrain_gym.agents.training import load_agent, train
 
 
@@ -202,6 +203,47 @@ def test_an_rtg_train_bundle_exports_and_acts_the_same(tmp_path, normalize):
         np.testing.assert_allclose(theirs[0], agent.predict(obs)[0], atol=1e-5, rtol=0)
     # the sidecar or the zip name the same bundle
     assert export_model(str(run / "model.json"), out, "SRRReconfig-v0").exp_id == 2
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_an_off_policy_bundle_exports_under_its_algorithm_and_acts_the_same(tmp_path, algo):
+    import stable_baselines3
+
+    data = yaml.safe_load(training_module.default_config_path(algo).read_text())
+    entry = {**data["HighSpeedTraverse-v0"], "learning_starts": 50, "batch_size": 16, "buffer_size": 1000}
+    entry.update(n_timesteps=100, policy_kwargs={"net_arch": [8]})
+    data["HighSpeedTraverse-v0"] = entry
+    data["rtg"]["HighSpeedTraverse-v0"] = {"env_kwargs": {"terrain": "flat"}, "eval_freq": 10**6}
+    config = tmp_path / f"{algo}.yml"
+    config.write_text(yaml.safe_dump(data))
+    run = train("HighSpeedTraverse-v0", config_path=config, out=tmp_path / "runs", progress=False, algo=algo).run_dir
+    out = tmp_path / "zoo"
+    result = export_model(f"{algo}:{run}", out)
+    assert result.algo == algo and result.folder == out / algo / "HighSpeedTraverse-v0_1"
+    assert f"--algo {algo}" in result.as_json()["enjoy"]
+    args = yaml.safe_load((result.folder / "HighSpeedTraverse-v0" / "args.yml").read_text())
+    assert args["algo"] == algo and args["env_kwargs"] == {"terrain": "flat"}
+    model = getattr(stable_baselines3, algo.upper()).load(result.files[0], custom_objects=CUSTOM_OBJECTS, device="cpu")
+    agent = load_agent(run)
+    prepare = lambda obs: obs  # noqa: E731
+    if agent.normalization is not None:
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        env = DummyVecEnv([lambda: gym.make("rough_terrain_gym:HighSpeedTraverse-v0", terrain="flat")])
+        venv = VecNormalize.load(result.files[1], env)
+        venv.training, venv.norm_reward = False, False
+        prepare = venv.normalize_obs
+    for obs in _observations("HighSpeedTraverse-v0", {"terrain": "flat"}, agent, count=4):
+        theirs, _ = model.predict(prepare(obs[None]), deterministic=True)
+        np.testing.assert_allclose(theirs[0], agent.predict(obs)[0], atol=1e-5, rtol=0)
+    if importlib.util.find_spec("rl_zoo3") is not None:  # the zoo's enjoy runs it, as it runs the shipped PPO
+        enjoy = [sys.executable, "-m", "rl_zoo3.enjoy", *zoo_enjoy_args("HighSpeedTraverse-v0", out, 1, algo)]
+        done = subprocess.run([*enjoy, "-n", "20"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr[-3000:]
+    # A prefix names the algorithm the bundle must be of.
+    other = "td3" if algo == "sac" else "sac"
+    with pytest.raises(ValueError, match=f"{algo}"):
+        export_model(f"{other}:{run}", out)
 
 
 # ---------------------------------------------------------------------- refused
