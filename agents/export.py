@@ -16,8 +16,8 @@ Two things live here:
       ENV/args.yml              the arguments rl_zoo3.enjoy reads (env_kwargs among them)
 
   which ``rl_zoo3.enjoy`` (``--algo ALGO -f OUT --exp-id N``), ``PPO.load`` (``SAC.load``,
-  ``TD3.load``) and ``VecNormalize.load`` read. The bundle is checked first exactly as :func:`~rough_terrain_gym.agents.training.load_agent`
-  checks it (checksums, and for a shipped model the checksums listed in
+  ``TD3.load``) and ``VecNormalize.load`` read. The bundle is checked first exactly as
+  :func:`~rough_terrain_gym.agents.training.load_agent` checks it (checksums, and for a shipped model the checksums listed in
   :mod:`~rough_terrain_gym.agents.shipped`; settings; weights read weights-only), and the zip's
   bytes are hashed again as they are copied.
 

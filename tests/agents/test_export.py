@@ -17,11 +17,11 @@ import yaml
 
 from rough_terrain_gym import envs
 from rough_terrain_gym.agents import export as export_module
+from rough_terrain_gym.agents import training as training_module
 from rough_terrain_gym.agents.artifacts import bundle_paths, load_normalization_arrays, sha256_of
 from rough_terrain_gym.agents.cli import main
 from rough_terrain_gym.agents.export import export_model, zoo_enjoy_args
 from rough_terrain_gym.agents.shipped import SHIPPED, ShippedModel, load_shipped
-from rough_terrain_gym.agents import training as training_module
 from rough_terrain_gym.agents.training import load_agent, train
 
 
