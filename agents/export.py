@@ -17,9 +17,9 @@ Two things live here:
 
   which ``rl_zoo3.enjoy`` (``--algo ALGO -f OUT --exp-id N``), ``PPO.load`` (``SAC.load``,
   ``TD3.load``) and ``VecNormalize.load`` read. The bundle is checked first exactly as
-  :func:`~rough_terrain_gym.agents.training.load_agent` checks it (checksums, and for a shipped model the checksums listed in
-  :mod:`~rough_terrain_gym.agents.shipped`; settings; weights read weights-only), and the zip's
-  bytes are hashed again as they are copied.
+  :func:`~rough_terrain_gym.agents.training.load_agent` checks it (checksums, and for a shipped
+  model the checksums listed in :mod:`~rough_terrain_gym.agents.shipped`; settings; weights read
+  weights-only), and the zip's bytes are hashed again as they are copied.
 
   ``PPO.load`` needs ``custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0}``
   (as the zoo's enjoy passes): the learning-rate schedules pickled in the shipped zips name the
