@@ -8,12 +8,13 @@ import os
 import re
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from rough_terrain_gym import envs  # noqa: F401  (registers the ids)
+from rough_terrain_gym import envs  # registers the ids
 
 PolicyFactory = Callable[[gym.Env], Any]
 
@@ -133,6 +134,32 @@ def check_policy_name(name: str, env_id: str | None) -> None:
         raise ValueError(f"unknown policy {name!r} for {env_id}; choose from {list(allowed)} or ppo:PATH (sac:, td3:)")
     if prefix is not None and not name[len(prefix) + 1 :]:
         raise ValueError(f"{prefix}: needs a path, e.g. {prefix}:runs/RUN/model.zip")
+
+
+def sensing_kwargs(env_id: str, policy: Any) -> dict[str, Any]:
+    """The env kwargs a trained ``policy`` observes through (:data:`envs.SENSING_KWARGS`, from
+    its sidecar), to make its evaluation env with; {} for a reference or a policy trained on the
+    defaults. ``policy`` is a name (``ppo``, ``ALGO:PATH``) or a loaded agent."""
+    from rough_terrain_gym.agents import artifacts
+
+    keys = envs.SENSING_KWARGS.get(envs.registered_id(env_id), ())
+    sidecar = getattr(policy, "sidecar", None)
+    if isinstance(policy, str) and keys:
+        prefix = learned_prefix(policy)
+        if policy == "ppo":
+            from rough_terrain_gym.agents.shipped import SHIPPED
+
+            entry = SHIPPED.get(envs.registered_id(env_id))
+            path = entry.model_path if entry is not None else None
+        else:
+            path = Path(policy[len(prefix) + 1 :]) if prefix is not None else None
+        if path is not None:
+            path = path / "model.zip" if path.is_dir() else path
+            json_path = artifacts.bundle_paths(artifacts.stem_of(path))[2]
+            sidecar = artifacts.read_sidecar(json_path) if json_path.is_file() else None
+    if not isinstance(sidecar, dict) or not isinstance(sidecar.get("env_kwargs"), dict):
+        return {}  # nothing to carry; loading the policy refuses a broken bundle in its own words
+    return {key: sidecar["env_kwargs"][key] for key in keys if key in sidecar["env_kwargs"]}
 
 
 def make_policy(name: str, env: gym.Env) -> Any:
@@ -325,7 +352,8 @@ def evaluate(
     out: dict[str, Any] = {"env": env_id, "episodes": episodes, "seed": seed, "env_kwargs": kwargs, "policies": {}}
     factories = policy_factories or {}
     for name in policies:
-        env = gym.make(env_id, **({**kwargs, "render_mode": "rgb_array"} if video_dir is not None else kwargs))
+        own = {**kwargs, **sensing_kwargs(env_id, name)}  # a trained policy observes as it was trained to
+        env = gym.make(env_id, **({**own, "render_mode": "rgb_array"} if video_dir is not None else own))
         results = []
         try:
             policy = factories[name](env) if name in factories else make_policy(name, env)

@@ -304,7 +304,8 @@ def _replay(
     loop that runs suite episodes (generation runs through it too)."""
     from rough_terrain_gym.agents import evaluation
 
-    env = gym.make(envs.public_id(env_id), **env_kwargs)
+    sensing = evaluation.sensing_kwargs(env_id, policy) if not callable(policy) or hasattr(policy, "predict") else {}
+    env = gym.make(envs.public_id(env_id), **{**env_kwargs, **sensing})
     try:
         if isinstance(policy, str):
             actor = evaluation.make_policy(policy, env)

@@ -45,7 +45,10 @@ from rough_terrain_gym.envs.traverse.vehicle import (
 )
 
 LOOKAHEAD = tuple(float(d) for d in range(1, 11))
-"""Distances ahead of the body's CoM of the terrain samples in the observation, m."""
+"""Distances ahead of the body's CoM of the terrain samples in the default observation, m
+(``lookahead_m=10``; ``lookahead_m=N`` samples 1, 2, ..., N m ahead)."""
+MAX_LOOKAHEAD_M = 100
+"""Most metres of terrain the observation may sample ahead."""
 OBS_SIZE = 19 + len(LOOKAHEAD)
 # Observation layout (see the class docstring).
 OBS_BODY_VELOCITY = slice(0, 2)
@@ -73,18 +76,17 @@ OBS_LIMITS = np.array(
 )
 
 
-_LOOKAHEAD_X = np.array(LOOKAHEAD)
-
-
 @njit(cache=True)
-def _observe(s, diag, goal_x, breaks, coefficients, low, high, out):  # pragma: no cover  (compiled)
+def _observe(s, diag, goal_x, breaks, coefficients, low, high, ahead_x, out):  # pragma: no cover  (compiled)
     """The observation of state ``s`` and the force kernel's ``diag`` into ``out`` (float32):
-    the layout of the class docstring, a non-finite entry as 0, each clipped to its bound."""
+    the layout of the class docstring with the terrain sampled ``ahead_x`` m ahead, a
+    non-finite entry as 0, each clipped to its bound."""
     c = math.cos(s[BODY_PITCH])
     sn = math.sin(s[BODY_PITCH])
     vx = s[BODY_VX]
     vy = s[BODY_VY]
-    obs = np.empty(OBS_SIZE)
+    size = OBS_LOOKAHEAD_START + ahead_x.shape[0]
+    obs = np.empty(size)
     obs[OBS_BODY_VX] = c * vx + sn * vy
     obs[OBS_BODY_VX + 1] = -sn * vx + c * vy
     obs[OBS_PITCH] = s[BODY_PITCH]
@@ -98,10 +100,10 @@ def _observe(s, diag, goal_x, breaks, coefficients, low, high, out):  # pragma: 
         obs[OBS_SLIP_START + i] = diag[i, D_SLIP]
         obs[OBS_CONTACT_START + i] = diag[i, D_CONTACT]
     obs[OBS_GOAL_DISTANCE] = goal_x - s[BODY_X]
-    ahead = heights_at(breaks, coefficients, s[BODY_X] + _LOOKAHEAD_X, np.empty(_LOOKAHEAD_X.shape[0]))
+    ahead = heights_at(breaks, coefficients, s[BODY_X] + ahead_x, np.empty(ahead_x.shape[0]))
     for k in range(ahead.shape[0]):
         obs[OBS_LOOKAHEAD_START + k] = ahead[k] - s[BODY_Y]
-    for k in range(OBS_SIZE):
+    for k in range(size):
         value = obs[k] if math.isfinite(obs[k]) else 0.0
         out[k] = np.float32(min(max(value, np.float64(low[k])), np.float64(high[k])))
     return out
@@ -182,7 +184,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
 
     ## Observation Space
 
-    ``Box(float32, (29,))``, each entry clipped to its bound.
+    ``Box(float32, (19 + lookahead_m,))``, (29,) by default, each entry clipped to its bound.
 
     | Num | Observation | Min | Max | Unit |
     |-----|-------------|-----|-----|------|
@@ -195,7 +197,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | 14–15 | wheel slip: contact-point speed along the ground, front, rear | -100 | 100 | m/s |
     | 16–17 | wheel contact flags, front, rear | 0 | 1 | - |
     | 18 | distance from the body's CoM to the goal along x | -1000 | 1000 | m |
-    | 19–28 | terrain height 1, 2, ..., 10 m ahead of the CoM, relative to the CoM | -50 | 50 | m |
+    | 19–(18 + N) | terrain height 1, 2, ..., N = ``lookahead_m`` m ahead of the CoM, relative to it | -50 | 50 | m |
 
     ## Rewards
 
@@ -246,6 +248,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | ``terrain_split`` | str | ``"train"`` | seed range of random terrains (``"test"`` held out) |
     | ``start_suspension_noise`` | float | 0.01 | half-width of the uniform start perturbation of each wheel, m |
     | ``time_weight`` | float | 1.0 | reward lost per second (``max_velocity``): the price of time against safety |
+    | ``lookahead_m`` | int | 10 | metres of terrain the observation samples ahead, one sample a metre, in [1, 100] |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
     ``terrain`` is a library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``,
@@ -272,8 +275,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
       the package installs one import name, and the id carries it, so that ``gym.make``
       imports it in any process.
     * Added without a new version (issue 14), since no earlier argument's episodes change:
-      ``terrain="features"`` and the ``features:SEED:DIFFICULTY`` profiles, and ``difficulty``
-      as a pair ``(low, high)``.
+      ``terrain="features"`` and the ``features:SEED:DIFFICULTY`` profiles, ``difficulty``
+      as a pair ``(low, high)``, and ``lookahead_m`` (the default, 10, is the observation as it was).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
@@ -306,11 +309,13 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         start_suspension_noise: float = 0.01,
         time_weight: float | None = None,
         render_mode: str | None = None,
+        lookahead_m: int = len(LOOKAHEAD),
     ) -> None:
         if time_weight is None:
             time_weight = self.TIME_WEIGHT
         time_weight = checked_number("time_weight", time_weight, 0.0, 1000.0, unit="per s")
         start_suspension_noise = checked_number("start_suspension_noise", start_suspension_noise, 0.0, 0.1, unit="m")
+        lookahead_m = checked_number("lookahead_m", lookahead_m, 1, MAX_LOOKAHEAD_M, integer=True, unit="m")
         if task not in ("max_velocity", "min_velocity"):
             raise ValueError(f"task must be 'max_velocity' or 'min_velocity', got {task!r}")
         if terrain_split not in ("train", "test"):
@@ -347,7 +352,10 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
             self._fixed_profile = _startable(make_profile(terrain))
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2 if per_wheel_torque else 1,), dtype=np.float32)
-        self.observation_space = spaces.Box(-OBS_LIMITS, OBS_LIMITS, dtype=np.float32)
+        self.lookahead_m = int(lookahead_m)
+        self._ahead_x = np.arange(1.0, self.lookahead_m + 1.0)
+        limits = np.concatenate([OBS_LIMITS[:OBS_LOOKAHEAD_START], np.full(self.lookahead_m, 50.0, np.float32)])
+        self.observation_space = spaces.Box(-limits, limits, dtype=np.float32)
         self.observation_space.low[OBS_CONTACT] = 0.0
         self.sim: VehicleSim | None = None
         self._renderer = None
@@ -505,8 +513,9 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         """The observation of the sim's state ``s`` (passed in: a step has it at hand)."""
         breaks, coefficients = self._pieces
         space = self.observation_space
-        out = np.empty(OBS_SIZE, dtype=np.float32)
-        return _observe(s, self.sim.diag, self.profile.goal_x, breaks, coefficients, space.low, space.high, out)
+        out = np.empty(space.shape[0], dtype=np.float32)
+        diag, goal_x = self.sim.diag, self.profile.goal_x
+        return _observe(s, diag, goal_x, breaks, coefficients, space.low, space.high, self._ahead_x, out)
 
     def _info(self, s: np.ndarray, failure: str | None, terms: dict[str, float]) -> dict[str, Any]:
         d = self.sim.diag

@@ -78,3 +78,65 @@ def test_joint_change_is_the_joints_motion_in_degrees():
     step_s = 0.10 / 0.06  # 10 cm at 6 cm/s
     rates_deg_s = np.array([6.0, 6.0, 12.0, 12.0, 12.0])  # the env's default shoulder and arm rates
     assert moved.joint_change_deg[0] == pytest.approx(float(np.mean(0.5 * rates_deg_s * step_s)), abs=1e-4)
+
+
+# ---------------------------------------------------------------------- sensing kwargs follow the policy
+def _lookahead_run(tmp_path, lookahead_m):
+    import yaml
+
+    from rough_terrain_gym.agents.training import train
+
+    config = tmp_path / "ppo.yml"
+    config.write_text(
+        yaml.safe_dump(
+            {
+                "HighSpeedTraverse-v0": {
+                    "policy": "MlpPolicy", "n_envs": 1, "n_timesteps": 64, "n_steps": 32, "batch_size": 32,
+                    "n_epochs": 1, "policy_kwargs": {"net_arch": [8]},
+                },
+                "rtg": {"HighSpeedTraverse-v0": {"env_kwargs": {"terrain": "flat", "lookahead_m": lookahead_m}}},
+            }
+        )
+    )  # fmt: skip
+    return train("HighSpeedTraverse-v0", config_path=config, out=tmp_path / "runs", progress=False).run_dir
+
+
+def test_a_policy_trained_on_a_longer_lookahead_is_evaluated_on_it(tmp_path):
+    import dataclasses
+
+    from rough_terrain_gym.agents.evaluation import evaluate, sensing_kwargs
+    from rough_terrain_gym.agents.suites import load_suite, run_suite
+    from rough_terrain_gym.agents.training import load_agent
+
+    run = _lookahead_run(tmp_path, 15)
+    assert sensing_kwargs("HighSpeedTraverse-v0", f"ppo:{run}") == {"lookahead_m": 15}
+    assert sensing_kwargs("HighSpeedTraverse-v0", load_agent(run)) == {"lookahead_m": 15}
+    assert sensing_kwargs("HighSpeedTraverse-v0", "full_throttle") == {}
+    assert sensing_kwargs("HighSpeedTraverse-v0", "ppo") == {}  # the shipped model sees 10 m
+    report = evaluate("HighSpeedTraverse-v0", [f"ppo:{run}", "full_throttle"], 1, 0, {"terrain": "flat"})
+    assert set(report["policies"]) == {f"ppo:{run}", "full_throttle"}
+    suite = load_suite("traverse-test-v0")
+    short = dataclasses.replace(suite, episodes=suite.episodes[:1])
+    (by_name,) = run_suite(short, f"ppo:{run}")
+    (by_agent,) = run_suite(short, load_agent(run))
+    assert by_name == by_agent
+
+
+def test_the_lookahead_changes_what_is_seen_and_nothing_else():
+    """The same actions give the same motion, rewards and ends at any lookahead."""
+    import gymnasium as gym
+
+    from rough_terrain_gym.envs.traverse.env import OBS_LOOKAHEAD_START
+
+    traces = {}
+    for lookahead_m in (10, 40):
+        env = gym.make("rough_terrain_gym:HighSpeedTraverse-v0", terrain="hill_ditch", lookahead_m=lookahead_m)
+        obs, _ = env.reset(seed=3)
+        steps = [obs[: OBS_LOOKAHEAD_START + 10]]
+        for _ in range(400):
+            obs, reward, terminated, truncated, info = env.step(np.ones(1, np.float32))
+            steps.append(np.concatenate([obs[: OBS_LOOKAHEAD_START + 10], [reward, terminated, info["x"]]]))
+            if terminated or truncated:
+                break
+        traces[lookahead_m] = np.array(steps[1:])
+    np.testing.assert_array_equal(traces[10], traces[40])

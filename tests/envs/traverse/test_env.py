@@ -192,6 +192,9 @@ def test_bad_actions_raise_value_error(bad):
         ({"start_suspension_noise": 0.5}, "start_suspension_noise"),
         ({"start_suspension_noise": "1cm"}, "start_suspension_noise"),
         ({"difficulty": 1.5}, "difficulty"),
+        ({"lookahead_m": 0}, "lookahead_m"),
+        ({"lookahead_m": 101}, "lookahead_m"),
+        ({"lookahead_m": 12.5}, "lookahead_m"),
         ({"difficulty": (0.7, 0.2)}, "low <= high"),
         ({"difficulty": (0.1, 0.2, 0.3)}, "pair"),
         ({"difficulty": (0.0, float("nan"))}, "difficulty high"),
@@ -308,7 +311,7 @@ def reference_observation(env, s):
     d = env.sim.diag
     c, sn = math.cos(s[v.BODY_PITCH]), math.sin(s[v.BODY_PITCH])
     vx, vy = s[v.BODY_VX], s[v.BODY_VY]
-    obs = np.empty(module.OBS_SIZE)
+    obs = np.empty(module.OBS_LOOKAHEAD_START + env.lookahead_m)
     obs[module.OBS_BODY_VELOCITY] = (c * vx + sn * vy, -sn * vx + c * vy)
     obs[module.OBS_PITCH] = s[v.BODY_PITCH]
     obs[module.OBS_PITCH_RATE] = s[v.BODY_PITCH_RATE]
@@ -318,14 +321,18 @@ def reference_observation(env, s):
     obs[module.OBS_SLIP] = d[:, v.D_SLIP]
     obs[module.OBS_CONTACT] = d[:, v.D_CONTACT]
     obs[module.OBS_GOAL_DISTANCE] = env.profile.goal_x - s[v.BODY_X]
-    obs[module.OBS_LOOKAHEAD] = np.asarray(env.profile.height(s[v.BODY_X] + np.asarray(module.LOOKAHEAD))) - s[v.BODY_Y]
+    ahead = np.arange(1, env.lookahead_m + 1, dtype=float)  # 1, 2, ..., lookahead_m m
+    obs[module.OBS_LOOKAHEAD_START :] = np.asarray(env.profile.height(s[v.BODY_X] + ahead)) - s[v.BODY_Y]
     obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
     return np.clip(obs, env.observation_space.low, env.observation_space.high).astype(np.float32)
 
 
-@pytest.mark.parametrize("terrain", ["rough", "two_ramps", "hill_ditch", "flat"])
-def test_the_compiled_observation_is_the_documented_one_bit_for_bit(terrain):
-    env = HighSpeedTraverseEnv(terrain=terrain)
+@pytest.mark.parametrize(
+    "terrain, lookahead_m", [("rough", 10), ("two_ramps", 10), ("hill_ditch", 10), ("flat", 10), ("hill_ditch", 30)]
+)
+def test_the_compiled_observation_is_the_documented_one_bit_for_bit(terrain, lookahead_m):
+    env = HighSpeedTraverseEnv(terrain=terrain, lookahead_m=lookahead_m)
+    assert env.observation_space.shape == (19 + lookahead_m,)
     rng = np.random.default_rng(11)
     seen = 0
     for episode in range(3):
@@ -400,3 +407,10 @@ def test_a_fixed_difficulty_draws_as_before():
     env.reset(seed=11)
     rng = np.random.default_rng(11)
     assert env.unwrapped.profile.name == f"rough:{int(rng.integers(TRAIN_SEEDS.start, TRAIN_SEEDS.stop))}:0.3"
+
+
+def test_the_default_observation_is_the_ten_metre_one():
+    from rough_terrain_gym.envs.traverse import env as module
+
+    assert HighSpeedTraverseEnv().observation_space.shape == (module.OBS_SIZE,) == (29,)
+    assert module.LOOKAHEAD == tuple(float(d) for d in range(1, 11))
