@@ -79,7 +79,9 @@ rtg:
     pretrain: {reference: cg, samples: 200000, epochs: 30, noise: 0.3}
   HighSpeedTraverse-v0:
     # The held-out comparison's terrain (agents/compare.py): rough profiles that the DFS
-    # planner can cross; the default reward's price of time.
+    # planner can cross; the default reward's price of time. Issue 14 tried training on
+    # `terrain: features` at difficulty [0, 0.7] instead (configs/sweeps/traverse.yml): 6 % less
+    # time where it crosses, 5.5 points less of traverse-test-v0 crossed, so this stays.
     env_kwargs: {terrain: rough, difficulty: 0.3, time_weight: 1.0}
     eval_freq: 100000
     eval_episodes: 20
