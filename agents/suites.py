@@ -304,8 +304,7 @@ def _replay(
     loop that runs suite episodes (generation runs through it too)."""
     from rough_terrain_gym.agents import evaluation
 
-    sensing = evaluation.sensing_kwargs(env_id, policy) if not callable(policy) or hasattr(policy, "predict") else {}
-    env = gym.make(envs.public_id(env_id), **{**env_kwargs, **sensing})
+    env = gym.make(envs.public_id(env_id), **{**env_kwargs, **evaluation.sensing_kwargs(env_id, policy)})
     try:
         if isinstance(policy, str):
             actor = evaluation.make_policy(policy, env)
