@@ -2,12 +2,16 @@
 
 A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
 
-* ``reference``: the policy to imitate (``cg``: the thesis's pose optimizer, SRR only);
+* ``reference``: the policy to imitate: ``cg``, the thesis's pose optimizer (SRR), or ``dfs``, the
+  thesis's depth-first maximum-velocity plan of each episode's profile, replayed (traverse);
 * ``samples``: how many labelled states to collect (env steps, over ``envs`` envs at once);
 * ``noise``: the standard deviation of the noise added to the executed action, in the policy's
   action units; each env draws its own scale uniformly from [0, ``noise``]. The label is
   always the reference's action in the state reached, so the data covers the states a learner's
   errors lead to, and how the reference recovers from them (Laskey et al. 2017, "DART");
+* ``replan_every`` (``dfs`` only): the steps between plans made afresh from the state the noisy
+  car is in (``DFSReplayPolicy.plan_from_here``), so that the labels say how the planner would go
+  on from there rather than replay a plan the car has left; 0 plans once an episode;
 * ``epochs``, ``batch_size``, ``learning_rate``: the regression of the policy's mean action on
   the labels (mean squared error, Adam).
 
@@ -24,14 +28,14 @@ from typing import Any
 
 import numpy as np
 
-PRETRAIN_KEYS = {"reference", "samples", "envs", "noise", "epochs", "batch_size", "learning_rate"}
-REFERENCES = {"SRRReconfig-v0": ("cg",)}
+PRETRAIN_KEYS = {"reference", "samples", "envs", "noise", "epochs", "batch_size", "learning_rate", "replan_every"}
+REFERENCES = {"SRRReconfig-v0": ("cg",), "HighSpeedTraverse-v0": ("dfs",)}
 """The references each env id can clone."""
 MAX_SAMPLES = 5_000_000
 """The most states one pre-training collects: the data and its float64 copies take about
 1 kB a state (31 observations and 5 labels), so 5e6 needs some 5 GB, and more would fail for
 memory after the run's folder exists."""
-DEFAULTS = {"envs": 64, "noise": 0.3, "epochs": 20, "batch_size": 256, "learning_rate": 1e-3}
+DEFAULTS = {"envs": 64, "noise": 0.3, "epochs": 20, "batch_size": 256, "learning_rate": 1e-3, "replan_every": 0}
 COLLECT_SEED_OFFSET = 20_000
 """The collection envs are seeded ``seed + 20,000``: their terrains are training terrains, and
 none is the first of a training env's episodes."""
@@ -53,13 +57,16 @@ def check_pretrain(env_id: str, value: Any) -> None:
     if value.get("reference") not in allowed:
         got = value.get("reference")
         raise ValueError(f"{where}.reference must be one of {list(allowed)} for {env_id}, got {got!r:.80}")
-    for key, high in (("samples", MAX_SAMPLES), ("envs", 4096), ("epochs", 10**4), ("batch_size", 2**20)):
+    if "replan_every" in value and value["reference"] != "dfs":
+        raise ValueError(f"{where}.replan_every is for reference 'dfs' only, not {value['reference']!r}")
+    wholes = (("samples", 1, MAX_SAMPLES), ("envs", 1, 4096), ("epochs", 1, 10**4), ("batch_size", 1, 2**20))
+    for key, low, high in (*wholes, ("replan_every", 0, 10**6)):
         if key == "samples" or key in value:
             number = value.get(key)
             if isinstance(number, float) and number.is_integer():  # YAML's !!float 2e5, as n_timesteps may be
                 number = int(number)
-            if isinstance(number, bool) or not isinstance(number, int) or not 1 <= number <= high:
-                raise ValueError(f"{where}.{key} must be a whole number from 1 to {high:g}, got {number!r:.80}")
+            if isinstance(number, bool) or not isinstance(number, int) or not low <= number <= high:
+                raise ValueError(f"{where}.{key} must be a whole number from {low} to {high:g}, got {number!r:.80}")
     for key, low, high in (("noise", 0.0, 2.0), ("learning_rate", 1e-8, 1.0)):
         if key in value:
             number = value[key]
@@ -87,6 +94,10 @@ def collect(
     from rough_terrain_gym.agents.wrappers import action_map
     from rough_terrain_gym.envs import registered_id
 
+    if options["reference"] == "dfs":
+        if env_wrapper is not None:
+            raise ValueError(f"cloning dfs labels the env's own actions: env_wrapper {env_wrapper!r} is not supported")
+        return _collect_planned(env_id, env_kwargs, options, seed)
     n_envs = min(int(options["envs"]), int(options["samples"]))
     one = make_env(env_id, env_kwargs)
     try:
@@ -116,6 +127,48 @@ def collect(
     finally:
         venv.close()
     return np.concatenate(observations), np.concatenate(labels)
+
+
+def _collect_planned(
+    env_id: str, env_kwargs: dict[str, Any], options: dict[str, Any], seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`collect` for ``dfs``: each env plans its episode's profile at every reset (and
+    afresh from where the car is every ``replan_every`` steps), one env at a time, since the
+    planner needs each env's own simulation. The envs are seeded as :func:`collect`'s."""
+    from rough_terrain_gym.agents.training import make_env
+    from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
+
+    n_envs = min(int(options["envs"]), int(options["samples"]))
+    samples, replan_every = int(options["samples"]), int(options["replan_every"])
+    rng = np.random.default_rng(seed + COLLECT_SEED_OFFSET)
+    scale = rng.uniform(0.0, float(options["noise"]), size=n_envs)
+    envs = [make_env(env_id, env_kwargs) for _ in range(n_envs)]
+    observations, labels = [], []
+    try:
+        obs = [env.reset(seed=seed + COLLECT_SEED_OFFSET + i)[0] for i, env in enumerate(envs)]
+        plans = [DFSReplayPolicy.plan_for(env) for env in envs]
+        steps = [0] * n_envs
+        while len(labels) < samples:
+            for i, env in enumerate(envs):
+                if len(labels) == samples:
+                    break
+                if replan_every and steps[i] and steps[i] % replan_every == 0:
+                    # Where the car is lost (no torque crosses the next segment), the old plan's
+                    # label stands: the episode is ending in a failure whatever is done.
+                    plans[i] = DFSReplayPolicy.plan_from_here(env) or plans[i]
+                label, _ = plans[i].predict(obs[i])
+                observations.append(obs[i])
+                labels.append(label)
+                executed = np.clip(label + scale[i] * rng.standard_normal(label.shape), -1.0, 1.0)
+                obs[i], _, terminated, truncated, _ = env.step(executed.astype(np.float32))
+                steps[i] += 1
+                if terminated or truncated:
+                    obs[i], _ = env.reset()
+                    plans[i], steps[i] = DFSReplayPolicy.plan_for(env), 0
+    finally:
+        for env in envs:
+            env.close()
+    return np.asarray(observations, dtype=np.float32), np.asarray(labels, dtype=np.float32)
 
 
 def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dict[str, Any], seed: int) -> list[float]:

@@ -16,7 +16,7 @@ PACKAGE = "rough_terrain_gym"
 ENV_IDS = ("SRRReconfig-v0", "HighSpeedTraverse-v0")
 """Every environment id this package registers (the registry's names, without the package)."""
 
-SENSING_KWARGS = {"SRRReconfig-v0": (), "HighSpeedTraverse-v0": ("lookahead_m",)}
+SENSING_KWARGS = {"SRRReconfig-v0": (), "HighSpeedTraverse-v0": ("lookahead_m", "lookahead_spacing_m")}
 """Per id, the keyword arguments that change only what the agent observes, never the motion, the
 reward or the end of an episode: a trained policy carries its own into every evaluation (a suite,
 ``rtg evaluate``), since its weights fit that observation and no other."""
@@ -56,7 +56,7 @@ VARIANTS = {
         {"vehicle_set": "mars_rover", "terrain": "rough"},
         {"terrain": "two_ramps", "vehicle": {"mu": 0.5}},
         {"terrain": "rough", "difficulty": 0.3, "start_suspension_noise": 0.05, "time_weight": 5.0},
-        {"terrain": "features", "difficulty": (0.0, 0.7), "lookahead_m": 30},
+        {"terrain": "features", "difficulty": (0.0, 0.7), "lookahead_m": 30, "lookahead_spacing_m": 0.5},
     ),
 }
 """Keyword sets that the checkers and reliability tests run each id with."""

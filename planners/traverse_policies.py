@@ -129,6 +129,48 @@ class DFSReplayPolicy:
             trajectory.flight_torque,
         )
 
+    @classmethod
+    def plan_from_here(cls, env: Any, segments: int = 600, torques: int = 80) -> DFSReplayPolicy | None:
+        """Plan the maximum-velocity trajectory from the state ``env``'s episode is in now, part
+        way along, with the segments as long as :meth:`plan_for`'s ``segments`` make them over
+        the whole profile; the plan's boundaries begin at the body's x. Behaviour cloning
+        replans so when noise has led the car off the episode's plan (agents.imitation).
+        None where no torque crosses even the first segment from this state: the car is lost."""
+        from rough_terrain_gym.envs.traverse.vehicle import BODY_X, D_CONTACT
+        from rough_terrain_gym.planners.dfs import DepthFirstPlanner
+
+        base = env.unwrapped
+        if base.sim is None:
+            raise ValueError("plan_from_here needs an env that has been reset")
+        state = base.sim.get_state()
+        x, goal = float(state[BODY_X]), float(base.profile.goal_x)
+        if not x < goal:
+            raise ValueError(f"the body at x = {x:g} m is past the goal at {goal:g} m: nothing to plan")
+        length = goal / segments
+        in_flight = not base.sim.diag[:, D_CONTACT].any()
+        planner = DepthFirstPlanner(
+            base.params,
+            base.profile,
+            max(1, int(np.ceil((goal - x) / length - 1e-9))),
+            torques,
+            start_x=x,
+            dt=base.dt,
+            initial_state=state,
+            initially_in_flight=in_flight,
+            control_steps=base.substeps,
+        )
+        trajectory = planner.plan("max")
+        if not trajectory.torque:
+            return None
+        return cls(
+            planner.boundaries[: len(trajectory.torque) + 1],
+            np.array(trajectory.torque),
+            goal,
+            base.params.max_torque,
+            base.params.bearing_damping,
+            trajectory.flight_torque,
+        )
+
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[np.ndarray, None]:

@@ -46,9 +46,14 @@ from rough_terrain_gym.envs.traverse.vehicle import (
 
 LOOKAHEAD = tuple(float(d) for d in range(1, 11))
 """Distances ahead of the body's CoM of the terrain samples in the default observation, m
-(``lookahead_m=10``; ``lookahead_m=N`` samples 1, 2, ..., N m ahead)."""
+(``lookahead_m=10``; ``lookahead_m=N`` samples 1, 2, ..., N m ahead, and with
+``lookahead_spacing_m=d`` d, 2d, ..., N m)."""
 MAX_LOOKAHEAD_M = 100
 """Most metres of terrain the observation may sample ahead."""
+MIN_LOOKAHEAD_SPACING_M = 0.05
+"""The finest spacing of the terrain samples, m."""
+MAX_LOOKAHEAD_SAMPLES = 400
+"""Most terrain samples in an observation."""
 OBS_SIZE = 19 + len(LOOKAHEAD)
 # Observation layout (see the class docstring).
 OBS_BODY_VELOCITY = slice(0, 2)
@@ -184,7 +189,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
 
     ## Observation Space
 
-    ``Box(float32, (19 + lookahead_m,))``, (29,) by default, each entry clipped to its bound.
+    ``Box(float32, (19 + N,))``, each entry clipped to its bound; N d = ``lookahead_m`` with
+    d = ``lookahead_spacing_m``: (29,) by default, 10 samples a metre apart.
 
     | Num | Observation | Min | Max | Unit |
     |-----|-------------|-----|-----|------|
@@ -197,7 +203,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | 14–15 | wheel slip: contact-point speed along the ground, front, rear | -100 | 100 | m/s |
     | 16–17 | wheel contact flags, front, rear | 0 | 1 | - |
     | 18 | distance from the body's CoM to the goal along x | -1000 | 1000 | m |
-    | 19–(18 + N) | terrain height 1, 2, ..., N = ``lookahead_m`` m ahead of the CoM, relative to it | -50 | 50 | m |
+    | 19–(18 + N) | terrain height d, 2d, ..., N d m ahead of the CoM, relative to it (below) | -50 | 50 | m |
 
     ## Rewards
 
@@ -248,7 +254,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | ``terrain_split`` | str | ``"train"`` | seed range of random terrains (``"test"`` held out) |
     | ``start_suspension_noise`` | float | 0.01 | half-width of the uniform start perturbation of each wheel, m |
     | ``time_weight`` | float | 1.0 | reward lost per second (``max_velocity``): the price of time against safety |
-    | ``lookahead_m`` | int | 10 | metres of terrain the observation samples ahead, one sample a metre, in [1, 100] |
+    | ``lookahead_m`` | int | 10 | metres of terrain the observation samples ahead, in [1, 100] |
+    | ``lookahead_spacing_m`` | float | 1.0 | metres between samples, >= 0.05; divides ``lookahead_m`` in <= 400 |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
     ``terrain`` is a library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``,
@@ -276,7 +283,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
       imports it in any process.
     * Added without a new version (issue 14), since no earlier argument's episodes change:
       ``terrain="features"`` and the ``features:SEED:DIFFICULTY`` profiles, ``difficulty``
-      as a pair ``(low, high)``, and ``lookahead_m`` (the default, 10, is the observation as it was).
+      as a pair ``(low, high)``, and ``lookahead_m`` and ``lookahead_spacing_m`` (the defaults, 10
+      and 1, are the observation as it was).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
@@ -310,12 +318,22 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         time_weight: float | None = None,
         render_mode: str | None = None,
         lookahead_m: int = len(LOOKAHEAD),
+        lookahead_spacing_m: float = 1.0,
     ) -> None:
         if time_weight is None:
             time_weight = self.TIME_WEIGHT
         time_weight = checked_number("time_weight", time_weight, 0.0, 1000.0, unit="per s")
         start_suspension_noise = checked_number("start_suspension_noise", start_suspension_noise, 0.0, 0.1, unit="m")
         lookahead_m = checked_number("lookahead_m", lookahead_m, 1, MAX_LOOKAHEAD_M, integer=True, unit="m")
+        spacing = checked_number(
+            "lookahead_spacing_m", lookahead_spacing_m, MIN_LOOKAHEAD_SPACING_M, lookahead_m, unit="m"
+        )
+        samples = round(lookahead_m / spacing)
+        if abs(samples * spacing - lookahead_m) > 1e-9 * lookahead_m or samples > MAX_LOOKAHEAD_SAMPLES:
+            raise ValueError(
+                f"lookahead_spacing_m must divide lookahead_m = {lookahead_m} m into at most "
+                f"{MAX_LOOKAHEAD_SAMPLES} whole samples, got {lookahead_spacing_m!r} m"
+            )
         if task not in ("max_velocity", "min_velocity"):
             raise ValueError(f"task must be 'max_velocity' or 'min_velocity', got {task!r}")
         if terrain_split not in ("train", "test"):
@@ -353,8 +371,10 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2 if per_wheel_torque else 1,), dtype=np.float32)
         self.lookahead_m = int(lookahead_m)
-        self._ahead_x = np.arange(1.0, self.lookahead_m + 1.0)
-        limits = np.concatenate([OBS_LIMITS[:OBS_LOOKAHEAD_START], np.full(self.lookahead_m, 50.0, np.float32)])
+        self.lookahead_spacing_m = float(spacing)
+        # k d for k = 1..N, not a running sum: 1 m spacing gives exactly the old samples.
+        self._ahead_x = np.arange(1, samples + 1) * self.lookahead_spacing_m
+        limits = np.concatenate([OBS_LIMITS[:OBS_LOOKAHEAD_START], np.full(samples, 50.0, np.float32)])
         self.observation_space = spaces.Box(-limits, limits, dtype=np.float32)
         self.observation_space.low[OBS_CONTACT] = 0.0
         self.sim: VehicleSim | None = None

@@ -123,20 +123,30 @@ def test_a_policy_trained_on_a_longer_lookahead_is_evaluated_on_it(tmp_path):
 
 
 def test_the_lookahead_changes_what_is_seen_and_nothing_else():
-    """The same actions give the same motion, rewards and ends at any lookahead."""
+    """The same actions give the same motion, rewards and ends at any lookahead and spacing;
+    the samples a metre apart are the same wherever both observations have them."""
     import gymnasium as gym
 
     from rough_terrain_gym.envs.traverse.env import OBS_LOOKAHEAD_START
 
-    traces = {}
-    for lookahead_m in (10, 40):
-        env = gym.make("rough_terrain_gym:HighSpeedTraverse-v0", terrain="hill_ditch", lookahead_m=lookahead_m)
+    traces, metres = {}, {}
+    for lookahead_m, spacing in ((10, 1.0), (40, 1.0), (10, 0.25)):
+        env = gym.make(
+            "rough_terrain_gym:HighSpeedTraverse-v0",
+            terrain="hill_ditch",
+            lookahead_m=lookahead_m,
+            lookahead_spacing_m=spacing,
+        )
         obs, _ = env.reset(seed=3)
-        steps = [obs[: OBS_LOOKAHEAD_START + 10]]
+        steps, ahead = [], []
         for _ in range(400):
             obs, reward, terminated, truncated, info = env.step(np.ones(1, np.float32))
-            steps.append(np.concatenate([obs[: OBS_LOOKAHEAD_START + 10], [reward, terminated, info["x"]]]))
+            steps.append(np.concatenate([obs[:OBS_LOOKAHEAD_START], [reward, terminated, info["x"]]]))
+            per_metre = round(1.0 / spacing)
+            ahead.append(obs[OBS_LOOKAHEAD_START + per_metre - 1 :: per_metre][:10])  # 1, 2, ..., 10 m
             if terminated or truncated:
                 break
-        traces[lookahead_m] = np.array(steps[1:])
-    np.testing.assert_array_equal(traces[10], traces[40])
+        traces[lookahead_m, spacing], metres[lookahead_m, spacing] = np.array(steps), np.array(ahead)
+    for other in ((40, 1.0), (10, 0.25)):
+        np.testing.assert_array_equal(traces[10, 1.0], traces[other])
+        np.testing.assert_array_equal(metres[10, 1.0], metres[other])

@@ -1,6 +1,6 @@
-"""Behaviour cloning from CG as ``rtg train``'s pre-training step: the settings are checked, the
-labels are the reference's actions in the policy's coordinates, and the cloned policy acts as
-the reference does on states it was not fitted on."""
+"""Behaviour cloning from CG and DFS as ``rtg train``'s pre-training step: the settings are
+checked, the labels are the reference's actions in the policy's coordinates, and the cloned
+policy acts as the reference does on states it was not fitted on."""
 
 import json
 import re
@@ -13,15 +13,24 @@ import yaml
 from rough_terrain_gym.agents import imitation, training
 from rough_terrain_gym.agents.cli import main
 from rough_terrain_gym.envs.srr.wrappers import JOINT_DELTA_WRAPPER, DeltaMap
+from rough_terrain_gym.envs.traverse.env import OBS_GOAL_DISTANCE
 from rough_terrain_gym.planners.policies import CGReconfigPolicy
+from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
 
 ENV_ID = "rough_terrain_gym:SRRReconfig-v0"
+TRAVERSE_ID = "rough_terrain_gym:HighSpeedTraverse-v0"
+TRAVERSE_KWARGS = {"terrain": "rough", "difficulty": 0.3}
+
+
+def goal_x(env: gym.Env) -> float:
+    return env.unwrapped.profile.goal_x
 
 
 @pytest.mark.parametrize(
     ("value", "message"),
     [
         ({"reference": "dfs", "samples": 10}, "reference must be one of ['cg']"),
+        ({"reference": "cg", "samples": 10, "replan_every": 5}, "replan_every is for reference 'dfs' only"),
         ({"reference": "cg"}, "samples must be a whole number"),
         ({"reference": "cg", "samples": True}, "samples must be a whole number"),
         ({"reference": "cg", "samples": 10, "noise": -1}, "noise must be a number from 0"),
@@ -40,9 +49,80 @@ def test_yamls_float_form_of_a_whole_number_and_the_package_prefix_are_taken():
     imitation.check_pretrain("rough_terrain_gym:SRRReconfig-v0", {"reference": "cg", "samples": 2e5})
 
 
-def test_the_traverse_has_no_reference_to_clone_yet():
-    with pytest.raises(ValueError, match=r"reference must be one of \[\]"):
-        imitation.check_pretrain("HighSpeedTraverse-v0", {"reference": "dfs", "samples": 10})
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ({"reference": "cg", "samples": 10}, "reference must be one of ['dfs']"),
+        ({"reference": "dfs", "samples": 10, "replan_every": -1}, "replan_every must be a whole number from 0"),
+        ({"reference": "dfs", "samples": 10, "replan_every": 2.5}, "replan_every must be a whole number"),
+    ],
+)
+def test_bad_traverse_settings_are_refused_by_name(value, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        imitation.check_pretrain("HighSpeedTraverse-v0", value)
+    imitation.check_pretrain("HighSpeedTraverse-v0", {"reference": "dfs", "samples": 10, "replan_every": 0})
+
+
+def test_without_noise_the_dfs_labels_are_the_plans_replay_episode_for_episode():
+    """No noise and no replanning: the collection drives each env exactly as the evaluated
+    ``dfs`` policy does, so its labels are that policy's actions and its episodes the plan's."""
+    options = imitation.settings({"reference": "dfs", "samples": 400, "envs": 2, "noise": 0.0})
+    obs, labels = imitation.collect("HighSpeedTraverse-v0", TRAVERSE_KWARGS, options, 3, None)
+    assert obs.shape == (400, gym.make(TRAVERSE_ID).observation_space.shape[0]) and labels.shape == (400, 1)
+    env = gym.make(TRAVERSE_ID, **TRAVERSE_KWARGS)
+    observation, _ = env.reset(seed=3 + imitation.COLLECT_SEED_OFFSET)
+    plan = DFSReplayPolicy.plan_for(env)
+    replayed = []
+    for _ in range(200):  # env 0's steps are every other sample
+        action, _ = plan.predict(observation)
+        replayed.append((observation, action))
+        observation, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    n = len(replayed)
+    np.testing.assert_array_equal(obs[0 : 2 * n : 2], np.array([o for o, _ in replayed]))
+    np.testing.assert_array_equal(labels[0 : 2 * n : 2], np.array([a for _, a in replayed]))
+
+
+def test_a_plan_from_here_continues_a_noisy_episode_and_at_the_start_is_the_episodes_plan():
+    env = gym.make(TRAVERSE_ID, **TRAVERSE_KWARGS)
+    observation, _ = env.reset(seed=5)
+    np.testing.assert_array_equal(DFSReplayPolicy.plan_from_here(env).torques, DFSReplayPolicy.plan_for(env).torques)
+    rng = np.random.default_rng(0)
+    plan = DFSReplayPolicy.plan_for(env)
+    for _ in range(40):  # pushed off the plan by noise on its torque
+        action, _ = plan.predict(observation)
+        observation, *_ = env.step(np.clip(action + 0.5 * rng.standard_normal(1), -1, 1).astype(np.float32))
+    x = float(goal_x(env) - observation[OBS_GOAL_DISTANCE])
+    replan = DFSReplayPolicy.plan_from_here(env)
+    assert replan.boundaries[0] == pytest.approx(x, abs=1e-5)
+    assert np.diff(replan.boundaries).max() == pytest.approx(goal_x(env) / 600, rel=0.01)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action, _ = replan.predict(observation)
+        observation, _, terminated, truncated, info = env.step(action)
+    assert info["success"], info
+
+
+def test_plan_from_here_refuses_an_env_that_was_never_reset():
+    with pytest.raises(ValueError, match="needs an env that has been reset"):
+        DFSReplayPolicy.plan_from_here(gym.make(TRAVERSE_ID))
+
+
+def test_the_dfs_clone_acts_as_dfs_on_fresh_states():
+    config = training.load_config("HighSpeedTraverse-v0")
+    options = imitation.settings({"reference": "dfs", "samples": 4000, "envs": 8, "epochs": 20, "replan_every": 25})
+    obs, labels = imitation.collect("HighSpeedTraverse-v0", TRAVERSE_KWARGS, options, 0, None)
+    assert np.abs(labels).max() <= 1.0 and np.isfinite(obs).all()
+    venv = training._wrap_normalize(
+        training.make_vec_env("HighSpeedTraverse-v0", 2, 0, TRAVERSE_KWARGS), config, training=True
+    )
+    model = training.build_model(config, venv, 0)
+    losses = imitation.clone(model, obs, labels, options, 0)
+    assert losses[-1] < 0.5 * losses[0]
+    fresh, want = imitation.collect("HighSpeedTraverse-v0", TRAVERSE_KWARGS, {**options, "samples": 1000}, 99, None)
+    got, _ = model.predict(venv.normalize_obs(fresh), deterministic=True)
+    assert np.mean((got - want) ** 2) < 0.5 * np.mean((want - want.mean(axis=0)) ** 2)
 
 
 def test_moves_invert_targets_within_a_rate_step():

@@ -195,6 +195,11 @@ def test_bad_actions_raise_value_error(bad):
         ({"lookahead_m": 0}, "lookahead_m"),
         ({"lookahead_m": 101}, "lookahead_m"),
         ({"lookahead_m": 12.5}, "lookahead_m"),
+        ({"lookahead_spacing_m": 0.3}, "lookahead_spacing_m must divide lookahead_m = 10 m"),
+        ({"lookahead_spacing_m": 0.01}, "lookahead_spacing_m"),
+        ({"lookahead_spacing_m": 11.0}, "lookahead_spacing_m"),
+        ({"lookahead_m": 100, "lookahead_spacing_m": 0.2}, "at most 400 whole samples"),
+        ({"lookahead_spacing_m": float("nan")}, "lookahead_spacing_m"),
         ({"difficulty": (0.7, 0.2)}, "low <= high"),
         ({"difficulty": (0.1, 0.2, 0.3)}, "pair"),
         ({"difficulty": (0.0, float("nan"))}, "difficulty high"),
@@ -311,7 +316,8 @@ def reference_observation(env, s):
     d = env.sim.diag
     c, sn = math.cos(s[v.BODY_PITCH]), math.sin(s[v.BODY_PITCH])
     vx, vy = s[v.BODY_VX], s[v.BODY_VY]
-    obs = np.empty(module.OBS_LOOKAHEAD_START + env.lookahead_m)
+    samples = round(env.lookahead_m / env.lookahead_spacing_m)
+    obs = np.empty(module.OBS_LOOKAHEAD_START + samples)
     obs[module.OBS_BODY_VELOCITY] = (c * vx + sn * vy, -sn * vx + c * vy)
     obs[module.OBS_PITCH] = s[v.BODY_PITCH]
     obs[module.OBS_PITCH_RATE] = s[v.BODY_PITCH_RATE]
@@ -321,18 +327,27 @@ def reference_observation(env, s):
     obs[module.OBS_SLIP] = d[:, v.D_SLIP]
     obs[module.OBS_CONTACT] = d[:, v.D_CONTACT]
     obs[module.OBS_GOAL_DISTANCE] = env.profile.goal_x - s[v.BODY_X]
-    ahead = np.arange(1, env.lookahead_m + 1, dtype=float)  # 1, 2, ..., lookahead_m m
+    ahead = np.linspace(env.lookahead_spacing_m, env.lookahead_m, samples)  # d, 2d, ..., lookahead_m m
     obs[module.OBS_LOOKAHEAD_START :] = np.asarray(env.profile.height(s[v.BODY_X] + ahead)) - s[v.BODY_Y]
     obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
     return np.clip(obs, env.observation_space.low, env.observation_space.high).astype(np.float32)
 
 
 @pytest.mark.parametrize(
-    "terrain, lookahead_m", [("rough", 10), ("two_ramps", 10), ("hill_ditch", 10), ("flat", 10), ("hill_ditch", 30)]
+    "terrain, lookahead_m, spacing",
+    [
+        ("rough", 10, 1.0),
+        ("two_ramps", 10, 1.0),
+        ("hill_ditch", 10, 1.0),
+        ("flat", 10, 1.0),
+        ("hill_ditch", 30, 1.0),
+        ("rough", 10, 0.25),
+        ("hill_ditch", 6, 0.1),
+    ],
 )
-def test_the_compiled_observation_is_the_documented_one_bit_for_bit(terrain, lookahead_m):
-    env = HighSpeedTraverseEnv(terrain=terrain, lookahead_m=lookahead_m)
-    assert env.observation_space.shape == (19 + lookahead_m,)
+def test_the_compiled_observation_is_the_documented_one_bit_for_bit(terrain, lookahead_m, spacing):
+    env = HighSpeedTraverseEnv(terrain=terrain, lookahead_m=lookahead_m, lookahead_spacing_m=spacing)
+    assert env.observation_space.shape == (19 + round(lookahead_m / spacing),)
     rng = np.random.default_rng(11)
     seen = 0
     for episode in range(3):
