@@ -12,6 +12,10 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
 * ``replan_every`` (``dfs`` only): the steps between plans made afresh from the state the noisy
   car is in (``DFSReplayPolicy.plan_from_here``), so that the labels say how the planner would go
   on from there rather than replay a plan the car has left; 0 plans once an episode;
+* ``dagger`` (``dfs`` only): rounds of DAgger (Ross et al. 2011) after the first fit: the clone
+  drives (its deterministic action, with the same noise), the planner labels the states it
+  reaches, and the policy is fitted again on everything collected so far; each round collects
+  ``samples`` states more;
 * ``epochs``, ``batch_size``, ``learning_rate``: the regression of the policy's mean action on
   the labels (mean squared error, Adam).
 
@@ -24,18 +28,39 @@ off-policy learners' critics start untrained: cloning sets the actor only.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-PRETRAIN_KEYS = {"reference", "samples", "envs", "noise", "epochs", "batch_size", "learning_rate", "replan_every"}
+PRETRAIN_KEYS = {
+    "reference",
+    "samples",
+    "envs",
+    "noise",
+    "epochs",
+    "batch_size",
+    "learning_rate",
+    "replan_every",
+    "dagger",
+}
+PLANNED_ONLY = ("replan_every", "dagger")
+"""The keys of the ``dfs`` reference alone."""
 REFERENCES = {"SRRReconfig-v0": ("cg",), "HighSpeedTraverse-v0": ("dfs",)}
 """The references each env id can clone."""
 MAX_SAMPLES = 5_000_000
 """The most states one pre-training collects: the data and its float64 copies take about
 1 kB a state (31 observations and 5 labels), so 5e6 needs some 5 GB, and more would fail for
 memory after the run's folder exists."""
-DEFAULTS = {"envs": 64, "noise": 0.3, "epochs": 20, "batch_size": 256, "learning_rate": 1e-3, "replan_every": 0}
+DEFAULTS = {
+    "envs": 64,
+    "noise": 0.3,
+    "epochs": 20,
+    "batch_size": 256,
+    "learning_rate": 1e-3,
+    "replan_every": 0,
+    "dagger": 0,
+}
 COLLECT_SEED_OFFSET = 20_000
 """The collection envs are seeded ``seed + 20,000``: their terrains are training terrains, and
 none is the first of a training env's episodes."""
@@ -57,10 +82,11 @@ def check_pretrain(env_id: str, value: Any) -> None:
     if value.get("reference") not in allowed:
         got = value.get("reference")
         raise ValueError(f"{where}.reference must be one of {list(allowed)} for {env_id}, got {got!r:.80}")
-    if "replan_every" in value and value["reference"] != "dfs":
-        raise ValueError(f"{where}.replan_every is for reference 'dfs' only, not {value['reference']!r}")
+    for key in PLANNED_ONLY:
+        if key in value and value["reference"] != "dfs":
+            raise ValueError(f"{where}.{key} is for reference 'dfs' only, not {value['reference']!r}")
     wholes = (("samples", 1, MAX_SAMPLES), ("envs", 1, 4096), ("epochs", 1, 10**4), ("batch_size", 1, 2**20))
-    for key, low, high in (*wholes, ("replan_every", 0, 10**6)):
+    for key, low, high in (*wholes, ("replan_every", 0, 10**6), ("dagger", 0, 20)):
         if key == "samples" or key in value:
             number = value.get(key)
             if isinstance(number, float) and number.is_integer():  # YAML's !!float 2e5, as n_timesteps may be
@@ -130,11 +156,18 @@ def collect(
 
 
 def _collect_planned(
-    env_id: str, env_kwargs: dict[str, Any], options: dict[str, Any], seed: int
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    options: dict[str, Any],
+    seed: int,
+    driver: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`collect` for ``dfs``: each env plans its episode's profile at every reset (and
     afresh from where the car is every ``replan_every`` steps), one env at a time, since the
-    planner needs each env's own simulation. The envs are seeded as :func:`collect`'s."""
+    planner needs each env's own simulation. The envs are seeded as :func:`collect`'s.
+
+    :param driver: the action executed (before the noise) in an observation, where it is not
+        the label: DAgger's learner."""
     from rough_terrain_gym.agents.training import make_env
     from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
 
@@ -159,7 +192,8 @@ def _collect_planned(
                 label, _ = plans[i].predict(obs[i])
                 observations.append(obs[i])
                 labels.append(label)
-                executed = np.clip(label + scale[i] * rng.standard_normal(label.shape), -1.0, 1.0)
+                driven = label if driver is None else driver(obs[i])
+                executed = np.clip(driven + scale[i] * rng.standard_normal(label.shape), -1.0, 1.0)
                 obs[i], _, terminated, truncated, _ = env.step(executed.astype(np.float32))
                 steps[i] += 1
                 if terminated or truncated:
@@ -231,4 +265,24 @@ def pretrain(model: Any, config: Any, seed: int) -> dict[str, Any]:
     options = settings(config.rtg["pretrain"])
     observations, labels = collect(config.env_id, config.env_kwargs, options, seed, config.env_wrapper)
     losses = clone(model, observations, labels, options, seed)
-    return {"reference": options["reference"], "samples": len(labels), "mse_first": losses[0], "mse_last": losses[-1]}
+    done = {"reference": options["reference"], "samples": len(labels), "mse_first": losses[0], "mse_last": losses[-1]}
+    for round_ in range(1, int(options["dagger"]) + 1):
+        # Each round's envs start on other training terrains: seed + round * the env count.
+        more = _collect_planned(
+            config.env_id, config.env_kwargs, options, seed + round_ * int(options["envs"]), _driver(model)
+        )
+        observations, labels = np.concatenate([observations, more[0]]), np.concatenate([labels, more[1]])
+        losses = clone(model, observations, labels, options, seed + round_)
+        done.update(samples=len(labels), mse_last=losses[-1], dagger=round_)
+    return done
+
+
+def _driver(model: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """The model's deterministic action in one raw observation, normalized as it was fitted."""
+    venv = model.get_vec_normalize_env()
+
+    def act(observation: np.ndarray) -> np.ndarray:
+        inputs = observation[None] if venv is None else venv.normalize_obs(observation[None])
+        return model.predict(inputs, deterministic=True)[0][0]
+
+    return act

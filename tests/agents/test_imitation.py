@@ -31,6 +31,7 @@ def goal_x(env: gym.Env) -> float:
     [
         ({"reference": "dfs", "samples": 10}, "reference must be one of ['cg']"),
         ({"reference": "cg", "samples": 10, "replan_every": 5}, "replan_every is for reference 'dfs' only"),
+        ({"reference": "cg", "samples": 10, "dagger": 1}, "dagger is for reference 'dfs' only"),
         ({"reference": "cg"}, "samples must be a whole number"),
         ({"reference": "cg", "samples": True}, "samples must be a whole number"),
         ({"reference": "cg", "samples": 10, "noise": -1}, "noise must be a number from 0"),
@@ -55,6 +56,7 @@ def test_yamls_float_form_of_a_whole_number_and_the_package_prefix_are_taken():
         ({"reference": "cg", "samples": 10}, "reference must be one of ['dfs']"),
         ({"reference": "dfs", "samples": 10, "replan_every": -1}, "replan_every must be a whole number from 0"),
         ({"reference": "dfs", "samples": 10, "replan_every": 2.5}, "replan_every must be a whole number"),
+        ({"reference": "dfs", "samples": 10, "dagger": 21}, "dagger must be a whole number from 0 to 20"),
     ],
 )
 def test_bad_traverse_settings_are_refused_by_name(value, message):
@@ -82,6 +84,36 @@ def test_without_noise_the_dfs_labels_are_the_plans_replay_episode_for_episode()
     n = len(replayed)
     np.testing.assert_array_equal(obs[0 : 2 * n : 2], np.array([o for o, _ in replayed]))
     np.testing.assert_array_equal(labels[0 : 2 * n : 2], np.array([a for _, a in replayed]))
+
+
+def test_dagger_labels_the_states_its_driver_reaches_with_the_plans_actions():
+    """With a driver, the car goes where the driver takes it (here half throttle, without
+    noise) and each label is the episode's plan's action in the state reached."""
+    options = imitation.settings({"reference": "dfs", "samples": 60, "envs": 1, "noise": 0.0})
+    half = np.full(1, 0.5, np.float32)
+    obs, labels = imitation._collect_planned("HighSpeedTraverse-v0", TRAVERSE_KWARGS, options, 4, lambda o: half)
+    env = gym.make(TRAVERSE_ID, **TRAVERSE_KWARGS)
+    observation, _ = env.reset(seed=4 + imitation.COLLECT_SEED_OFFSET)
+    plan = DFSReplayPolicy.plan_for(env)
+    for k in range(60):
+        np.testing.assert_array_equal(obs[k], observation)
+        np.testing.assert_array_equal(labels[k], plan.predict(observation)[0])
+        observation, *_ = env.step(half)
+    assert (labels != half).all()  # the plan drives at full throttle here
+
+
+def test_a_run_with_dagger_records_its_rounds(tmp_path):
+    config = tmp_path / "ppo.yml"
+    data = yaml.safe_load(training.default_config_path().read_text())
+    pretrain = {"reference": "dfs", "samples": 300, "envs": 4, "epochs": 2, "dagger": 2, "replan_every": 50}
+    data["rtg"]["HighSpeedTraverse-v0"]["pretrain"] = pretrain
+    data["rtg"]["HighSpeedTraverse-v0"]["env_kwargs"] = TRAVERSE_KWARGS
+    config.write_text(yaml.safe_dump(data))
+    argv = ["train", "HighSpeedTraverse-v0", "--timesteps", "512", "--n-envs", "2", "--out", str(tmp_path / "runs")]
+    assert main([*argv, "--config", str(config)]) == 0
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    record = json.loads((run_dir / "run.json").read_text())["pretrain"]
+    assert record["reference"] == "dfs" and record["samples"] == 900 and record["dagger"] == 2
 
 
 def test_a_plan_from_here_continues_a_noisy_episode_and_at_the_start_is_the_episodes_plan():
