@@ -16,6 +16,9 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
   drives (its deterministic action, with the same noise), the planner labels the states it
   reaches, and the policy is fitted again on everything collected so far; each round collects
   ``samples`` states more;
+* ``env_kwargs``: the collecting envs' own kwargs, merged over the run's (``rtg.env_kwargs``):
+  clone on one distribution and train on another. They may not change what the policy senses
+  (:data:`envs.SENSING_KWARGS`) or its actions (``per_wheel_torque``);
 * ``epochs``, ``batch_size``, ``learning_rate``: the regression of the policy's mean action on
   the labels (mean squared error, Adam).
 
@@ -43,6 +46,7 @@ PRETRAIN_KEYS = {
     "learning_rate",
     "replan_every",
     "dagger",
+    "env_kwargs",
 }
 PLANNED_ONLY = ("replan_every", "dagger")
 """The keys of the ``dfs`` reference alone."""
@@ -82,6 +86,18 @@ def check_pretrain(env_id: str, value: Any) -> None:
     if value.get("reference") not in allowed:
         got = value.get("reference")
         raise ValueError(f"{where}.reference must be one of {list(allowed)} for {env_id}, got {got!r:.80}")
+    if "env_kwargs" in value:
+        from rough_terrain_gym.agents.training import check_env_kwargs
+        from rough_terrain_gym.envs import SENSING_KWARGS
+
+        check_env_kwargs(env_id, value["env_kwargs"], f"{where}.env_kwargs")
+        shared = {"per_wheel_torque", *SENSING_KWARGS.get(registered_id(env_id), ())}
+        fixed = sorted(set(value["env_kwargs"]) & shared)
+        if fixed:
+            raise ValueError(
+                f"{where}.env_kwargs may not set {fixed[0]!r}: the clone must sense and act as the learner does "
+                "(set it in rtg.env_kwargs, for both)"
+            )
     for key in PLANNED_ONLY:
         if key in value and value["reference"] != "dfs":
             raise ValueError(f"{where}.{key} is for reference 'dfs' only, not {value['reference']!r}")
@@ -263,13 +279,14 @@ def _algo_of(model: Any) -> str:
 def pretrain(model: Any, config: Any, seed: int) -> dict[str, Any]:
     """Behaviour cloning of ``config.rtg["pretrain"]``'s reference into ``model``; what it did."""
     options = settings(config.rtg["pretrain"])
-    observations, labels = collect(config.env_id, config.env_kwargs, options, seed, config.env_wrapper)
+    env_kwargs = {**config.env_kwargs, **(options.get("env_kwargs") or {})}
+    observations, labels = collect(config.env_id, env_kwargs, options, seed, config.env_wrapper)
     losses = clone(model, observations, labels, options, seed)
     done = {"reference": options["reference"], "samples": len(labels), "mse_first": losses[0], "mse_last": losses[-1]}
     for round_ in range(1, int(options["dagger"]) + 1):
         # Each round's envs start on other training terrains: seed + round * the env count.
         more = _collect_planned(
-            config.env_id, config.env_kwargs, options, seed + round_ * int(options["envs"]), _driver(model)
+            config.env_id, env_kwargs, options, seed + round_ * int(options["envs"]), _driver(model)
         )
         observations, labels = np.concatenate([observations, more[0]]), np.concatenate([labels, more[1]])
         losses = clone(model, observations, labels, options, seed + round_)

@@ -57,6 +57,10 @@ def test_yamls_float_form_of_a_whole_number_and_the_package_prefix_are_taken():
         ({"reference": "dfs", "samples": 10, "replan_every": -1}, "replan_every must be a whole number from 0"),
         ({"reference": "dfs", "samples": 10, "replan_every": 2.5}, "replan_every must be a whole number"),
         ({"reference": "dfs", "samples": 10, "dagger": 21}, "dagger must be a whole number from 0 to 20"),
+        ({"reference": "dfs", "samples": 10, "env_kwargs": {"lookahead_m": 30}}, "may not set 'lookahead_m'"),
+        ({"reference": "dfs", "samples": 10, "env_kwargs": {"per_wheel_torque": True}}, "may not set 'per_wheel"),
+        ({"reference": "dfs", "samples": 10, "env_kwargs": {"bogus": 1}}, "'bogus' is not an argument"),
+        ({"reference": "dfs", "samples": 10, "env_kwargs": [1]}, "env_kwargs must be a mapping"),
     ],
 )
 def test_bad_traverse_settings_are_refused_by_name(value, message):
@@ -102,10 +106,19 @@ def test_dagger_labels_the_states_its_driver_reaches_with_the_plans_actions():
     assert (labels != half).all()  # the plan drives at full throttle here
 
 
-def test_a_run_with_dagger_records_its_rounds(tmp_path):
+def test_a_run_with_dagger_records_its_rounds_and_collects_on_its_own_env_kwargs(tmp_path, monkeypatch):
+    seen = []
+    collect_planned = imitation._collect_planned
+
+    def spy(env_id, env_kwargs, *args, **kwargs):
+        seen.append(env_kwargs)
+        return collect_planned(env_id, env_kwargs, *args, **kwargs)
+
+    monkeypatch.setattr(imitation, "_collect_planned", spy)
     config = tmp_path / "ppo.yml"
     data = yaml.safe_load(training.default_config_path().read_text())
     pretrain = {"reference": "dfs", "samples": 300, "envs": 4, "epochs": 2, "dagger": 2, "replan_every": 50}
+    pretrain["env_kwargs"] = {"terrain": "features", "difficulty": [0.0, 0.5]}
     data["rtg"]["HighSpeedTraverse-v0"]["pretrain"] = pretrain
     data["rtg"]["HighSpeedTraverse-v0"]["env_kwargs"] = TRAVERSE_KWARGS
     config.write_text(yaml.safe_dump(data))
@@ -114,6 +127,7 @@ def test_a_run_with_dagger_records_its_rounds(tmp_path):
     (run_dir,) = (tmp_path / "runs").iterdir()
     record = json.loads((run_dir / "run.json").read_text())["pretrain"]
     assert record["reference"] == "dfs" and record["samples"] == 900 and record["dagger"] == 2
+    assert seen == [{**TRAVERSE_KWARGS, **pretrain["env_kwargs"]}] * 3
 
 
 def test_a_plan_from_here_continues_a_noisy_episode_and_at_the_start_is_the_episodes_plan():
