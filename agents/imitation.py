@@ -195,7 +195,7 @@ def _collect_planned(
     observations, labels = [], []
     try:
         obs = [env.reset(seed=seed + COLLECT_SEED_OFFSET + i)[0] for i, env in enumerate(envs)]
-        plans = [DFSReplayPolicy.plan_for(env) for env in envs]
+        plans = [_episode_plan(env, obs, i) for i, env in enumerate(envs)]
         steps = [0] * n_envs
         while len(labels) < samples:
             for i, env in enumerate(envs):
@@ -214,11 +214,25 @@ def _collect_planned(
                 steps[i] += 1
                 if terminated or truncated:
                     obs[i], _ = env.reset()
-                    plans[i], steps[i] = DFSReplayPolicy.plan_for(env), 0
+                    plans[i], steps[i] = _episode_plan(env, obs, i), 0
     finally:
         for env in envs:
             env.close()
     return np.asarray(observations, dtype=np.float32), np.asarray(labels, dtype=np.float32)
+
+
+def _episode_plan(env: Any, obs: list[np.ndarray], i: int) -> Any:
+    """The DFS plan of the episode env ``i`` has just been reset into; an episode whose plan
+    crosses not even its first segment has nothing to teach, and the env moves on to the next
+    (``obs[i]`` becomes its first observation)."""
+    from rough_terrain_gym.planners.traverse_policies import DFSReplayPolicy
+
+    for _ in range(100):
+        plan = DFSReplayPolicy.plan_for(env)
+        if plan.torques.size:
+            return plan
+        obs[i], _ = env.reset()
+    raise ValueError("cloning dfs: 100 profiles in a row where the plan crosses no segment: nothing to clone")
 
 
 def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dict[str, Any], seed: int) -> list[float]:

@@ -1,0 +1,87 @@
+# One-seed probes behind the README's "Cloning the DFS plan" (issue 14): what each setting of the
+# DFS clone changes, one training seed each, scored on traverse-test-v0. The README's figures
+# for them were measured on `rtg train --config` runs of these same configs (the sweep writes
+# configs/ppo.yml with a variant's overrides, and trains and scores as rtg train and
+# agents.suites.run_suite do); this sweep reruns them all:
+#   rtg sweep configs/sweeps/traverse-imitation-probes.yml --out sweeps/traverse-imitation-probes
+#   python scripts/traverse-targets.py sweeps/traverse sweeps/traverse-imitation-probes
+# Every clone is saved after one PPO rollout at learning rate 0 unless it says PPO.
+#   bc60k          60,000 states of DFS on `features`, replanned every 20 steps, [64, 64]
+#   bc60k_dagger2  the same, then two DAgger rounds of 60,000 states each (the clone drives)
+#   bc60k_scan025  the same, the terrain sampled every 0.25 m (lookahead_spacing_m)
+#   bc60k_look40   the same, 40 m of terrain ahead
+#   bc60k_rough    the same, collected on rough profiles of difficulty [0.1, 0.7]
+#   bc200k         200,000 states, [256, 256], 40 epochs: the traverse-imitation sweep's clone
+#   bc200k_look40  the same, 40 m ahead
+#   bc60k_ppo      bc60k, then 400,000 steps of PPO on `features` (lin_1e-4, log std -1.5)
+#   bc60k_look40_ppo_rough03   bc60k_look40, then 1e6 steps of PPO on rough 0.3 (lin_1e-4, log std -1)
+#   ppo_rough03_scan025        the rough03 recipe (no cloning) with the terrain every 0.25 m
+name: traverse-imitation-probes
+algos: [ppo]
+seeds: [0]
+variants:
+  bc60k: &bc60k
+    learning_rate: 0.0
+    n_timesteps: 4096
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}
+    rtg: &bc60k_rtg
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0}
+      pretrain: {reference: dfs, samples: 60000, epochs: 30, noise: 0.3, replan_every: 20}
+  bc60k_dagger2:
+    <<: *bc60k
+    rtg:
+      <<: *bc60k_rtg
+      pretrain: {reference: dfs, samples: 60000, epochs: 30, noise: 0.3, replan_every: 20, dagger: 2}
+  bc60k_scan025:
+    <<: *bc60k
+    rtg:
+      <<: *bc60k_rtg
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_spacing_m: 0.25}
+  bc60k_look40:
+    <<: *bc60k
+    rtg:
+      <<: *bc60k_rtg
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
+  bc60k_rough:
+    <<: *bc60k
+    rtg:
+      <<: *bc60k_rtg
+      env_kwargs: {terrain: rough, difficulty: [0.1, 0.7], time_weight: 1.0}
+  bc200k: &bc200k
+    <<: *bc60k
+    policy_kwargs: {net_arch: [256, 256], log_std_init: -1.5}
+    rtg: &bc200k_rtg
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0}
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20}
+  bc200k_look40:
+    <<: *bc200k
+    rtg:
+      <<: *bc200k_rtg
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
+  bc60k_ppo:
+    <<: *bc60k
+    learning_rate: lin_1e-4
+    n_timesteps: 400000
+  bc60k_look40_ppo_rough03:
+    <<: *bc60k
+    learning_rate: lin_1e-4
+    n_timesteps: 1000000
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
+    rtg:
+      env_kwargs: {terrain: rough, difficulty: 0.3, time_weight: 1.0, lookahead_m: 40}
+      pretrain:
+        reference: dfs
+        samples: 60000
+        epochs: 30
+        noise: 0.3
+        replan_every: 20
+        env_kwargs: {terrain: features, difficulty: [0.0, 0.7]}
+  ppo_rough03_scan025:
+    rtg:
+      env_kwargs: {terrain: rough, difficulty: 0.3, time_weight: 1.0, lookahead_spacing_m: 0.25}
+cpus_per_job: 1
+retries: 2
+envs:
+  HighSpeedTraverse-v0:
+    suites: [traverse-test-v0]
+    references: []
