@@ -78,6 +78,8 @@ def torques(policy: str, episode_id: str) -> None:
     env = gym.make(ENV, **{**suite.env_kwargs, **sensing_kwargs(suite.env, policy)})
     driver = make_policy(policy, env)
     obs, _ = env.reset(seed=ep.seed, options=ep.reset_options())
+    if hasattr(driver, "on_reset"):  # a planning reference plans for the episode
+        driver.on_reset(env, ep.seed)
     plan = DFSReplayPolicy.plan_for(env)
     goal, step, done, info = env.unwrapped.profile.goal_x, 0, False, {}
     while not done:
