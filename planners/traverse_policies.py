@@ -119,15 +119,7 @@ class DFSReplayPolicy:
         if base.sim is None:
             env.reset()
         planner = DepthFirstPlanner.from_env(env, segments, torques, flight_torque=flight_torque, rescue=rescue)
-        trajectory = planner.plan("max")
-        return cls(
-            planner.boundaries[: len(trajectory.torque) + 1],
-            np.array(trajectory.torque),
-            base.profile.goal_x,
-            base.params.max_torque,
-            base.params.bearing_damping,
-            trajectory.flight_torque,
-        )
+        return cls._replay(planner, planner.plan("max"), base)
 
     @classmethod
     def plan_from_here(cls, env: Any, segments: int = 600, torques: int = 80) -> DFSReplayPolicy | None:
@@ -160,12 +152,15 @@ class DFSReplayPolicy:
             control_steps=base.substeps,
         )
         trajectory = planner.plan("max")
-        if not trajectory.torque:
-            return None
+        return cls._replay(planner, trajectory, base) if trajectory.torque else None
+
+    @classmethod
+    def _replay(cls, planner: Any, trajectory: Any, base: Any) -> DFSReplayPolicy:
+        """The replay of ``planner``'s ``trajectory`` through the env ``base``."""
         return cls(
             planner.boundaries[: len(trajectory.torque) + 1],
             np.array(trajectory.torque),
-            goal,
+            base.profile.goal_x,
             base.params.max_torque,
             base.params.bearing_damping,
             trajectory.flight_torque,

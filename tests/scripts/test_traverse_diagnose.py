@@ -1,20 +1,13 @@
 """scripts/traverse-diagnose.py: the DFS plan's own torques and crossings, seen through it."""
 
-import importlib.util
 import re
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "traverse-diagnose.py"
-
 
 @pytest.fixture(scope="module")
-def diagnose():
-    spec = importlib.util.spec_from_file_location("traverse_diagnose", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def diagnose(load_script):
+    return load_script("traverse-diagnose")
 
 
 def test_dfs_driving_its_own_plan_applies_the_plans_torque_and_crosses(diagnose, capsys):

@@ -1,19 +1,11 @@
 """scripts/traverse-targets.py: issue 14's traverse targets, scored on made-up suite episodes."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "traverse-targets.py"
 
 
 @pytest.fixture(scope="module")
-def targets():
-    spec = importlib.util.spec_from_file_location("traverse_targets", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def targets(load_script):
+    return load_script("traverse-targets")
 
 
 def _episode(id_, feature, difficulty, success, time_s):
