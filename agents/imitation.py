@@ -16,6 +16,12 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
   drives (its deterministic action, with the same noise), the planner labels the states it
   reaches, and the policy is fitted again on everything collected so far; each round collects
   ``samples`` states more;
+* ``balance`` (``dfs`` only): how far the regression evens out the torques it is taught, from 0
+  (plain mean squared error, every state alike) to 1 (every tenth of the torque range, [-1, -0.8)
+  to [0.8, 1], weighs as much as any other in all): a state's weight is its bin's count to the
+  power ``-balance``. DFS drives at full torque in most states, and the braking before a jump,
+  rare in the data, is what keeps the car upright on landing: plain regression fits the common
+  case there (:func:`label_weights`);
 * ``env_kwargs``: the collecting envs' own kwargs, merged over the run's (``rtg.env_kwargs``):
   clone on one distribution and train on another. They may not change what the policy senses
   (:data:`envs.SENSING_KWARGS`) or its actions (``per_wheel_torque``);
@@ -47,8 +53,9 @@ PRETRAIN_KEYS = {
     "replan_every",
     "dagger",
     "env_kwargs",
+    "balance",
 }
-PLANNED_ONLY = ("replan_every", "dagger")
+PLANNED_ONLY = ("replan_every", "dagger", "balance")
 """The keys of the ``dfs`` reference alone."""
 REFERENCES = {"SRRReconfig-v0": ("cg",), "HighSpeedTraverse-v0": ("dfs",)}
 """The references each env id can clone."""
@@ -64,7 +71,10 @@ DEFAULTS = {
     "learning_rate": 1e-3,
     "replan_every": 0,
     "dagger": 0,
+    "balance": 0.0,
 }
+BALANCE_BINS = 10
+"""The equal bins over the torque range [-1, 1] that ``balance`` evens out."""
 COLLECT_SEED_OFFSET = 20_000
 """The collection envs are seeded ``seed + 20,000``: their terrains are training terrains, and
 none is the first of a training env's episodes."""
@@ -109,7 +119,7 @@ def check_pretrain(env_id: str, value: Any) -> None:
                 number = int(number)
             if isinstance(number, bool) or not isinstance(number, int) or not low <= number <= high:
                 raise ValueError(f"{where}.{key} must be a whole number from {low} to {high:g}, got {number!r:.80}")
-    for key, low, high in (("noise", 0.0, 2.0), ("learning_rate", 1e-8, 1.0)):
+    for key, low, high in (("noise", 0.0, 2.0), ("learning_rate", 1e-8, 1.0), ("balance", 0.0, 1.0)):
         if key in value:
             number = value[key]
             if isinstance(number, bool) or not isinstance(number, (int, float)) or not low <= number <= high:
@@ -235,10 +245,23 @@ def _episode_plan(env: Any, obs: list[np.ndarray], i: int) -> Any:
     raise ValueError("cloning dfs: 100 profiles in a row where the plan crosses no segment: nothing to clone")
 
 
+def label_weights(labels: np.ndarray, balance: float) -> np.ndarray:
+    """Each state's weight in the regression, with mean 1: its label's bin (of
+    :data:`BALANCE_BINS` over [-1, 1], by the mean of the action's components) counted, to the
+    power ``-balance``. At 0 every state weighs 1; at 1 every bin that has states weighs the
+    same in all."""
+    level = np.clip(np.asarray(labels, dtype=np.float64).reshape(len(labels), -1).mean(axis=1), -1.0, 1.0)
+    bins = np.minimum(((level + 1.0) / 2.0 * BALANCE_BINS).astype(int), BALANCE_BINS - 1)
+    counts = np.bincount(bins, minlength=BALANCE_BINS).astype(np.float64)
+    weights = counts[bins] ** -float(balance)
+    return weights / weights.mean()
+
+
 def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dict[str, Any], seed: int) -> list[float]:
     """Fit ``model``'s deterministic action (PPO's policy mean, SAC's and TD3's actor) to
     ``labels`` on ``observations`` (raw: normalized here with the model's VecNormalize, whose
-    statistics are set to the data's first). Returns the mean squared error of each epoch."""
+    statistics are set to the data's first), each state weighted by :func:`label_weights`.
+    Returns the (unweighted) mean squared error of each epoch."""
     import torch
 
     from rough_terrain_gym.agents.algorithms import (
@@ -260,6 +283,8 @@ def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dic
     policy = model.policy
     x = torch.as_tensor(np.asarray(inputs, dtype=np.float32))
     y = torch.as_tensor(np.asarray(labels_in_policy_units(algo, policy, labels), dtype=np.float32))
+    balance = float(options.get("balance", 0.0))
+    w = torch.as_tensor(label_weights(labels, balance), dtype=torch.float32)
     optimizer = torch.optim.Adam(actor_parameters(algo, policy), lr=float(options["learning_rate"]))
     generator = torch.Generator().manual_seed(seed)
     batch = int(options["batch_size"])
@@ -270,11 +295,15 @@ def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dic
         total = 0.0
         for start in range(0, len(x), batch):
             index = order[start : start + batch]
-            loss = torch.nn.functional.mse_loss(actor_action(algo, policy, x[index]), y[index])
+            action = actor_action(algo, policy, x[index])
+            if balance:
+                loss = (w[index] * (action - y[index]).pow(2).mean(dim=1)).mean()
+            else:  # as it always was, so that the recipes before ``balance`` refit bit for bit
+                loss = torch.nn.functional.mse_loss(action, y[index])
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
-            total += loss.detach().item() * len(index)
+            total += torch.nn.functional.mse_loss(action.detach(), y[index], reduction="sum").item() / y.shape[1]
         losses.append(total / len(x))
     policy.set_training_mode(False)
     after_cloning(algo, policy)

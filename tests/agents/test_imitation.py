@@ -32,6 +32,7 @@ def goal_x(env: gym.Env) -> float:
         ({"reference": "dfs", "samples": 10}, "reference must be one of ['cg']"),
         ({"reference": "cg", "samples": 10, "replan_every": 5}, "replan_every is for reference 'dfs' only"),
         ({"reference": "cg", "samples": 10, "dagger": 1}, "dagger is for reference 'dfs' only"),
+        ({"reference": "cg", "samples": 10, "balance": 0.5}, "balance is for reference 'dfs' only"),
         ({"reference": "cg"}, "samples must be a whole number"),
         ({"reference": "cg", "samples": True}, "samples must be a whole number"),
         ({"reference": "cg", "samples": 10, "noise": -1}, "noise must be a number from 0"),
@@ -57,6 +58,8 @@ def test_yamls_float_form_of_a_whole_number_and_the_package_prefix_are_taken():
         ({"reference": "dfs", "samples": 10, "replan_every": -1}, "replan_every must be a whole number from 0"),
         ({"reference": "dfs", "samples": 10, "replan_every": 2.5}, "replan_every must be a whole number"),
         ({"reference": "dfs", "samples": 10, "dagger": 21}, "dagger must be a whole number from 0 to 20"),
+        ({"reference": "dfs", "samples": 10, "balance": 1.5}, "balance must be a number from 0 to 1, got 1.5"),
+        ({"reference": "dfs", "samples": 10, "balance": "all"}, "balance must be a number from 0 to 1"),
         ({"reference": "dfs", "samples": 10, "env_kwargs": {"lookahead_m": 30}}, "may not set 'lookahead_m'"),
         ({"reference": "dfs", "samples": 10, "env_kwargs": {"per_wheel_torque": True}}, "may not set 'per_wheel"),
         ({"reference": "dfs", "samples": 10, "env_kwargs": {"bogus": 1}}, "'bogus' is not an argument"),
@@ -169,6 +172,43 @@ def test_the_dfs_clone_acts_as_dfs_on_fresh_states():
     fresh, want = imitation.collect("HighSpeedTraverse-v0", TRAVERSE_KWARGS, {**options, "samples": 1000}, 99, None)
     got, _ = model.predict(venv.normalize_obs(fresh), deterministic=True)
     assert np.mean((got - want) ** 2) < 0.5 * np.mean((want - want.mean(axis=0)) ** 2)
+
+
+def test_balance_weighs_each_torque_bin_alike_at_1_and_every_state_alike_at_0():
+    labels = np.array([[1.0]] * 90 + [[0.95]] * 6 + [[-0.5]] * 3 + [[-1.0]], dtype=np.float32)
+    np.testing.assert_array_equal(imitation.label_weights(labels, 0.0), np.ones(100))
+    weights = imitation.label_weights(labels, 1.0)
+    assert weights.mean() == pytest.approx(1.0)
+    # 1.0 and 0.95 share the top bin; -0.5 and -1.0 are bins of their own: three bins, a third each.
+    per_bin = [weights[:96].sum(), weights[96:99].sum(), weights[99:].sum()]
+    np.testing.assert_allclose(per_bin, [100 / 3] * 3)
+    half = imitation.label_weights(labels, 0.5)
+    assert half[99] / half[0] == pytest.approx(np.sqrt(96))
+    # Per wheel, the bin is the mean of the two torques.
+    two = imitation.label_weights(np.array([[1.0, -1.0], [0.0, 0.0], [1.0, 1.0]]), 1.0)
+    assert two[0] == two[1] and two[2] == pytest.approx(2 * two[0])
+
+
+def test_with_balance_a_rare_torque_in_the_same_state_pulls_the_fit_to_the_bins_mean():
+    # One observation taught full torque 95 times in 100 and full braking 5 times: the plain fit
+    # is their mean, 0.9; at balance 1 the two torques weigh alike and the fit is near 0.
+    config = training.load_config("HighSpeedTraverse-v0")
+    venv = training._wrap_normalize(
+        training.make_vec_env("HighSpeedTraverse-v0", 1, 0, TRAVERSE_KWARGS), config, training=True
+    )
+    rng = np.random.default_rng(0)
+    obs = np.tile(rng.normal(size=venv.observation_space.shape).astype(np.float32), (2000, 1))
+    labels = np.where(rng.random((2000, 1)) < 0.05, -1.0, 1.0).astype(np.float32)
+    fits = {}
+    for balance in (0.0, 1.0):
+        model = training.build_model(config, venv, 0)
+        options = imitation.settings({"reference": "dfs", "samples": 2000, "epochs": 30, "balance": balance})
+        imitation.clone(model, obs, labels, options, 0)
+        got, _ = model.predict(venv.normalize_obs(obs[:200]), deterministic=True)
+        fits[balance] = float(np.mean(got))
+    share = float((labels < 0).mean())
+    assert fits[0.0] == pytest.approx(1 - 2 * share, abs=0.1)
+    assert abs(fits[1.0]) < 0.2, fits
 
 
 def test_moves_invert_targets_within_a_rate_step():
