@@ -19,7 +19,7 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
 * ``balance`` (``dfs`` only): how far the regression evens out the torques it is taught, from 0
   (plain mean squared error, every state alike) to 1 (every tenth of the torque range, [-1, -0.8)
   to [0.8, 1], weighs as much as any other in all): a state's weight is its bin's count to the
-  power ``-balance``. DFS drives at full torque in most states, and the braking before a jump,
+  power ``-balance`` (a bin of under 1 % of the states counts as 1 %). DFS drives at full torque in most states, and the braking before a jump,
   rare in the data, is what keeps the car upright on landing: plain regression fits the common
   case there (:func:`label_weights`);
 * ``env_kwargs``: the collecting envs' own kwargs, merged over the run's (``rtg.env_kwargs``):
@@ -75,6 +75,8 @@ DEFAULTS = {
 }
 BALANCE_BINS = 10
 """The equal bins over the torque range [-1, 1] that ``balance`` evens out."""
+MIN_BIN_SHARE = 0.01
+"""The least share of the states a bin is counted as by ``balance``."""
 COLLECT_SEED_OFFSET = 20_000
 """The collection envs are seeded ``seed + 20,000``: their terrains are training terrains, and
 none is the first of a training env's episodes."""
@@ -248,11 +250,14 @@ def _episode_plan(env: Any, obs: list[np.ndarray], i: int) -> Any:
 def label_weights(labels: np.ndarray, balance: float) -> np.ndarray:
     """Each state's weight in the regression, with mean 1: its label's bin (of
     :data:`BALANCE_BINS` over [-1, 1], by the mean of the action's components) counted, to the
-    power ``-balance``. At 0 every state weighs 1; at 1 every bin that has states weighs the
-    same in all."""
+    power ``-balance``, a bin counting as at least :data:`MIN_BIN_SHARE` of the states. At 0
+    every state weighs 1; at 1 every bin of at least that share weighs the same in all."""
     level = np.clip(np.asarray(labels, dtype=np.float64).reshape(len(labels), -1).mean(axis=1), -1.0, 1.0)
     bins = np.minimum(((level + 1.0) / 2.0 * BALANCE_BINS).astype(int), BALANCE_BINS - 1)
     counts = np.bincount(bins, minlength=BALANCE_BINS).astype(np.float64)
+    # A bin of a handful of states would give each of them the weight of thousands, and one
+    # batch's gradient to match: a bin counts as at least MIN_BIN_SHARE of the states.
+    counts = np.maximum(counts, MIN_BIN_SHARE * len(bins))
     weights = counts[bins] ** -float(balance)
     return weights / weights.mean()
 

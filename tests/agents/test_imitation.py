@@ -184,6 +184,9 @@ def test_balance_weighs_each_torque_bin_alike_at_1_and_every_state_alike_at_0():
     np.testing.assert_allclose(per_bin, [100 / 3] * 3)
     half = imitation.label_weights(labels, 0.5)
     assert half[99] / half[0] == pytest.approx(np.sqrt(96))
+    # A bin of under 1 % of the states counts as 1 %: 1 state in 1,000 weighs as 10 would.
+    rare = imitation.label_weights(np.array([[1.0]] * 999 + [[-1.0]]), 1.0)
+    assert rare[-1] / rare[0] == pytest.approx(999 / 10)
     # Per wheel, the bin is the mean of the two torques.
     two = imitation.label_weights(np.array([[1.0, -1.0], [0.0, 0.0], [1.0, 1.0]]), 1.0)
     assert two[0] == two[1] and two[2] == pytest.approx(2 * two[0])
