@@ -19,9 +19,9 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
 * ``balance`` (``dfs`` only): how far the regression evens out the torques it is taught, from 0
   (plain mean squared error, every state alike) to 1 (every tenth of the torque range, [-1, -0.8)
   to [0.8, 1], weighs as much as any other in all): a state's weight is its bin's count to the
-  power ``-balance`` (a bin of under 1 % of the states counts as 1 %). DFS drives at full torque in most states, and the braking before a jump,
-  rare in the data, is what keeps the car upright on landing: plain regression fits the common
-  case there (:func:`label_weights`);
+  power ``-balance`` (a bin of under 1 % of the states counts as 1 %). DFS drives at full
+  torque in most states, and the braking before a jump, rare in the data, is what keeps the car
+  upright on landing: plain regression fits the common case there (:func:`label_weights`);
 * ``env_kwargs``: the collecting envs' own kwargs, merged over the run's (``rtg.env_kwargs``):
   clone on one distribution and train on another. They may not change what the policy senses
   (:data:`envs.SENSING_KWARGS`) or its actions (``per_wheel_torque``);
