@@ -128,26 +128,29 @@ def targets(outs: list[str], with_robustness: bool = False) -> dict:
             scores["robustness"] = _robustness(str(Path(out) / r["run_dir"]), 0)
         scores["met"] = _met(scores, dfs_by_group)
         variants[name][int(p["seed"])] = scores
-    result["variants"] = {}
-    for name, seeds in sorted(variants.items()):
-        order = sorted(seeds)
-        targets_met = {t: sum(seeds[s]["met"][t] for s in order) for t in seeds[order[0]]["met"]}
-        summary = {
-            "seeds": order,
-            "per_seed": {s: seeds[s] for s in order},
-            "targets_seeds_met": targets_met,
-            "every_target_every_seed": all(v == len(order) for v in targets_met.values()),
-        }
-        for key in ("success", "time_ratio", "single_hill_time_ratio"):
-            values = [seeds[s][key] for s in order if seeds[s][key] is not None]
-            summary[key] = {"mean": float(np.mean(values)), "ci95": _interval(values)} if values else None
-        summary["success_by_group"] = {
-            g: {"mean": float(np.mean(v)), "ci95": _interval(v)}
-            for g in dfs_by_group
-            for v in [[seeds[s]["success_by_group"][g] for s in order]]
-        }
-        result["variants"][name] = summary
+    result["variants"] = {name: summarize(seeds, dfs_by_group) for name, seeds in sorted(variants.items())}
     return result
+
+
+def summarize(seeds: dict[int, dict], dfs_by_group: dict[str, float]) -> dict:
+    """A variant's entry of the result from its seeds' scores (:func:`seed_scores` with ``met``)."""
+    order = sorted(seeds)
+    targets_met = {t: sum(seeds[s]["met"][t] for s in order) for t in seeds[order[0]]["met"]}
+    summary = {
+        "seeds": order,
+        "per_seed": {s: seeds[s] for s in order},
+        "targets_seeds_met": targets_met,
+        "every_target_every_seed": all(v == len(order) for v in targets_met.values()),
+    }
+    for key in ("success", "time_ratio", "single_hill_time_ratio"):
+        values = [seeds[s][key] for s in order if seeds[s][key] is not None]
+        summary[key] = {"mean": float(np.mean(values)), "ci95": _interval(values)} if values else None
+    summary["success_by_group"] = {
+        g: {"mean": float(np.mean(v)), "ci95": _interval(v)}
+        for g in dfs_by_group
+        for v in [[seeds[s]["success_by_group"][g] for s in order]]
+    }
+    return summary
 
 
 def _fmt(entry: dict | None, percent: bool = False) -> str:

@@ -16,6 +16,12 @@
 #   bc60k_ppo      bc60k, then 400,000 steps of PPO on `features` (lin_1e-4, log std -1.5)
 #   bc60k_look40_ppo_rough03   bc60k_look40, then 1e6 steps of PPO on rough 0.3 (lin_1e-4, log std -1)
 #   ppo_rough03_scan025        the rough03 recipe (no cloning) with the terrain every 0.25 m
+# With `balance` (configs/sweeps/traverse-imitation-balance.yml's clones, bc200k otherwise):
+#   bc200k_balance075          balance 0.75
+#   bc200k_balance1_e100       balance 1, fitted for 100 epochs instead of 40
+#   bc200k_balance1_ppo        balance 1, then 300,000 steps of PPO on `features` (bc_ppo's)
+#   bc200k_look40_balance1     balance 1, 40 m of terrain ahead
+#   bc200k_look40_balance075   balance 0.75, 40 m ahead
 name: traverse-imitation-probes
 algos: [ppo]
 seeds: [0]
@@ -79,6 +85,33 @@ variants:
   ppo_rough03_scan025:
     rtg:
       env_kwargs: {terrain: rough, difficulty: 0.3, time_weight: 1.0, lookahead_spacing_m: 0.25}
+  bc200k_balance075:
+    <<: *bc200k
+    rtg:
+      <<: *bc200k_rtg
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 0.75}
+  bc200k_balance1_e100:
+    <<: *bc200k
+    rtg:
+      <<: *bc200k_rtg
+      pretrain: {reference: dfs, samples: 200000, epochs: 100, noise: 0.3, replan_every: 20, balance: 1.0}
+  bc200k_balance1_ppo:
+    <<: *bc200k
+    learning_rate: lin_1e-4
+    n_timesteps: 300000
+    rtg:
+      <<: *bc200k_rtg
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0}
+  bc200k_look40_balance1:
+    <<: *bc200k
+    rtg:
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0}
+  bc200k_look40_balance075:
+    <<: *bc200k
+    rtg:
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 0.75}
 cpus_per_job: 1
 retries: 2
 envs:
