@@ -8,6 +8,7 @@
 #   bc_balance05   balance 0.5
 #   bc_balance1    balance 1: every torque bin weighs the same in all
 #   bc_look40_balance1   balance 1, 40 m of terrain ahead (lookahead_m) instead of 10
+#   bc_look40_balance075 balance 0.75, 40 m ahead
 name: traverse-imitation-balance
 algos: [ppo]
 seeds: [0, 1, 2, 3, 4]
@@ -29,6 +30,11 @@ variants:
     rtg:
       env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
       pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0}
+  bc_look40_balance075:
+    <<: *bc
+    rtg:
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 0.75}
 cpus_per_job: 1
 retries: 2
 envs:
