@@ -1,6 +1,6 @@
 """Issue 14's traverse targets, per training seed, from a sweep's results on traverse-test-v0.
 
-    python scripts/traverse-targets.py sweeps/traverse [--robustness] [--json FILE]
+    python scripts/traverse-targets.py sweeps/traverse [--robustness] [--json FILE] [--variant NAME ...]
 
 For each learned variant, per seed, against the DFS planner (the sweep's ``dfs`` reference job,
 scored on the same profiles):
@@ -94,7 +94,9 @@ def _robustness(run_dir: str, seed: int) -> dict[str, float]:
     return {label: next(iter(by_policy.values()))["success_rate"] for label, by_policy in result.items()}
 
 
-def targets(outs: list[str], with_robustness: bool = False) -> dict:
+def targets(outs: list[str], with_robustness: bool = False, only: list[str] | None = None) -> dict:
+    """The targets of every learned variant in the sweep folders ``outs`` (of those named in
+    ``only``, where given), with DFS's from its reference job there."""
     latest = [
         (out, r)
         for out in outs
@@ -122,6 +124,8 @@ def targets(outs: list[str], with_robustness: bool = False) -> dict:
         if p["kind"] != "train":
             continue
         name = p["variant"] if p["algo"] == "ppo" else f"{p['algo']} ({p['variant']})"
+        if only and name not in only:
+            continue
         scores = seed_scores(r["suites"][SUITE]["episodes"], dfs)
         scores["wall_time_s"] = r.get("wall_time_s")
         if with_robustness:
@@ -201,8 +205,9 @@ def main() -> None:
     parser.add_argument("out", nargs="+", help="sweep folders (rtg sweep --out); DFS's from the first holding it")
     parser.add_argument("--robustness", action="store_true", help="also run the robustness cases per seed")
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON here too")
+    parser.add_argument("--variant", action="append", help="only this variant (repeatable; default: all)")
     args = parser.parse_args()
-    result = targets(args.out, args.robustness)
+    result = targets(args.out, args.robustness, args.variant)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(result, indent=1, default=str))
