@@ -5,6 +5,7 @@
     python scripts/traverse-diagnose.py features-dfs --profiles 15
     python scripts/traverse-diagnose.py torques ppo:RUN/model.zip --episode rough-0.3-0
     python scripts/traverse-diagnose.py rough-train ppo:RUN/model.zip --difficulty 0.3 --profiles 12
+    python scripts/traverse-diagnose.py fit ppo:RUN/model.zip --samples 20000 --seed 7
 
 ``failures``: for each traverse-test-v0 episode named, the policy's end (failure, x, speed) and
 its speed and DFS's at that x and 10 and 20 m before it: whether a failure DFS avoids comes
@@ -19,11 +20,19 @@ taught there), with the speed and the wheels on the ground.
 
 ``rough-train``: the policy's successes and DFS's on rough training profiles (train seeds
 500,000 on) at one difficulty: whether a failure on the suite is one of generalization.
+
+``fit``: how a DFS clone fits DFS's torque in fresh states collected as its run collected its
+own (the run's ``pretrain`` settings, another seed): per tenth of the torque range, the clone's
+mean torque and its root-mean-square error there, and of the states DFS drives at full torque
+(0.8 or more), the share the clone drives below 0.5, and how many of those lie within 10 steps
+of a state where DFS's torque is below 0.8, against all full-torque states: whether the clone
+errs where DFS's choice changes.
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -105,6 +114,63 @@ def rough_train(policy: str, difficulty: float, profiles: int) -> None:
     print(f"rough {difficulty} training profiles: " + ", ".join(f"{n} {c} of {profiles}" for n, c in crossed.items()))
 
 
+FIT_ENVS = 8
+"""The collecting envs of ``fit``: state i is env i % 8's, its step i // 8 (one step an env in turn)."""
+FULL, LOW, NEAR_STEPS = 0.8, 0.5, 10
+
+
+def fit_by_bin(labels: np.ndarray, predicted: np.ndarray, n_envs: int) -> dict:
+    """``fit``'s figures from DFS's ``labels`` and the clone's ``predicted`` torques (one value
+    a state, in collection order over ``n_envs`` envs taking turns)."""
+    labels, predicted = np.asarray(labels, dtype=float), np.clip(np.asarray(predicted, dtype=float), -1.0, 1.0)
+    bins = np.minimum(((np.clip(labels, -1.0, 1.0) + 1.0) * 5.0).astype(int), 9)
+    by_bin = {}
+    for k in range(10):
+        here = bins == k
+        if here.any():
+            error = float(np.sqrt(np.mean((predicted[here] - labels[here]) ** 2)))
+            by_bin[f"[{-1 + 0.2 * k:+.1f}, {-0.8 + 0.2 * k:+.1f})"] = (
+                int(here.sum()),
+                float(predicted[here].mean()),
+                error,
+            )
+    full = labels >= FULL
+    other = np.flatnonzero(labels < FULL)
+
+    def near_change(i: int) -> bool:  # a state of the same env within NEAR_STEPS of its own steps
+        same_env = other[(other % n_envs) == (i % n_envs)]
+        return bool(np.any(np.abs(same_env - i) <= NEAR_STEPS * n_envs))
+
+    low = np.flatnonzero(full & (predicted < LOW))
+    every_full = np.flatnonzero(full)
+    return {
+        "by_bin": by_bin,
+        "full_predicted_low": float(low.size / max(every_full.size, 1)),
+        "low_near_change": float(np.mean([near_change(i) for i in low])) if low.size else 0.0,
+        "full_near_change": float(np.mean([near_change(i) for i in every_full])) if every_full.size else 0.0,
+    }
+
+
+def fit(policy: str, samples: int, seed: int) -> None:
+    from rough_terrain_gym.agents import imitation, training
+
+    config = training.load_config("HighSpeedTraverse-v0", Path(policy.split(":", 1)[1]).parent / "config.yml")
+    options = imitation.settings({**config.rtg["pretrain"], "samples": samples, "envs": FIT_ENVS})
+    env_kwargs = {**config.env_kwargs, **(options.get("env_kwargs") or {})}
+    observations, labels = imitation.collect("HighSpeedTraverse-v0", env_kwargs, options, seed, None)
+    clone = make_policy(policy, gym.make(ENV, **config.env_kwargs))
+    predicted = [float(clone.predict(o, deterministic=True)[0][0]) for o in observations]
+    result = fit_by_bin(labels[:, 0], np.array(predicted), FIT_ENVS)
+    print(f"{len(labels)} states (seed {seed}); DFS's torque, states, the clone's mean torque, its RMS error:")
+    for name, (count, mean, error) in result["by_bin"].items():
+        print(f"  {name}  {count:6d}  {mean:+.2f}  {error:.2f}")
+    print(
+        f"full torque (>= {FULL}) driven below {LOW}: {result['full_predicted_low']:.1%}; of those, within "
+        f"{NEAR_STEPS} steps of DFS's torque below {FULL}: {result['low_near_change']:.1%} "
+        f"(all full-torque states: {result['full_near_change']:.1%})"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -120,6 +186,10 @@ def main() -> None:
     p.add_argument("policy", help="ALGO:PATH (a trained bundle) or a reference's name")
     p.add_argument("--difficulty", type=float, default=0.3)
     p.add_argument("--profiles", type=int, default=12)
+    p = sub.add_parser("fit")
+    p.add_argument("policy", help="ppo:RUN/model.zip, a run that cloned DFS")
+    p.add_argument("--samples", type=int, default=20_000)
+    p.add_argument("--seed", type=int, default=7, help="the collection's seed (the runs' own are 0-4)")
     args = parser.parse_args()
     if args.command == "failures":
         failures(args.policy, args.episode)
@@ -127,6 +197,8 @@ def main() -> None:
         torques(args.policy, args.episode)
     elif args.command == "rough-train":
         rough_train(args.policy, args.difficulty, args.profiles)
+    elif args.command == "fit":
+        fit(args.policy, args.samples, args.seed)
     else:
         features_dfs(args.profiles)
 

@@ -2,6 +2,7 @@
 
 import re
 
+import numpy as np
 import pytest
 
 
@@ -23,3 +24,27 @@ def test_rough_training_profiles_count_both_policies(diagnose, capsys):
     out = capsys.readouterr().out
     match = re.fullmatch(r"rough 0.1 training profiles: full_throttle (\d) of 2, dfs (\d) of 2\n", out)
     assert match and int(match[2]) >= int(match[1])
+
+
+def test_fit_counts_errors_by_torque_and_near_where_dfss_torque_changes(diagnose):
+    # Two envs taking turns: env 0 holds full torque then brakes at its step 20; env 1 holds
+    # full torque throughout. The clone drives env 0 at 0 for its 5 steps before the braking,
+    # and env 1 at 0.2 at its step 45, far from any change.
+    n_envs, steps = 2, 60
+    labels = np.ones((steps, n_envs))
+    labels[20:, 0] = -1.0
+    predicted = labels.copy()
+    predicted[15:20, 0] = 0.0
+    predicted[45, 1] = 0.2
+    result = diagnose.fit_by_bin(labels.ravel(), predicted.ravel(), n_envs)
+    full = steps + 20  # env 1's 60 states and env 0's first 20
+    assert result["by_bin"]["[+0.8, +1.0)"] == (
+        full,
+        pytest.approx((full - 5 - 0.8) / full),
+        pytest.approx(np.sqrt((5 + 0.64) / full)),
+    )
+    assert result["by_bin"]["[-1.0, -0.8)"] == (40, -1.0, 0.0)
+    assert result["full_predicted_low"] == pytest.approx(6 / full)
+    assert result["low_near_change"] == pytest.approx(5 / 6)
+    # Env 0's states 10-19 are the full-torque states within 10 steps of its braking.
+    assert result["full_near_change"] == pytest.approx(10 / full)
