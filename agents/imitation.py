@@ -247,13 +247,18 @@ def _episode_plan(env: Any, obs: list[np.ndarray], i: int) -> Any:
     raise ValueError("cloning dfs: 100 profiles in a row where the plan crosses no segment: nothing to clone")
 
 
+def torque_bins(torques: np.ndarray) -> np.ndarray:
+    """Each torque's bin, 0 to :data:`BALANCE_BINS` - 1, of equal bins over [-1, 1] (1 in the last)."""
+    level = np.clip(np.asarray(torques, dtype=np.float64), -1.0, 1.0)
+    return np.minimum(((level + 1.0) / 2.0 * BALANCE_BINS).astype(int), BALANCE_BINS - 1)
+
+
 def label_weights(labels: np.ndarray, balance: float) -> np.ndarray:
     """Each state's weight in the regression, with mean 1: its label's bin (of
     :data:`BALANCE_BINS` over [-1, 1], by the mean of the action's components) counted, to the
     power ``-balance``, a bin counting as at least :data:`MIN_BIN_SHARE` of the states. At 0
     every state weighs 1; at 1 every bin of at least that share weighs the same in all."""
-    level = np.clip(np.asarray(labels, dtype=np.float64).reshape(len(labels), -1).mean(axis=1), -1.0, 1.0)
-    bins = np.minimum(((level + 1.0) / 2.0 * BALANCE_BINS).astype(int), BALANCE_BINS - 1)
+    bins = torque_bins(np.asarray(labels, dtype=np.float64).reshape(len(labels), -1).mean(axis=1))
     counts = np.bincount(bins, minlength=BALANCE_BINS).astype(np.float64)
     # A bin of a handful of states would give each of them the weight of thousands, and one
     # batch's gradient to match: a bin counts as at least MIN_BIN_SHARE of the states.

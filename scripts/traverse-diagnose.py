@@ -122,14 +122,16 @@ FULL, LOW, NEAR_STEPS = 0.8, 0.5, 10
 def fit_by_bin(labels: np.ndarray, predicted: np.ndarray, n_envs: int) -> dict:
     """``fit``'s figures from DFS's ``labels`` and the clone's ``predicted`` torques (one value
     a state, in collection order over ``n_envs`` envs taking turns)."""
+    from rough_terrain_gym.agents.imitation import BALANCE_BINS, torque_bins
+
     labels, predicted = np.asarray(labels, dtype=float), np.clip(np.asarray(predicted, dtype=float), -1.0, 1.0)
-    bins = np.minimum(((np.clip(labels, -1.0, 1.0) + 1.0) * 5.0).astype(int), 9)
+    bins, width = torque_bins(labels), 2.0 / BALANCE_BINS
     by_bin = {}
-    for k in range(10):
+    for k in range(BALANCE_BINS):
         here = bins == k
         if here.any():
             error = float(np.sqrt(np.mean((predicted[here] - labels[here]) ** 2)))
-            by_bin[f"[{-1 + 0.2 * k:+.1f}, {-0.8 + 0.2 * k:+.1f})"] = (
+            by_bin[f"[{-1 + width * k:+.1f}, {-1 + width * (k + 1):+.1f})"] = (
                 int(here.sum()),
                 float(predicted[here].mean()),
                 error,
