@@ -22,11 +22,17 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
   power ``-balance`` (a bin of under 1 % of the states counts as 1 %). DFS drives at full
   torque in most states, and the braking before a jump, rare in the data, is what keeps the car
   upright on landing: plain regression fits the common case there (:func:`label_weights`);
+* ``loss``: ``mse`` (the default), squared error, whose fit in a state taught several actions is
+  their (weighted) mean; or ``l1``, absolute error, whose fit is their (weighted) median, per
+  action component. Where DFS in like states holds full torque in some and brakes in others,
+  the mean is a torque neither uses (0.4 for 70 % full, 30 % braking), too slow for a ramp and
+  too fast for the landing; the median is one of the two, the one with more weight, so that with
+  ``balance`` the braking wins where its weighted share passes a half;
 * ``env_kwargs``: the collecting envs' own kwargs, merged over the run's (``rtg.env_kwargs``):
   clone on one distribution and train on another. They may not change what the policy senses
   (:data:`envs.SENSING_KWARGS`) or its actions (``per_wheel_torque``);
 * ``epochs``, ``batch_size``, ``learning_rate``: the regression of the policy's mean action on
-  the labels (mean squared error, Adam).
+  the labels (Adam, on ``loss``).
 
 The labels are in the policy's own action coordinates: through a config's ``env_wrapper``
 (:mod:`agents.wrappers`) the reference's target becomes the joint move that reaches it.
@@ -54,6 +60,7 @@ PRETRAIN_KEYS = {
     "dagger",
     "env_kwargs",
     "balance",
+    "loss",
 }
 PLANNED_ONLY = ("replan_every", "dagger", "balance")
 """The keys of the ``dfs`` reference alone."""
@@ -72,7 +79,10 @@ DEFAULTS = {
     "replan_every": 0,
     "dagger": 0,
     "balance": 0.0,
+    "loss": "mse",
 }
+LOSSES = ("mse", "l1")
+"""The regression losses a clone is fitted with: squared and absolute error."""
 BALANCE_BINS = 10
 """The equal bins over the torque range [-1, 1] that ``balance`` evens out."""
 MIN_BIN_SHARE = 0.01
@@ -121,6 +131,8 @@ def check_pretrain(env_id: str, value: Any) -> None:
                 number = int(number)
             if isinstance(number, bool) or not isinstance(number, int) or not low <= number <= high:
                 raise ValueError(f"{where}.{key} must be a whole number from {low} to {high:g}, got {number!r:.80}")
+    if "loss" in value and value["loss"] not in LOSSES:
+        raise ValueError(f"{where}.loss must be one of {list(LOSSES)}, got {value['loss']!r:.80}")
     for key, low, high in (("noise", 0.0, 2.0), ("learning_rate", 1e-8, 1.0), ("balance", 0.0, 1.0)):
         if key in value:
             number = value[key]
@@ -270,8 +282,8 @@ def label_weights(labels: np.ndarray, balance: float) -> np.ndarray:
 def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dict[str, Any], seed: int) -> list[float]:
     """Fit ``model``'s deterministic action (PPO's policy mean, SAC's and TD3's actor) to
     ``labels`` on ``observations`` (raw: normalized here with the model's VecNormalize, whose
-    statistics are set to the data's first), each state weighted by :func:`label_weights`.
-    Returns the (unweighted) mean squared error of each epoch."""
+    statistics are set to the data's first), each state weighted by :func:`label_weights`, on
+    ``options["loss"]``. Returns the (unweighted) mean squared error of each epoch."""
     import torch
 
     from rough_terrain_gym.agents.algorithms import (
@@ -295,6 +307,7 @@ def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dic
     y = torch.as_tensor(np.asarray(labels_in_policy_units(algo, policy, labels), dtype=np.float32))
     balance = float(options.get("balance", 0.0))
     w = torch.as_tensor(label_weights(labels, balance), dtype=torch.float32)
+    absolute = options.get("loss", "mse") == "l1"
     optimizer = torch.optim.Adam(actor_parameters(algo, policy), lr=float(options["learning_rate"]))
     generator = torch.Generator().manual_seed(seed)
     batch = int(options["batch_size"])
@@ -306,7 +319,9 @@ def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dic
         for start in range(0, len(x), batch):
             index = order[start : start + batch]
             action = actor_action(algo, policy, x[index])
-            if balance:
+            if absolute:
+                loss = (w[index] * (action - y[index]).abs().mean(dim=1)).mean()
+            elif balance:
                 loss = (w[index] * (action - y[index]).pow(2).mean(dim=1)).mean()
             else:  # as it always was, so that the recipes before ``balance`` refit bit for bit
                 loss = torch.nn.functional.mse_loss(action, y[index])

@@ -36,6 +36,8 @@ def goal_x(env: gym.Env) -> float:
         ({"reference": "cg"}, "samples must be a whole number"),
         ({"reference": "cg", "samples": True}, "samples must be a whole number"),
         ({"reference": "cg", "samples": 10, "noise": -1}, "noise must be a number from 0"),
+        ({"reference": "cg", "samples": 10, "loss": "l2"}, "loss must be one of ['mse', 'l1'], got 'l2'"),
+        ({"reference": "cg", "samples": 10, "loss": ["l1"]}, "loss must be one of ['mse', 'l1'], got ['l1']"),
         ({"reference": "cg", "samples": 10, "epoch": 3}, "unknown key 'epoch'"),
         ({"reference": "cg", "samples": 1e7}, "samples must be a whole number from 1 to 5e+06"),
         ({"reference": "cg", "samples": 2.5}, "samples must be a whole number"),
@@ -212,6 +214,27 @@ def test_with_balance_a_rare_torque_in_the_same_state_pulls_the_fit_to_the_bins_
     share = float((labels < 0).mean())
     assert fits[0.0] == pytest.approx(1 - 2 * share, abs=0.1)
     assert abs(fits[1.0]) < 0.2, fits
+
+
+def test_with_l1_a_state_taught_two_torques_is_fitted_to_the_likelier_not_their_mean():
+    # One observation taught full torque 70 times in 100 and full braking 30 times: squared
+    # error fits their mean, 0.4, a torque neither drives; absolute error their median, 1.
+    config = training.load_config("HighSpeedTraverse-v0")
+    venv = training._wrap_normalize(
+        training.make_vec_env("HighSpeedTraverse-v0", 1, 0, TRAVERSE_KWARGS), config, training=True
+    )
+    rng = np.random.default_rng(1)
+    obs = np.tile(rng.normal(size=venv.observation_space.shape).astype(np.float32), (2000, 1))
+    labels = np.where(rng.random((2000, 1)) < 0.3, -1.0, 1.0).astype(np.float32)
+    fits = {}
+    for loss in ("mse", "l1"):
+        model = training.build_model(config, venv, 0)
+        options = imitation.settings({"reference": "dfs", "samples": 2000, "epochs": 30, "loss": loss})
+        imitation.clone(model, obs, labels, options, 0)
+        got, _ = model.predict(venv.normalize_obs(obs[:200]), deterministic=True)
+        fits[loss] = float(np.mean(got))
+    assert fits["mse"] == pytest.approx(1 - 2 * float((labels < 0).mean()), abs=0.1)
+    assert fits["l1"] > 0.95, fits
 
 
 def test_moves_invert_targets_within_a_rate_step():
