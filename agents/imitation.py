@@ -43,7 +43,12 @@ off-policy learners' critics start untrained: cloning sets the actor only.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import hashlib
+import json
+import os
+from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -151,11 +156,71 @@ def _reference(name: str, env: Any) -> Any:
     return make_policy(name, env)
 
 
+COLLECTION_KEYS = ("reference", "samples", "envs", "noise", "replan_every")
+"""The pre-training settings a collection depends on; the others (``epochs``, ``balance``,
+``loss``, ...) change only the fit."""
+_shared_folder: Path | None = None
+
+
+@contextlib.contextmanager
+def shared_collections(folder: str | os.PathLike[str]) -> Iterator[Path]:
+    """Within it, :func:`collect` keeps each collection in ``folder`` under a key of all it
+    depends on, and loads it where another collect asks for the same (a sweep's variants that
+    differ only in how they fit share their seeds' collections: a DFS collection of 200,000
+    states takes some 15 minutes, its fit two). The key holds the package's version, not its
+    code: after changing the code, use a fresh folder."""
+    global _shared_folder
+    previous, _shared_folder = _shared_folder, Path(folder)
+    try:
+        yield _shared_folder
+    finally:
+        _shared_folder = previous
+
+
+def collection_key(
+    env_id: str, env_kwargs: dict[str, Any], options: dict[str, Any], seed: int, env_wrapper: str | None
+) -> str:
+    """SHA-256 of what a collection depends on: the env, its kwargs, :data:`COLLECTION_KEYS`,
+    the seed, the action wrapper and this package's version."""
+    from importlib.metadata import version
+
+    payload = {
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "options": {key: settings(options).get(key) for key in COLLECTION_KEYS},
+        "seed": seed,
+        "env_wrapper": env_wrapper,
+        "version": version("rough-terrain-gym"),
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=repr).encode()).hexdigest()
+
+
 def collect(
     env_id: str, env_kwargs: dict[str, Any], options: dict[str, Any], seed: int, env_wrapper: str | None
 ) -> tuple[np.ndarray, np.ndarray]:
     """``options["samples"]`` states visited by the noisy reference, with the reference's
-    action in each, in the policy's coordinates: (observations (n, obs), labels (n, act))."""
+    action in each, in the policy's coordinates: (observations (n, obs), labels (n, act)).
+    Inside :func:`shared_collections`, loaded from its folder where collected before."""
+    if _shared_folder is None:
+        return _collect_fresh(env_id, env_kwargs, options, seed, env_wrapper)
+    path = _shared_folder / f"{collection_key(env_id, env_kwargs, options, seed, env_wrapper)}.npz"
+    if path.exists():
+        with np.load(path) as data:
+            return data["observations"], data["labels"]
+    observations, labels = _collect_fresh(env_id, env_kwargs, options, seed, env_wrapper)
+    _shared_folder.mkdir(parents=True, exist_ok=True)
+    # Written whole, then renamed: a job killed mid-write, or one beside it collecting the
+    # same, never leaves a torn file for another to load.
+    partial = path.with_name(f"{path.stem}.{os.getpid()}.partial.npz")
+    np.savez(partial, observations=observations, labels=labels)
+    os.replace(partial, path)
+    return observations, labels
+
+
+def _collect_fresh(
+    env_id: str, env_kwargs: dict[str, Any], options: dict[str, Any], seed: int, env_wrapper: str | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`collect`, always collecting."""
     from rough_terrain_gym.agents.training import make_env, make_vec_env, native_vec_env_ids
     from rough_terrain_gym.agents.wrappers import action_map
     from rough_terrain_gym.envs import registered_id

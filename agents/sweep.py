@@ -33,6 +33,12 @@ whose line says ``done`` with the same parameters (its ``key``) is skipped on a 
 or missing one runs again. A task whose worker dies (killed, out of memory) is retried by Ray
 up to ``retries`` times, resuming its run from the last checkpoint the dead attempt left; it is
 recorded once, when it ends. ``OUT/sweep.lock`` keeps two drivers out of one folder.
+
+Jobs that clone a reference (``rtg: {pretrain: ...}``) and collect alike, the same seed, env
+kwargs and collection settings, share one collection, kept in ``OUT/collections/``
+(:func:`agents.imitation.shared_collections`): a variant that changes only the fit costs the
+fit. The collections are keyed by the package's version, not its code: a sweep rerun after a
+code change wants a fresh ``OUT``, as its run folders do.
 """
 
 from __future__ import annotations
@@ -56,6 +62,9 @@ RAY_INSTALL_HINT = "pip install 'rough-terrain-gym[ray]'"
 ALGOS = {"ppo": "ppo.yml", "sac": "sac.yml", "td3": "td3.yml"}
 """The algorithms a sweep can train, with their packaged config (``rtg train``'s)."""
 RESULTS = "results.jsonl"
+COLLECTIONS = "collections"
+"""``OUT/collections``: the behaviour-cloning collections the sweep's jobs share
+(:func:`agents.imitation.shared_collections`)."""
 _SWEEP_KEYS = {"name", "algos", "seeds", "variants", "cpus_per_job", "retries", "envs"}
 _ENV_KEYS = {"timesteps", "suites", "references"}
 
@@ -337,7 +346,11 @@ def run_job(job: Job, out: str) -> dict[str, Any]:
             log.write(f"{datetime.datetime.now(datetime.timezone.utc).isoformat()} pid {os.getpid()}\n")
         record["attempts"] = len((folder / "attempts.log").read_text().splitlines())
         if job.kind == "train":
-            run_dir = _train(job, folder)
+            from rough_terrain_gym.agents.imitation import shared_collections
+
+            # The variants that differ only in how they fit a clone share its collections.
+            with shared_collections(Path(out) / COLLECTIONS):
+                run_dir = _train(job, folder)
             policy = f"{job.algo}:{run_dir}"
             record["run_dir"] = os.path.relpath(run_dir, out)
         else:

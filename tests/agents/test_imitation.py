@@ -316,3 +316,31 @@ def test_a_run_past_step_0_without_its_cloning_is_refused(tmp_path):
     config = training.load_config("SRRReconfig-v0")
     with pytest.raises(ValueError, match="at step 512 but its run.json records no pretraining"):
         training._pretrain_once(None, config, 0, tmp_path, 512)
+
+
+def test_inside_shared_collections_a_collection_alike_is_loaded_and_any_other_collected(tmp_path, monkeypatch):
+    collected = []
+
+    def fresh(env_id, env_kwargs, options, seed, env_wrapper):
+        collected.append((seed, options["noise"]))
+        rng = np.random.default_rng([seed, len(collected)])
+        return rng.normal(size=(5, 3)).astype(np.float32), rng.normal(size=(5, 1)).astype(np.float32)
+
+    monkeypatch.setattr(imitation, "_collect_fresh", fresh)
+    options = imitation.settings({"reference": "dfs", "samples": 5})
+    args = (TRAVERSE_ID, TRAVERSE_KWARGS)
+    with imitation.shared_collections(tmp_path / "shared"):
+        first = imitation.collect(*args, options, 0, None)
+        # Settings of the fit alone, as another variant of a sweep has: the same collection.
+        refit = imitation.settings({**options, "epochs": 3, "balance": 0.5, "loss": "l1"})
+        again = imitation.collect(*args, refit, 0, None)
+        assert len(collected) == 1
+        np.testing.assert_array_equal(first[0], again[0])
+        np.testing.assert_array_equal(first[1], again[1])
+        imitation.collect(*args, options, 1, None)
+        imitation.collect(*args, {**options, "noise": 0.1}, 0, None)
+        imitation.collect(TRAVERSE_ID, {**TRAVERSE_KWARGS, "lookahead_m": 20}, options, 0, None)
+        assert len(collected) == 4
+    assert sorted(p.suffix for p in (tmp_path / "shared").iterdir()) == [".npz"] * 4  # no partial file left
+    imitation.collect(*args, options, 0, None)
+    assert len(collected) == 5, "outside the context every collect collects"

@@ -256,6 +256,18 @@ def test_a_job_runs_torch_with_its_own_cpus_as_threads(tmp_path, monkeypatch, cp
     assert record["status"] == "done" and seen == [cpus]
 
 
+def test_a_training_job_shares_its_clones_collections_in_the_sweeps_folder(tmp_path, monkeypatch):
+    import rough_terrain_gym.agents.suites as suites
+    from rough_terrain_gym.agents import imitation, sweep
+
+    seen = []
+    monkeypatch.setattr(sweep, "_train", lambda job, folder: seen.append(imitation._shared_folder) or folder)
+    monkeypatch.setattr(suites, "run_suite", lambda name, policy: [])
+    job = sweep.Job("train", "SRRReconfig-v0", "ppo", "v", 0, 10, {}, ("srr-test-v0",), 1)
+    assert sweep.run_job(job, str(tmp_path))["status"] == "done"
+    assert seen == [tmp_path / "collections"] and imitation._shared_folder is None
+
+
 def test_an_off_policy_job_trains_from_its_algorithms_config_and_scores_as_that_algorithm(tmp_path, monkeypatch):
     """A sac job reads configs/sac.yml (the variant's overrides over it), trains SAC and scores
     the run as ``sac:RUN``: the suite sees the algorithm's own policy name."""
