@@ -124,6 +124,17 @@ def actor_parameters(algo: str, policy: Any) -> list[Any]:
     return list(policy.actor.parameters())
 
 
+def acting_parameters(algo: str, policy: Any) -> list[Any]:
+    """The parameters that set the executed action's distribution: the actor's, and PPO's
+    exploration (its state-independent log std); a critic warm-up holds these still."""
+    import torch
+
+    parameters = actor_parameters(algo, policy)
+    if algo == "ppo" and isinstance(getattr(policy, "log_std", None), torch.nn.Parameter):
+        parameters.append(policy.log_std)
+    return parameters
+
+
 def actor_action(algo: str, policy: Any, observations: Any) -> Any:
     """The deterministic action (a tensor, in the policy's own units: PPO's unclipped mean in
     the action space's units, SAC's and TD3's tanh output in [-1, 1]) of ``observations``."""

@@ -28,6 +28,10 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
   the mean is a torque neither uses (0.4 for 70 % full, 30 % braking), too slow for a ramp and
   too fast for the landing; the median is one of the two, the one with more weight, so that with
   ``balance`` the braking wins where its weighted share passes a half;
+* ``critic_warmup``: steps of the run after the fit in which the learner updates its critic
+  alone (:class:`agents.training.CriticWarmup`): the actor, and PPO's exploration, stay the
+  clone's while the critic learns the clone's returns, so that the first policy updates follow
+  a fitted critic rather than a random one; 0 (the default) trains both from the start;
 * ``env_kwargs``: the collecting envs' own kwargs, merged over the run's (``rtg.env_kwargs``):
   clone on one distribution and train on another. They may not change what the policy senses
   (:data:`envs.SENSING_KWARGS`) or its actions (``per_wheel_torque``);
@@ -66,6 +70,7 @@ PRETRAIN_KEYS = {
     "env_kwargs",
     "balance",
     "loss",
+    "critic_warmup",
 }
 PLANNED_ONLY = ("replan_every", "dagger", "balance")
 """The keys of the ``dfs`` reference alone."""
@@ -85,6 +90,7 @@ DEFAULTS = {
     "dagger": 0,
     "balance": 0.0,
     "loss": "mse",
+    "critic_warmup": 0,
 }
 LOSSES = ("mse", "l1")
 """The regression losses a clone is fitted with: squared and absolute error."""
@@ -129,7 +135,7 @@ def check_pretrain(env_id: str, value: Any) -> None:
         if key in value and value["reference"] != "dfs":
             raise ValueError(f"{where}.{key} is for reference 'dfs' only, not {value['reference']!r}")
     wholes = (("samples", 1, MAX_SAMPLES), ("envs", 1, 4096), ("epochs", 1, 10**4), ("batch_size", 1, 2**20))
-    for key, low, high in (*wholes, ("replan_every", 0, 10**6), ("dagger", 0, 20)):
+    for key, low, high in (*wholes, ("replan_every", 0, 10**6), ("dagger", 0, 20), ("critic_warmup", 0, 10**12)):
         if key == "samples" or key in value:
             number = value.get(key)
             if isinstance(number, float) and number.is_integer():  # YAML's !!float 2e5, as n_timesteps may be

@@ -709,6 +709,35 @@ def _env_spaces(config: TrainConfig) -> tuple[Any, Any]:
 
 
 # ---------------------------------------------------------------------- callbacks
+def critic_warmup(steps: int, algo: str) -> Any:
+    """A callback under which, until the run has taken ``steps`` env steps (over all envs,
+    counted from its start, so a resumed run keeps the schedule), every update leaves the acting
+    parameters (:func:`algorithms.acting_parameters`: the actor, and PPO's log std) as they are
+    and fits the critic alone: ``pretrain.critic_warmup``. Each update's rollout decides:
+    one that ends at or before ``steps`` updates the critic only."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from rough_terrain_gym.agents.algorithms import acting_parameters
+
+    class CriticWarmup(BaseCallback):
+        def _hold(self) -> None:
+            # An optimizer skips a parameter whose gradient is None, Adam's moments too.
+            learning = self.model.num_timesteps > steps
+            for parameter in acting_parameters(algo, self.model.policy):
+                parameter.requires_grad_(learning)
+
+        def _on_training_start(self) -> None:
+            self._hold()
+
+        def _on_rollout_end(self) -> None:
+            self._hold()
+
+        def _on_step(self) -> bool:
+            return True
+
+    return CriticWarmup()
+
+
 def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: int, seed: int, show: bool) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 
@@ -885,6 +914,9 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
     )
     _continue_evaluations(evaluation, run_dir / "eval" / "evaluations.npz", run_dir / "best.json")
     callbacks = [Checkpoints(int(config.rtg.get("checkpoint_freq", 50_000))), evaluation]
+    warmup = int((config.rtg.get("pretrain") or {}).get("critic_warmup", 0))
+    if warmup:
+        callbacks.insert(0, critic_warmup(warmup, config.algo))
     if show:
         callbacks.append(Progress(evaluation))
     return CallbackList(callbacks)

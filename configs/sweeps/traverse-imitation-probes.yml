@@ -22,6 +22,10 @@
 #   bc200k_balance1_ppo        balance 1, then 300,000 steps of PPO on `features` (bc_ppo's)
 #   bc200k_look40_balance1     balance 1, 40 m of terrain ahead
 #   bc200k_look40_balance075   balance 0.75, 40 m ahead
+# With `critic_warmup` (agents/imitation.py): PPO's first 100,000 steps after the fit update its
+# critic alone, then 300,000 steps of PPO (bc_ppo's settings) update both:
+#   bc200k_balance1_warm_ppo         the balance 1 clone, 10 m ahead
+#   bc200k_look40_balance1_warm_ppo  the balance 1 clone, 40 m ahead
 name: traverse-imitation-probes
 algos: [ppo]
 seeds: [0]
@@ -112,6 +116,20 @@ variants:
     rtg:
       env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
       pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 0.75}
+  bc200k_balance1_warm_ppo:
+    <<: *bc200k
+    learning_rate: lin_1e-4
+    n_timesteps: 400000
+    rtg:
+      <<: *bc200k_rtg
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000}
+  bc200k_look40_balance1_warm_ppo:
+    <<: *bc200k
+    learning_rate: lin_1e-4
+    n_timesteps: 400000
+    rtg:
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000}
 cpus_per_job: 1
 retries: 2
 envs:

@@ -1045,3 +1045,31 @@ def test_the_bars_step_counts_are_short():
 
     cases = {64: "64", 999: "999", 1000: "1k", 50_000: "50k", 999_499: "999k", 999_500: "1M", 1_050_000: "1.05M"}
     assert {n: short_steps(n) for n in cases} == cases
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_under_a_critic_warmup_the_updates_move_the_critic_alone_until_its_steps(algo):
+    import dataclasses
+
+    import torch
+
+    from rough_terrain_gym.agents import training
+    from rough_terrain_gym.agents.algorithms import acting_parameters
+
+    config = training.load_config("HighSpeedTraverse-v0", algo=algo)
+    small = {"n_steps": 32, "batch_size": 32, "n_epochs": 2} if algo == "ppo" else {"learning_starts": 0, "batch_size": 16}
+    config = dataclasses.replace(config, entry={**config.entry, **small, "learning_rate": 1e-3})
+    venv = training._wrap_normalize(training.make_vec_env("HighSpeedTraverse-v0", 1, 0, {}), config, training=True)
+    model = training.build_model(config, venv, 0)
+    critic = model.policy.mlp_extractor.value_net if algo == "ppo" else model.policy.critic
+
+    def snapshot(parameters):
+        return [p.detach().clone() for p in parameters]
+
+    acting, critic_before = snapshot(acting_parameters(algo, model.policy)), snapshot(critic.parameters())
+    warmup = training.critic_warmup(64, algo)
+    model.learn(64, callback=warmup)
+    assert all(torch.equal(a, b) for a, b in zip(acting, acting_parameters(algo, model.policy)))
+    assert not all(torch.equal(a, b) for a, b in zip(critic_before, critic.parameters()))
+    model.learn(64, callback=warmup, reset_num_timesteps=False)
+    assert not all(torch.equal(a, b) for a, b in zip(acting, acting_parameters(algo, model.policy)))
