@@ -1057,7 +1057,10 @@ def test_under_a_critic_warmup_the_updates_move_the_critic_alone_until_its_steps
     from rough_terrain_gym.agents.algorithms import acting_parameters
 
     config = training.load_config("HighSpeedTraverse-v0", algo=algo)
-    small = {"n_steps": 32, "batch_size": 32, "n_epochs": 2} if algo == "ppo" else {"learning_starts": 0, "batch_size": 16}
+    if algo == "ppo":
+        small = {"n_steps": 32, "batch_size": 32, "n_epochs": 2}
+    else:
+        small = {"learning_starts": 0, "batch_size": 16}
     config = dataclasses.replace(config, entry={**config.entry, **small, "learning_rate": 1e-3})
     venv = training._wrap_normalize(training.make_vec_env("HighSpeedTraverse-v0", 1, 0, {}), config, training=True)
     model = training.build_model(config, venv, 0)
