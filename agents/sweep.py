@@ -318,11 +318,22 @@ def _train(job: Job, folder: Path) -> Path:
             training._unlock(training._lock_run(previous))
             shutil.rmtree(previous, ignore_errors=True)
             continue
-        return result.run_dir
+        return _finished(result)
     config = _config_with(job, folder)
     result = training.train(
         job.env, job.timesteps, job.seed, config_path=config, out=folder, exp=job.algo, progress=False, algo=job.algo
     )
+    return _finished(result)
+
+
+def _finished(result: Any) -> Path:
+    """The run folder of a run that trained to its end. A run stopped by SIGTERM or Ctrl-C saves
+    its model and returns: scored, it would be recorded done, and skipped by every rerun, with
+    the scores of a model that stopped part way (or of no clone at all)."""
+    if result.interrupted:
+        raise SweepError(
+            f"training was interrupted at step {result.num_timesteps}: its checkpoints are kept, and a rerun resumes it"
+        )
     return result.run_dir
 
 

@@ -268,6 +268,21 @@ def test_a_training_job_shares_its_clones_collections_in_the_sweeps_folder(tmp_p
     assert seen == [tmp_path / "collections"] and imitation._shared_folder is None
 
 
+def test_a_job_whose_training_was_interrupted_is_recorded_failed_not_scored(tmp_path, monkeypatch):
+    """SIGTERM or Ctrl-C in a job's training saves the model and returns from rtg train: scored,
+    the job would be done, and every rerun would skip it."""
+    import rough_terrain_gym.agents.suites as suites
+    from rough_terrain_gym.agents import sweep, training
+
+    scored = []
+    stopped = training.TrainResult(tmp_path / "run", 123, True, tmp_path / "run" / "model.zip")
+    monkeypatch.setattr(training, "train", lambda *args, **kwargs: stopped)
+    monkeypatch.setattr(suites, "run_suite", lambda name, policy: scored.append(policy) or [])
+    job = sweep.Job("train", "SRRReconfig-v0", "ppo", "v", 0, 10, {}, ("srr-test-v0",), 1)
+    record = sweep.run_job(job, str(tmp_path))
+    assert record["status"] == "failed" and "interrupted at step 123" in record["error"] and not scored
+
+
 def test_an_off_policy_job_trains_from_its_algorithms_config_and_scores_as_that_algorithm(tmp_path, monkeypatch):
     """A sac job reads configs/sac.yml (the variant's overrides over it), trains SAC and scores
     the run as ``sac:RUN``: the suite sees the algorithm's own policy name."""
