@@ -194,47 +194,41 @@ def test_balance_weighs_each_torque_bin_alike_at_1_and_every_state_alike_at_0():
     assert two[0] == two[1] and two[2] == pytest.approx(2 * two[0])
 
 
-def test_with_balance_a_rare_torque_in_the_same_state_pulls_the_fit_to_the_bins_mean():
-    # One observation taught full torque 95 times in 100 and full braking 5 times: the plain fit
-    # is their mean, 0.9; at balance 1 the two torques weigh alike and the fit is near 0.
+def fits_of_one_state(braking_share: float, seed: int, settings: list[dict]) -> tuple[list[float], float]:
+    """One observation taught full braking in ``braking_share`` of 2,000 states and full torque
+    in the rest, fitted with each of ``settings``: the clone's mean action there for each, and
+    the share of braking drawn."""
     config = training.load_config("HighSpeedTraverse-v0")
     venv = training._wrap_normalize(
         training.make_vec_env("HighSpeedTraverse-v0", 1, 0, TRAVERSE_KWARGS), config, training=True
     )
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed)
     obs = np.tile(rng.normal(size=venv.observation_space.shape).astype(np.float32), (2000, 1))
-    labels = np.where(rng.random((2000, 1)) < 0.05, -1.0, 1.0).astype(np.float32)
-    fits = {}
-    for balance in (0.0, 1.0):
+    labels = np.where(rng.random((2000, 1)) < braking_share, -1.0, 1.0).astype(np.float32)
+    fits = []
+    for setting in settings:
         model = training.build_model(config, venv, 0)
-        options = imitation.settings({"reference": "dfs", "samples": 2000, "epochs": 30, "balance": balance})
+        options = imitation.settings({"reference": "dfs", "samples": 2000, "epochs": 30, **setting})
         imitation.clone(model, obs, labels, options, 0)
         got, _ = model.predict(venv.normalize_obs(obs[:200]), deterministic=True)
-        fits[balance] = float(np.mean(got))
-    share = float((labels < 0).mean())
-    assert fits[0.0] == pytest.approx(1 - 2 * share, abs=0.1)
-    assert abs(fits[1.0]) < 0.2, fits
+        fits.append(float(np.mean(got)))
+    return fits, float((labels < 0).mean())
+
+
+def test_with_balance_a_rare_torque_in_the_same_state_pulls_the_fit_to_the_bins_mean():
+    # Full torque 95 times in 100 and full braking 5 times: the plain fit is their mean, 0.9;
+    # at balance 1 the two torques weigh alike and the fit is near 0.
+    (plain, balanced), share = fits_of_one_state(0.05, 0, [{"balance": 0.0}, {"balance": 1.0}])
+    assert plain == pytest.approx(1 - 2 * share, abs=0.1)
+    assert abs(balanced) < 0.2, balanced
 
 
 def test_with_l1_a_state_taught_two_torques_is_fitted_to_the_likelier_not_their_mean():
-    # One observation taught full torque 70 times in 100 and full braking 30 times: squared
-    # error fits their mean, 0.4, a torque neither drives; absolute error their median, 1.
-    config = training.load_config("HighSpeedTraverse-v0")
-    venv = training._wrap_normalize(
-        training.make_vec_env("HighSpeedTraverse-v0", 1, 0, TRAVERSE_KWARGS), config, training=True
-    )
-    rng = np.random.default_rng(1)
-    obs = np.tile(rng.normal(size=venv.observation_space.shape).astype(np.float32), (2000, 1))
-    labels = np.where(rng.random((2000, 1)) < 0.3, -1.0, 1.0).astype(np.float32)
-    fits = {}
-    for loss in ("mse", "l1"):
-        model = training.build_model(config, venv, 0)
-        options = imitation.settings({"reference": "dfs", "samples": 2000, "epochs": 30, "loss": loss})
-        imitation.clone(model, obs, labels, options, 0)
-        got, _ = model.predict(venv.normalize_obs(obs[:200]), deterministic=True)
-        fits[loss] = float(np.mean(got))
-    assert fits["mse"] == pytest.approx(1 - 2 * float((labels < 0).mean()), abs=0.1)
-    assert fits["l1"] > 0.95, fits
+    # Full torque 70 times in 100 and full braking 30 times: squared error fits their mean,
+    # 0.4, a torque neither drives; absolute error their median, 1.
+    (squared, absolute), share = fits_of_one_state(0.3, 1, [{"loss": "mse"}, {"loss": "l1"}])
+    assert squared == pytest.approx(1 - 2 * share, abs=0.1)
+    assert absolute > 0.95, absolute
 
 
 def test_moves_invert_targets_within_a_rate_step():
