@@ -32,6 +32,11 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
   alone (:class:`agents.training.CriticWarmup`): the actor, and PPO's exploration, stay the
   clone's while the critic learns the clone's returns, so that the first policy updates follow
   a fitted critic rather than a random one; 0 (the default) trains both from the start;
+* ``freeze_normalization``: true holds the observation normalization's statistics, set from
+  the collected states, for the rest of the run (:func:`agents.training.frozen_observation_normalization`).
+  By default (false) VecNormalize goes on updating them from the learner's own rollouts, and
+  the clone's inputs move under it: 400,000 steps of PPO at learning rate 0, weights untouched,
+  took the traverse clone's rough 0.3 profiles from 6 of 6 to 2 (README, *The traverse recipe*);
 * ``env_kwargs``: the collecting envs' own kwargs, merged over the run's (``rtg.env_kwargs``):
   clone on one distribution and train on another. They may not change what the policy senses
   (:data:`envs.SENSING_KWARGS`) or its actions (``per_wheel_torque``);
@@ -71,6 +76,7 @@ PRETRAIN_KEYS = {
     "balance",
     "loss",
     "critic_warmup",
+    "freeze_normalization",
 }
 PLANNED_ONLY = ("replan_every", "dagger", "balance")
 """The keys of the ``dfs`` reference alone."""
@@ -91,6 +97,7 @@ DEFAULTS = {
     "balance": 0.0,
     "loss": "mse",
     "critic_warmup": 0,
+    "freeze_normalization": False,
 }
 LOSSES = ("mse", "l1")
 """The regression losses a clone is fitted with: squared and absolute error."""
@@ -142,6 +149,9 @@ def check_pretrain(env_id: str, value: Any) -> None:
                 number = int(number)
             if isinstance(number, bool) or not isinstance(number, int) or not low <= number <= high:
                 raise ValueError(f"{where}.{key} must be a whole number from {low} to {high:g}, got {number!r:.80}")
+    if "freeze_normalization" in value and not isinstance(value["freeze_normalization"], bool):
+        got = value["freeze_normalization"]
+        raise ValueError(f"{where}.freeze_normalization must be true or false, got {got!r:.80}")
     if "loss" in value and value["loss"] not in LOSSES:
         raise ValueError(f"{where}.loss must be one of {list(LOSSES)}, got {value['loss']!r:.80}")
     for key, low, high in (("noise", 0.0, 2.0), ("learning_rate", 1e-8, 1.0), ("balance", 0.0, 1.0)):

@@ -738,6 +738,34 @@ def critic_warmup(steps: int, algo: str) -> Any:
     return CriticWarmup()
 
 
+def frozen_observation_normalization(venv: Any) -> Any:
+    """A callback that holds ``venv``'s observation normalization statistics as they are now,
+    for the runs it is passed to (VecNormalize updates them at every step in training, and at
+    the reset a run starts with): after cloning, the clone's inputs stay those it was fitted on.
+    ``pretrain.freeze_normalization``. They are put back after each step, so a step is normalized
+    with them updated by that one step's observations, a drift of under 1e-4 of their weight
+    after 200,000 states; the returns' normalization goes on. ``venv`` None, or one that does
+    not normalize observations: nothing to hold."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    rms = venv.obs_rms if venv is not None and venv.norm_obs else None
+    held = None if rms is None else (rms.mean.copy(), rms.var.copy(), rms.count)
+
+    class FrozenObservationNormalization(BaseCallback):
+        def _put_back(self) -> None:
+            if held is not None:
+                rms.mean, rms.var, rms.count = held[0].copy(), held[1].copy(), held[2]
+
+        def _on_training_start(self) -> None:
+            self._put_back()
+
+        def _on_step(self) -> bool:
+            self._put_back()
+            return True
+
+    return FrozenObservationNormalization()
+
+
 def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: int, seed: int, show: bool) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 
@@ -1407,6 +1435,9 @@ def _session(
         logger = _logger(run_dir, session)
         model.set_logger(logger)
         callbacks = _callbacks(run_dir, config, meta, total, seed, progress)
+        if (config.rtg.get("pretrain") or {}).get("freeze_normalization", False):
+            # First, so that a checkpoint saved at a step holds the statistics put back.
+            callbacks.callbacks.insert(0, frozen_observation_normalization(model.get_vec_normalize_env()))
         if learn_hook is not None:
             learn_hook(model)
         remaining = max(total - model.num_timesteps, 0)

@@ -26,6 +26,14 @@
 # critic alone, then 300,000 steps of PPO (bc_ppo's settings) update both:
 #   bc200k_balance1_warm_ppo         the balance 1 clone, 10 m ahead
 #   bc200k_look40_balance1_warm_ppo  the balance 1 clone, 40 m ahead
+#   bc200k_balance1_warm_ppo_tw05    bc200k_balance1_warm_ppo, PPO on time_weight 0.5 instead of 1
+#                                    (the clone collected as before: pretrain.env_kwargs)
+#   bc200k_balance1_warm_ppo_tw025   the same, time_weight 0.25
+#   bc200k_balance1_warm_ppo_lr3e5   bc200k_balance1_warm_ppo at learning rate lin_3e-5
+#   bc200k_balance1_lr0_400k         the balance 1 clone, then 400,000 steps of PPO at learning
+#                                    rate 0: the observation normalization alone moves
+#   bc200k_balance1_frozen_lr0_400k  the same with the normalization held (freeze_normalization)
+#   bc200k_balance1_frozen_warm_ppo  bc200k_balance1_warm_ppo with the normalization held
 name: traverse-imitation-probes
 algos: [ppo]
 seeds: [0]
@@ -130,6 +138,54 @@ variants:
     rtg:
       env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
       pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000}
+  bc200k_balance1_warm_ppo_tw05:
+    <<: *bc200k
+    learning_rate: lin_1e-4
+    n_timesteps: 400000
+    rtg:
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 0.5}
+      pretrain:
+        {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000,
+         env_kwargs: {time_weight: 1.0}}
+  bc200k_balance1_warm_ppo_tw025:
+    <<: *bc200k
+    learning_rate: lin_1e-4
+    n_timesteps: 400000
+    rtg:
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 0.25}
+      pretrain:
+        {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000,
+         env_kwargs: {time_weight: 1.0}}
+  bc200k_balance1_warm_ppo_lr3e5:
+    <<: *bc200k
+    learning_rate: lin_3e-5
+    n_timesteps: 400000
+    rtg:
+      <<: *bc200k_rtg
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000}
+  bc200k_balance1_lr0_400k:
+    <<: *bc200k
+    n_timesteps: 400000
+    rtg:
+      <<: *bc200k_rtg
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0}
+  bc200k_balance1_frozen_lr0_400k:
+    <<: *bc200k
+    n_timesteps: 400000
+    rtg:
+      <<: *bc200k_rtg
+      pretrain:
+        {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0,
+         freeze_normalization: true}
+  bc200k_balance1_frozen_warm_ppo:
+    <<: *bc200k
+    learning_rate: lin_1e-4
+    n_timesteps: 400000
+    rtg:
+      <<: *bc200k_rtg
+      pretrain:
+        {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000,
+         freeze_normalization: true}
 cpus_per_job: 1
 retries: 2
 envs:

@@ -37,6 +37,8 @@ def goal_x(env: gym.Env) -> float:
         ({"reference": "cg", "samples": True}, "samples must be a whole number"),
         ({"reference": "cg", "samples": 10, "noise": -1}, "noise must be a number from 0"),
         ({"reference": "cg", "samples": 10, "loss": "l2"}, "loss must be one of ['mse', 'l1'], got 'l2'"),
+        ({"reference": "cg", "samples": 10, "freeze_normalization": 1}, "freeze_normalization must be true or false"),
+        ({"reference": "cg", "samples": 10, "critic_warmup": -5}, "critic_warmup must be a whole number from 0"),
         ({"reference": "cg", "samples": 10, "loss": ["l1"]}, "loss must be one of ['mse', 'l1'], got ['l1']"),
         ({"reference": "cg", "samples": 10, "epoch": 3}, "unknown key 'epoch'"),
         ({"reference": "cg", "samples": 1e7}, "samples must be a whole number from 1 to 5e+06"),

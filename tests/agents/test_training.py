@@ -1076,3 +1076,23 @@ def test_under_a_critic_warmup_the_updates_move_the_critic_alone_until_its_steps
     assert not all(torch.equal(a, b) for a, b in zip(critic_before, critic.parameters()))
     model.learn(64, callback=warmup, reset_num_timesteps=False)
     assert not all(torch.equal(a, b) for a, b in zip(acting, acting_parameters(algo, model.policy)))
+
+
+def test_frozen_observation_normalization_holds_the_statistics_through_training():
+    import dataclasses
+
+    from rough_terrain_gym.agents import training
+
+    config = training.load_config("HighSpeedTraverse-v0")
+    config = dataclasses.replace(config, entry={**config.entry, "n_steps": 32, "batch_size": 32, "n_epochs": 1})
+    held = {}
+    for frozen in (False, True):
+        venv = training._wrap_normalize(training.make_vec_env("HighSpeedTraverse-v0", 1, 0, {}), config, training=True)
+        model = training.build_model(config, venv, 0)
+        venv.obs_rms.mean[:], venv.obs_rms.var[:], venv.obs_rms.count = 3.0, 4.0, 1000.0
+        model.learn(64, callback=training.frozen_observation_normalization(venv) if frozen else None)
+        held[frozen] = (venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), venv.obs_rms.count)
+    assert not np.allclose(held[False][0], 3.0) and held[False][2] > 1000.0
+    np.testing.assert_array_equal(held[True][0], np.full_like(held[True][0], 3.0))
+    np.testing.assert_array_equal(held[True][1], np.full_like(held[True][1], 4.0))
+    assert held[True][2] == 1000.0
