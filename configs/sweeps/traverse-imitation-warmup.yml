@@ -8,6 +8,9 @@
 #   bc_balance1_warm_ppo   100,000 steps that update the critic alone (`critic_warmup`), then
 #                          300,000 of PPO
 #   bc_look40_balance1_warm_ppo   the same, 40 m of terrain ahead (lookahead_m)
+#   bc_balance1_frozen_warm_ppo         bc_balance1_warm_ppo with the observation normalization
+#                                       held as the clone was fitted (freeze_normalization)
+#   bc_look40_balance1_frozen_warm_ppo  the same, 40 m ahead
 name: traverse-imitation-warmup
 algos: [ppo]
 seeds: [0, 1, 2, 3, 4]
@@ -31,6 +34,22 @@ variants:
     rtg:
       env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
       pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000}
+  bc_balance1_frozen_warm_ppo:
+    <<: *bc
+    n_timesteps: 400000
+    rtg:
+      <<: *bc_rtg
+      pretrain:
+        {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000,
+         freeze_normalization: true}
+  bc_look40_balance1_frozen_warm_ppo:
+    <<: *bc
+    n_timesteps: 400000
+    rtg:
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
+      pretrain:
+        {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000,
+         freeze_normalization: true}
 cpus_per_job: 1
 retries: 2
 envs:
