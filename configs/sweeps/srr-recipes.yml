@@ -9,6 +9,8 @@
 #   bc         configs/ppo.yml's SRR entry: behaviour cloning of CG alone, saved after one PPO
 #              rollout at learning rate 0 (PPO's update then moves nothing)
 #   bc_ppo     the clone, then PPO at a low learning rate and little exploration noise
+#   bc_ppo_frozen  bc_ppo with the observation normalization held as the clone was fitted on it
+#              (pretrain.freeze_normalization; bc_ppo's VecNormalize goes on updating it)
 # (Run when ppo.yml's entry was bc_ppo's, as the variant {} and bc as these overrides: the same
 # configs, and so, training being deterministic, the same runs.)
 # The ablations without cloning are srr-ablations.yml.
@@ -22,6 +24,11 @@ variants:
   bc:
     learning_rate: 0.0
     n_timesteps: 2048
+  bc_ppo_frozen:
+    learning_rate: lin_5e-5
+    n_timesteps: 100000
+    rtg:
+      pretrain: {reference: cg, samples: 200000, epochs: 30, noise: 0.3, freeze_normalization: true}
 cpus_per_job: 1
 retries: 2
 envs:
