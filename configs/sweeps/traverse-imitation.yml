@@ -10,6 +10,8 @@
 #   bc_ppo   the clone, then 300,000 steps of PPO on the same distribution at a low learning
 #            rate and little exploration noise: "with" cloning, against traverse.yml's `features`
 #            ("without": the same PPO from a random policy, 1.5e6 steps)
+#   bc_ppo_frozen  bc_ppo with the observation normalization held as the clone was fitted on it
+#            (pretrain.freeze_normalization)
 name: traverse-imitation
 algos: [ppo]
 seeds: [0, 1, 2, 3, 4]
@@ -28,6 +30,13 @@ variants:
     rtg:
       env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0}
       pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20}
+  bc_ppo_frozen:
+    learning_rate: lin_1e-4
+    n_timesteps: 300000
+    policy_kwargs: {net_arch: [256, 256], log_std_init: -1.5}
+    rtg:
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0}
+      pretrain: {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, freeze_normalization: true}
 cpus_per_job: 1
 retries: 2
 envs:
