@@ -29,7 +29,7 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
   too fast for the landing; the median is one of the two, the one with more weight, so that with
   ``balance`` the braking wins where its weighted share passes a half;
 * ``critic_warmup``: steps of the run after the fit in which the learner updates its critic
-  alone (:class:`agents.training.CriticWarmup`): the actor, and PPO's exploration, stay the
+  alone (:func:`agents.training.critic_warmup`): the actor, and PPO's exploration, stay the
   clone's while the critic learns the clone's returns, so that the first policy updates follow
   a fitted critic rather than a random one; 0 (the default) trains both from the start;
 * ``freeze_normalization``: true holds the observation normalization's statistics, set from
@@ -400,10 +400,9 @@ def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dic
         for start in range(0, len(x), batch):
             index = order[start : start + batch]
             action = actor_action(algo, policy, x[index])
-            if absolute:
-                loss = (w[index] * (action - y[index]).abs().mean(dim=1)).mean()
-            elif balance:
-                loss = (w[index] * (action - y[index]).pow(2).mean(dim=1)).mean()
+            if absolute or balance:
+                error = (action - y[index]).abs() if absolute else (action - y[index]).pow(2)
+                loss = (w[index] * error.mean(dim=1)).mean()
             else:  # as it always was, so that the recipes before ``balance`` refit bit for bit
                 loss = torch.nn.functional.mse_loss(action, y[index])
             optimizer.zero_grad()

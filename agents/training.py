@@ -942,9 +942,6 @@ def _callbacks(run_dir: Path, config: TrainConfig, meta: dict[str, Any], total: 
     )
     _continue_evaluations(evaluation, run_dir / "eval" / "evaluations.npz", run_dir / "best.json")
     callbacks = [Checkpoints(int(config.rtg.get("checkpoint_freq", 50_000))), evaluation]
-    warmup = int((config.rtg.get("pretrain") or {}).get("critic_warmup", 0))
-    if warmup:
-        callbacks.insert(0, critic_warmup(warmup, config.algo))
     if show:
         callbacks.append(Progress(evaluation))
     return CallbackList(callbacks)
@@ -1435,7 +1432,10 @@ def _session(
         logger = _logger(run_dir, session)
         model.set_logger(logger)
         callbacks = _callbacks(run_dir, config, meta, total, seed, progress)
-        if (config.rtg.get("pretrain") or {}).get("freeze_normalization", False):
+        after_fit = config.rtg.get("pretrain") or {}
+        if after_fit.get("critic_warmup", 0):
+            callbacks.callbacks.insert(0, critic_warmup(int(after_fit["critic_warmup"]), config.algo))
+        if after_fit.get("freeze_normalization", False):
             # First, so that a checkpoint saved at a step holds the statistics put back.
             callbacks.callbacks.insert(0, frozen_observation_normalization(model.get_vec_normalize_env()))
         if learn_hook is not None:
