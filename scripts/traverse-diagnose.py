@@ -1,4 +1,4 @@
-"""Two measurements behind the README's "The traverse recipe" (issue 14).
+"""Measurements behind the README's "The traverse recipe" (issue 14).
 
     python scripts/traverse-diagnose.py failures ppo:sweeps/traverse/runs/.../model.zip \
         --episode rough-0.3-2 --episode hill_ditch-0
@@ -6,6 +6,7 @@
     python scripts/traverse-diagnose.py torques ppo:RUN/model.zip --episode rough-0.3-0
     python scripts/traverse-diagnose.py rough-train ppo:RUN/model.zip --difficulty 0.3 --profiles 12
     python scripts/traverse-diagnose.py fit ppo:RUN/model.zip --samples 20000 --seed 7
+    python scripts/traverse-diagnose.py crash-price --gamma 0.99 --gamma 0.999
 
 ``failures``: for each traverse-test-v0 episode named, the policy's end (failure, x, speed) and
 its speed and DFS's at that x and 10 and 20 m before it: whether a failure DFS avoids comes
@@ -27,11 +28,20 @@ mean torque and its root-mean-square error there, and of the states DFS drives a
 (0.8 or more), the share the clone drives below 0.5, and how many of those lie within 10 steps
 of a state where DFS's torque is below 0.8, against all full-torque states: whether the clone
 errs where DFS's choice changes.
+
+``crash-price``: what the env's reward (``max_velocity``, the default ``time_weight``) pays for
+speed against a crash, at each discount: a car holds a speed to the goal, L m ahead, and earns
+each control step its progress less the price of time, and the success bonus at the goal. Going
+``--fast`` m/s instead of ``--speed`` raises that discounted value by a gain; a crash now pays
+the failure penalty and loses the value. The break-even is the chance of a crash now that the
+gain pays for: gain / (gain + penalty + value). It is what PPO's discounted objective trades,
+not a measurement of a policy.
 """
 
 from __future__ import annotations
 
 import argparse
+import inspect
 from pathlib import Path
 
 import gymnasium as gym
@@ -39,6 +49,7 @@ import numpy as np
 
 from rough_terrain_gym.agents.evaluation import make_policy, run_episode, sensing_kwargs
 from rough_terrain_gym.agents.suites import load_suite
+from rough_terrain_gym.envs.traverse.env import HighSpeedTraverseEnv
 
 ENV = "rough_terrain_gym:HighSpeedTraverse-v0"
 
@@ -173,6 +184,34 @@ def fit(policy: str, samples: int, seed: int) -> None:
     )
 
 
+def held_speed_value(speed: float, remaining_m: float, gamma: float) -> float:
+    """Discounted return of holding ``speed`` m/s from ``remaining_m`` m out to the goal."""
+    env = HighSpeedTraverseEnv
+    dt = 1.0 / inspect.signature(env.__init__).parameters["control_hz"].default
+    steps = int(np.ceil(remaining_m / (speed * dt) - 1e-9))
+    per_step = (speed - env.TIME_WEIGHT) * dt
+    discounted_steps = float(steps) if gamma == 1.0 else (1.0 - gamma**steps) / (1.0 - gamma)
+    return per_step * discounted_steps + gamma**steps * env.SUCCESS_BONUS
+
+
+def crash_break_even(speed: float, fast: float, remaining_m: float, gamma: float) -> float:
+    """The chance of a crash now that going ``fast`` instead of ``speed`` is worth."""
+    value = held_speed_value(speed, remaining_m, gamma)
+    gain = held_speed_value(fast, remaining_m, gamma) - value
+    return gain / (gain + HighSpeedTraverseEnv.FAILURE_PENALTY + value)
+
+
+def crash_price(gammas: list[float], speed: float, fast: float, remaining: list[float]) -> None:
+    for gamma in gammas:
+        for metres in remaining:
+            value = held_speed_value(speed, metres, gamma)
+            print(
+                f"gamma {gamma:g}, {metres:g} m to go: value at {speed:g} m/s {value:.1f}, at {fast:g} m/s "
+                f"{held_speed_value(fast, metres, gamma):.1f}; the speed is worth a "
+                f"{crash_break_even(speed, fast, metres, gamma):.2%} chance of a crash now"
+            )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -192,8 +231,15 @@ def main() -> None:
     p.add_argument("policy", help="ppo:RUN/model.zip, a run that cloned DFS")
     p.add_argument("--samples", type=int, default=20_000)
     p.add_argument("--seed", type=int, default=7, help="the collection's seed (the runs' own are 0-4)")
+    p = sub.add_parser("crash-price")
+    p.add_argument("--gamma", type=float, action="append", help="discount (repeatable; default 0.99 and 0.999)")
+    p.add_argument("--speed", type=float, default=10.0, help="m/s (default 10)")
+    p.add_argument("--fast", type=float, default=11.0, help="m/s (default 11)")
+    p.add_argument("--remaining", type=float, action="append", help="m to the goal (repeatable; default 80 and 160)")
     args = parser.parse_args()
-    if args.command == "failures":
+    if args.command == "crash-price":
+        crash_price(args.gamma or [0.99, 0.999], args.speed, args.fast, args.remaining or [80.0, 160.0])
+    elif args.command == "failures":
         failures(args.policy, args.episode)
     elif args.command == "torques":
         torques(args.policy, args.episode)

@@ -48,3 +48,24 @@ def test_fit_counts_errors_by_torque_and_near_where_dfss_torque_changes(diagnose
     assert result["low_near_change"] == pytest.approx(5 / 6)
     # Env 0's states 10-19 are the full-torque states within 10 steps of its braking.
     assert result["full_near_change"] == pytest.approx(10 / full)
+
+
+def test_crash_price_is_the_closed_form_undiscounted_and_falls_with_a_longer_horizon(diagnose):
+    env = diagnose.HighSpeedTraverseEnv
+    dt = 1.0 / 20.0  # the env's default control rate
+    # Undiscounted, holding 10 m/s over 100 m is 200 steps of (10 - time_weight) * dt, then the bonus.
+    value = diagnose.held_speed_value(10.0, 100.0, 1.0)
+    assert value == pytest.approx(200 * (10.0 - env.TIME_WEIGHT) * dt + env.SUCCESS_BONUS)
+    # Far from the goal the discounted value is the per-step reward over (1 - gamma).
+    assert diagnose.held_speed_value(10.0, 1e5, 0.99) == pytest.approx((10.0 - env.TIME_WEIGHT) * dt / 0.01)
+    short, long = (diagnose.crash_break_even(10.0, 11.0, 160.0, g) for g in (0.99, 0.999))
+    assert 0.0 < long < short < 0.05
+    # No gain from speed, no risk worth taking.
+    assert diagnose.crash_break_even(10.0, 10.0, 160.0, 0.99) == 0.0
+
+
+def test_crash_price_prints_each_discount_and_distance(diagnose, capsys):
+    diagnose.crash_price([0.99, 0.999], 10.0, 11.0, [80.0])
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(",")[0] for line in lines] == ["gamma 0.99", "gamma 0.999"]
+    assert all(re.search(r"worth a \d+\.\d\d% chance of a crash now$", line) for line in lines)
