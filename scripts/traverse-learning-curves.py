@@ -1,7 +1,7 @@
 """Learning curves of a sweep's traverse runs on traverse-test-v0, with the DFS planner as lines.
 
     python scripts/traverse-learning-curves.py sweeps/traverse \
-        --plot docs/traverse/learning-curves.png --json docs/traverse/learning-curves.json
+        --plot docs/traverse/learning-curves.png --json docs/traverse/learning-curves.json [--variant NAME ...]
 
 Every checkpoint of every training job (``checkpoints/step_N``, and the last model) is scored on
 the whole suite. Per variant the plot shows the mean over seeds against the PPO steps. The JSON
@@ -38,7 +38,7 @@ def _targets_module():
     return module
 
 
-def curves(out: str) -> dict:
+def curves(out: str, only: list[str] | None = None) -> dict:
     module = _targets_module()
     suite = load_suite(module.SUITE)
     latest = [r for r in latest_records(read_results(out)).values() if r.get("status") == "done"]
@@ -48,7 +48,7 @@ def curves(out: str) -> dict:
     result: dict = {"suite": module.SUITE, "dfs": dfs_scores, "runs": {}, "first_met": {}}
     for r in latest:
         p = r["params"]
-        if p["kind"] != "train":
+        if p["kind"] != "train" or (only and p["variant"] not in only):
             continue
         run_dir = Path(out) / r["run_dir"]
         bundles = sorted((run_dir / "checkpoints").glob("step_*.zip"))
@@ -126,11 +126,12 @@ def main() -> None:
     parser.add_argument("--plot", required=True)
     parser.add_argument("--json", required=True)
     parser.add_argument("--replot", action="store_true", help="plot the scores --json holds, scoring nothing")
+    parser.add_argument("--variant", action="append", help="only this variant (repeatable; default: all)")
     args = parser.parse_args()
     if args.replot:
         result = json.loads(Path(args.json).read_text())
     else:
-        result = curves(args.out)
+        result = curves(args.out, args.variant)
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
     plot(result, args.plot)

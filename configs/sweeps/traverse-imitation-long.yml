@@ -18,6 +18,8 @@
 #   ppo_rough03_g999                        configs/ppo.yml's traverse PPO (rough03, no clone),
 #                                           at gamma 0.999
 #   bc_balance1_frozen_warm_ppo_g999_long   the first, 1,200,000 steps of PPO
+#   bc_look40_balance1_frozen_warm_ppo_g999 the first with 40 m of terrain ahead
+#   bc_balance1_frozen_warm_ppo_g995        the first at gamma 0.995, between the two
 name: traverse-imitation-long
 algos: [ppo]
 seeds: [0, 1, 2, 3, 4]
@@ -53,6 +55,16 @@ variants:
   bc_balance1_frozen_warm_ppo_g999_long:
     <<: *clone
     n_timesteps: 1300000
+  bc_look40_balance1_frozen_warm_ppo_g999:
+    <<: *clone
+    rtg:
+      env_kwargs: {terrain: features, difficulty: [0.0, 0.7], time_weight: 1.0, lookahead_m: 40}
+      pretrain:
+        {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000,
+         freeze_normalization: true}
+  bc_balance1_frozen_warm_ppo_g995:
+    <<: *clone
+    gamma: 0.995
 cpus_per_job: 1
 retries: 2
 envs:
