@@ -6,7 +6,7 @@
 #   python scripts/traverse-learning-curves.py sweeps/traverse-imitation-long
 # Why the horizon: at gamma 0.99 a state's value is about 100 steps (5 s) of progress, and going
 # 11 m/s instead of 10 is worth a 3 % chance of a crash at once; at 0.999 the horizon is the
-# whole episode (160-270 steps on the suite), a crash loses the rest of the profile's progress
+# whole episode (130-270 steps on the suite), a crash loses the rest of the profile's progress
 # with the penalty, and the same speed is worth 0.9-1.6 % (python scripts/traverse-diagnose.py
 # crash-price).
 # The clones go on as traverse-imitation-warmup.yml's bc_balance1_frozen_warm_ppo: 200,000 DFS
