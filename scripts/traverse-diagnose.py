@@ -41,7 +41,7 @@ not a measurement of a policy.
 from __future__ import annotations
 
 import argparse
-import inspect
+import functools
 from pathlib import Path
 
 import gymnasium as gym
@@ -184,12 +184,17 @@ def fit(policy: str, samples: int, seed: int) -> None:
     )
 
 
+@functools.cache
+def _default_env() -> HighSpeedTraverseEnv:
+    return HighSpeedTraverseEnv()
+
+
 def held_speed_value(speed: float, remaining_m: float, gamma: float) -> float:
-    """Discounted return of holding ``speed`` m/s from ``remaining_m`` m out to the goal."""
-    env = HighSpeedTraverseEnv
-    dt = 1.0 / inspect.signature(env.__init__).parameters["control_hz"].default
-    steps = int(np.ceil(remaining_m / (speed * dt) - 1e-9))
-    per_step = (speed - env.TIME_WEIGHT) * dt
+    """Discounted return of holding ``speed`` m/s from ``remaining_m`` m out to the goal, in the
+    default env's reward."""
+    env = _default_env()
+    steps = int(np.ceil(remaining_m / (speed * env.control_dt) - 1e-9))
+    per_step = (speed - env.time_weight) * env.control_dt
     discounted_steps = float(steps) if gamma == 1.0 else (1.0 - gamma**steps) / (1.0 - gamma)
     return per_step * discounted_steps + gamma**steps * env.SUCCESS_BONUS
 
