@@ -82,6 +82,20 @@ TERRAIN_NAMES = {
 """How the library's terrains read in a title."""
 
 
+_PROFILE_WORDS = {
+    "rough": "rough profile",
+    "features": "rough profile with a feature",
+    "ledges": "rough profile with ledges",
+}
+_RANDOM_WORDS = {
+    "rough": "profiles",
+    "random": "terrain",
+    "features": "profiles with features",
+    "ledges": "profiles with ledges",
+}
+"""A random generator's words, for one of its profiles and for the profiles it draws."""
+
+
 def terrain_words(name: Any) -> str:
     """A terrain's name or replay spec in words for a title: ``rough:1850624:0.3`` -> ``rough
     profile, seed 1850624, difficulty 0.3``; ``random:7:0.7`` (the SRR's) -> ``random rough
@@ -90,8 +104,8 @@ def terrain_words(name: Any) -> str:
     name = str(getattr(name, "name", name))
     head, *args = name.split(":")
     args = [_number(a) for a in args]
-    if head in ("rough", "features") and args:
-        words = [f"{'rough profile' if head == 'rough' else 'rough profile with a feature'}, seed {args[0]}"]
+    if head in _PROFILE_WORDS and args:
+        words = [f"{_PROFILE_WORDS[head]}, seed {args[0]}"]
         if len(args) > 1:
             words.append(f"difficulty {args[1]}")
         if len(args) > 2:
@@ -137,8 +151,8 @@ def report_terrain_words(report: dict) -> str:
     difficulty 0.3``), from its env kwargs and the env's defaults."""
     kwargs = {**_env_defaults(report["env"]), **report.get("env_kwargs", {})}
     terrain = kwargs.get("terrain")
-    if terrain in ("rough", "random", "features"):
-        kind = {"rough": "profiles", "random": "terrain", "features": "profiles with features"}[terrain]
+    if terrain in _RANDOM_WORDS:
+        kind = _RANDOM_WORDS[terrain]
         words = f"random rough {kind}"
         difficulty = kwargs.get("difficulty")
         if isinstance(difficulty, (list, tuple)) and len(difficulty) == 2:

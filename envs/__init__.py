@@ -57,6 +57,7 @@ VARIANTS = {
         {"terrain": "two_ramps", "vehicle": {"mu": 0.5}},
         {"terrain": "rough", "difficulty": 0.3, "start_suspension_noise": 0.05, "time_weight": 5.0},
         {"terrain": "features", "difficulty": (0.0, 0.7), "lookahead_m": 30, "lookahead_spacing_m": 0.5},
+        {"terrain": "ledges", "difficulty": (0.0, 0.7)},
     ),
 }
 """Keyword sets that the checkers and reliability tests run each id with."""

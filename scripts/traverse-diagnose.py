@@ -3,6 +3,7 @@
     python scripts/traverse-diagnose.py failures ppo:sweeps/traverse/runs/.../model.zip \
         --episode rough-0.3-2 --episode hill_ditch-0
     python scripts/traverse-diagnose.py features-dfs --profiles 15
+    python scripts/traverse-diagnose.py features-dfs --generator ledges --big-ledges 20
     python scripts/traverse-diagnose.py torques ppo:RUN/model.zip --episode rough-0.3-0
     python scripts/traverse-diagnose.py rough-train ppo:RUN/model.zip --difficulty 0.3 --profiles 12
     python scripts/traverse-diagnose.py fit ppo:RUN/model.zip --samples 20000 --seed 7
@@ -12,8 +13,10 @@
 its speed and DFS's at that x and 10 and 20 m before it: whether a failure DFS avoids comes
 from going faster than DFS there.
 
-``features-dfs``: the share of ``features`` training profiles (train seeds 500,000 on) that the
-DFS planner crosses, at each difficulty 0.1, 0.3, 0.5 and 0.7.
+``features-dfs``: the share of ``features`` (or ``--generator ledges``) training profiles (train
+seeds 500,000 on) that the DFS planner crosses, at each difficulty 0.1, 0.3, 0.5 and 0.7. With
+``--big-ledges N``, instead: of the first N ``ledges`` profiles at difficulty 0.1 that hold a big
+ledge and ditch, those DFS crosses, each with its ledge's sizes, beside ``hill_ditch``.
 
 ``torques``: along a traverse-test-v0 episode as the policy drives it, every third step its
 torque and, in the same state, the torque of the episode's DFS plan (what a clone of DFS was
@@ -80,13 +83,49 @@ def failures(policy: str, episode_ids: list[str]) -> None:
         )
 
 
-def features_dfs(profiles: int) -> None:
+def features_dfs(profiles: int, generator: str = "features") -> None:
     for difficulty in (0.1, 0.3, 0.5, 0.7):
         crossed = []
         for k in range(profiles):
-            env = gym.make(ENV, terrain=f"features:{500_000 + k}:{difficulty}")
+            env = gym.make(ENV, terrain=f"{generator}:{500_000 + k}:{difficulty}")
             crossed.append(run_episode(env, make_policy("dfs", env), seed=0).success)
         print(f"difficulty {difficulty}: DFS crosses {sum(crossed)} of {profiles} ({100 * np.mean(crossed):.0f} %)")
+
+
+def big_ledge_seeds(count: int, difficulty: float = 0.1, first: int = 500_000) -> list[tuple[int, dict[str, float]]]:
+    """The first ``count`` train seeds from ``first`` whose ``ledges`` profile holds a big ledge
+    and ditch, each with its sizes (rise, gap, drop, m, and where it starts), from the
+    generator's own draws replayed."""
+    from rough_terrain_gym.envs.traverse import terrain as t
+
+    found = []
+    seed = first
+    while len(found) < count:
+        rng = np.random.default_rng(seed)
+        length = 100.0
+        xs = np.linspace(0.0, length, int(length / 0.25) + 1)
+        t._rough_heights(rng, xs, difficulty, length)
+        kind = str(rng.choice(list(t.LEDGE_FEATURES), p=list(t.LEDGE_FEATURES.values())))
+        if kind == "big_ledge_ditch":
+            x0 = rng.uniform(t.ROUGH_START, length - 5.0 - t.FEATURE_SPAN)
+            rise, gap, drop = rng.uniform(4.0, 6.0), rng.uniform(5.0, 7.0), rng.uniform(1.0, 2.0)
+            found.append((seed, {"rise": rise, "gap": gap, "drop": drop, "x0": x0}))
+        seed += 1
+    return found
+
+
+def big_ledges_dfs(count: int) -> None:
+    env = gym.make(ENV, terrain="hill_ditch")
+    result = run_episode(env, make_policy("dfs", env), seed=0)
+    print(f"hill_ditch (rise 5, gap 6, drop 1.5): DFS {'crosses' if result.success else 'fails'}")
+    crossed = 0
+    for seed, size in big_ledge_seeds(count):
+        env = gym.make(ENV, terrain=f"ledges:{seed}:0.1")
+        result = run_episode(env, make_policy("dfs", env), seed=0)
+        crossed += result.success
+        words = ", ".join(f"{k} {v:.2f}" for k, v in size.items())
+        print(f"ledges:{seed}:0.1 ({words}): DFS {'crosses' if result.success else 'fails: ' + str(result.failure)}")
+    print(f"DFS crosses {crossed} of {count} big ledges")
 
 
 def torques(policy: str, episode_id: str) -> None:
@@ -225,6 +264,8 @@ def main() -> None:
     p.add_argument("--episode", action="append", required=True, help="a traverse-test-v0 episode id (repeatable)")
     p = sub.add_parser("features-dfs")
     p.add_argument("--profiles", type=int, default=15, help="profiles per difficulty (default 15)")
+    p.add_argument("--generator", choices=["features", "ledges"], default="features")
+    p.add_argument("--big-ledges", type=int, default=0, help="N: DFS on the first N big ledges instead")
     p = sub.add_parser("torques")
     p.add_argument("policy", help="ALGO:PATH (a trained bundle) or a reference's name")
     p.add_argument("--episode", required=True, help="a traverse-test-v0 episode id")
@@ -252,8 +293,10 @@ def main() -> None:
         rough_train(args.policy, args.difficulty, args.profiles)
     elif args.command == "fit":
         fit(args.policy, args.samples, args.seed)
+    elif args.big_ledges:
+        big_ledges_dfs(args.big_ledges)
     else:
-        features_dfs(args.profiles)
+        features_dfs(args.profiles, args.generator)
 
 
 if __name__ == "__main__":

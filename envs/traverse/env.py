@@ -259,12 +259,14 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     | ``render_mode`` | str or None | None | ``"rgb_array"`` or ``"human"`` |
 
     ``terrain`` is a library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``,
-    ``hill_ditch``, ``rough[:seed[:difficulty]]``, ``features[:seed[:difficulty]]``), ``"rough"``
-    or ``"features"`` for a random profile of that generator drawn at each reset from the
-    ``terrain_split`` seeds (``features`` is rough ground with, at a random place, a big hill,
-    take-off ramps, a ledge and ditch or a climb, sized around the library's own: a training
-    distribution), ``{"x": [...], "y": [...]}``, or a CSV path with columns x,y; it must contain
-    the start, x = 0, and put its goal past it.
+    ``hill_ditch``, ``rough[:seed[:difficulty]]``, ``features[:seed[:difficulty]]``,
+    ``ledges[:seed[:difficulty]]``), ``"rough"``, ``"features"`` or ``"ledges"`` for a random
+    profile of that generator drawn at each reset from the ``terrain_split`` seeds (``features``
+    is rough ground with, at a random place, a big hill, take-off ramps, a ledge and ditch or a
+    climb, sized around the library's own: a training distribution; ``ledges`` the same with four
+    profiles in ten holding a ledge and ditch sized around ``hill_ditch``'s),
+    ``{"x": [...], "y": [...]}``, or a CSV path with columns x,y; it must contain the start,
+    x = 0, and put its goal past it.
     ``reset(options={"terrain": ...})`` takes the same forms.
 
     Numbers are Python's or numpy's (not bools); flags are bools. ``dt`` must also keep the
@@ -284,7 +286,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     * Added without a new version (issue 14), since no earlier argument's episodes change:
       ``terrain="features"`` and the ``features:SEED:DIFFICULTY`` profiles, ``difficulty``
       as a pair ``(low, high)``, and ``lookahead_m`` and ``lookahead_spacing_m`` (the defaults, 10
-      and 1, are the observation as it was).
+      and 1, are the observation as it was). Later, the same way: ``terrain="ledges"`` and the
+      ``ledges:SEED:DIFFICULTY`` profiles (``features`` profiles are unchanged).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}

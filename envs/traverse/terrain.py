@@ -411,13 +411,21 @@ def _ramps(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
     return np.convolve(ys, np.ones(3) / 3, mode="same")
 
 
-def _ledge_ditch(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
+def _ledge_ditch(
+    rng: np.random.Generator,
+    xs: np.ndarray,
+    x0: float,
+    rise: tuple[float, float] = (2.0, 5.0),
+    gap: tuple[float, float] = (2.0, 6.0),
+    drop: tuple[float, float] = (0.0, 1.5),
+) -> np.ndarray:
     """Fig 26's shape: a rise to a ledge, a ditch to jump and a lower far lip, then down again.
 
     The rise is 2-5 m over 20 m, the ditch 2-6 m across and up to 4 m deep, the far lip 0-1.5 m
-    below the ledge; at Fig 26's own sizes (5, 6, 1.5) it takes about 13 m/s to clear.
+    below the ledge (each drawn uniformly from its range, m); at Fig 26's own sizes (5, 6, 1.5)
+    it takes about 13 m/s to clear.
     """
-    rise, gap, drop = rng.uniform(2.0, 5.0), rng.uniform(2.0, 6.0), rng.uniform(0.0, 1.5)
+    rise, gap, drop = rng.uniform(*rise), rng.uniform(*gap), rng.uniform(*drop)
     lip = x0 + 20.0 + rng.uniform(2.0, 6.0)
     ys = rise * _smoothstep((xs - x0) / 20.0)
     ditch = (xs > lip) & (xs < lip + gap)
@@ -425,6 +433,12 @@ def _ledge_ditch(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndar
     far = xs >= lip + gap
     ys[far] = (rise - drop) * (1.0 - _smoothstep((xs[far] - lip - gap) / 20.0))
     return ys
+
+
+def _big_ledge_ditch(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
+    """:func:`_ledge_ditch` at sizes centred on Fig 26's own (5, 6, 1.5), not at their corner:
+    the rise 4-6 m, the ditch 5-7 m across, the far lip 1-2 m below the ledge."""
+    return _ledge_ditch(rng, xs, x0, rise=(4.0, 6.0), gap=(5.0, 7.0), drop=(1.0, 2.0))
 
 
 def _climb(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
@@ -438,8 +452,13 @@ def _climb(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
 FEATURES = {"none": 0.4, "hill": 0.15, "ramps": 0.15, "ledge_ditch": 0.15, "climb": 0.15}
 """The features :func:`features` draws from, with their probabilities (``none``: rough ground alone)."""
 _FEATURE_MAKERS = {"hill": _big_hill, "ramps": _ramps, "ledge_ditch": _ledge_ditch, "climb": _climb}
+LEDGE_FEATURES = {"none": 0.2, "hill": 0.1, "ramps": 0.1, "ledge_ditch": 0.1, "big_ledge_ditch": 0.4, "climb": 0.1}
+"""The features :func:`ledges` draws from: :data:`FEATURES` with four profiles in ten holding a
+ledge and ditch sized around Fig 26's (:func:`_big_ledge_ditch`)."""
+_FEATURE_MAKERS["big_ledge_ditch"] = _big_ledge_ditch
 FEATURE_SPAN = 55.0
-"""Longest stretch a feature takes, m: the ledge and ditch (20 m up, 6 m to the lip, 6 m across, 20 m down)."""
+"""Longest stretch a feature takes, m: a ledge and ditch (20 m up, 6 m to the lip, 7 m across, 20 m
+down: 53 m)."""
 
 
 def features(seed: int, difficulty: float = 0.5, length: float = 100.0) -> TerrainProfile:
@@ -451,17 +470,35 @@ def features(seed: int, difficulty: float = 0.5, length: float = 100.0) -> Terra
     policy meets ledges and ramps before a held-out suite's, not those profiles themselves.
     Nothing checks that a profile can be crossed; some cannot, as some ``rough`` ones cannot.
     """
+    return _with_feature("features", FEATURES, seed, difficulty, length)
+
+
+def ledges(seed: int, difficulty: float = 0.5, length: float = 100.0) -> TerrainProfile:
+    """:func:`features` with :data:`LEDGE_FEATURES`' probabilities: four profiles in ten hold a
+    ledge and ditch sized around Fig 26's own (rise 4-6 m, 5-7 m across, the far lip 1-2 m lower).
+
+    In ``features`` :func:`hill_ditch`'s sizes (5, 6, 1.5) are the corner of the ledge's ranges:
+    one of its ledges in 288 comes within 0.5 m of that rise and width and 0.25 m of that drop,
+    one of these in 8. A training distribution; nothing checks that a profile can be crossed.
+    """
+    return _with_feature("ledges", LEDGE_FEATURES, seed, difficulty, length)
+
+
+def _with_feature(
+    generator: str, kinds: Mapping[str, float], seed: int, difficulty: float, length: float
+) -> TerrainProfile:
+    """Rough ground at ``difficulty`` with one feature drawn from ``kinds`` (name: probability)."""
     seed = checked_number("terrain seed", seed, 0, MAX_SEED, integer=True)
     difficulty = checked_number("terrain difficulty", difficulty, 0.0, 1.0)
-    length = _length("features", length, ROUGH_START + 5.0 + FEATURE_SPAN)
+    length = _length(generator, length, ROUGH_START + 5.0 + FEATURE_SPAN)
     rng = np.random.default_rng(seed)
     xs = np.linspace(0.0, length, int(length / 0.25) + 1)
     ys = _rough_heights(rng, xs, difficulty, length)
-    kind = str(rng.choice(list(FEATURES), p=list(FEATURES.values())))
+    kind = str(rng.choice(list(kinds), p=list(kinds.values())))
     if kind != "none":
         x0 = rng.uniform(ROUGH_START, length - 5.0 - FEATURE_SPAN)
         ys = ys + _FEATURE_MAKERS[kind](rng, xs, x0)
-    return TerrainProfile(xs, _calm_start(xs, ys), name=_name("features", seed, difficulty, length=length))
+    return TerrainProfile(xs, _calm_start(xs, ys), name=_name(generator, seed, difficulty, length=length))
 
 
 LIBRARY = {
@@ -474,9 +511,10 @@ LIBRARY = {
     "slip_hill": slip_hill,
     "rough": rough,
     "features": features,
+    "ledges": ledges,
 }
 """Named profiles; parameters follow the name after colons, e.g. ``incline:25`` or ``rough:7:0.8``."""
-RANDOM_GENERATORS = ("rough", "features")
+RANDOM_GENERATORS = ("rough", "features", "ledges")
 """The generators of random profiles: ``name:seed:difficulty``, drawn afresh at each reset when named alone."""
 TRAIN_SEEDS = range(0, 1_000_000)
 TEST_SEEDS = range(1_000_000, 2_000_000)

@@ -271,6 +271,7 @@ def test_terrain_words_spell_out_a_replay_spec():
     assert "50 m" in plots.terrain_words("rough:3:0.5:50")
     assert plots.terrain_words("data/my_profile.csv") == "profile from my_profile.csv"
     assert plots.terrain_words("features:12:0.45") == "rough profile with a feature, seed 12, difficulty 0.45"
+    assert plots.terrain_words("ledges:12:0.45") == "rough profile with ledges, seed 12, difficulty 0.45"
 
 
 def test_report_terrain_words_read_a_difficulty_range():

@@ -69,3 +69,17 @@ def test_crash_price_prints_each_discount_and_distance(diagnose, capsys):
     lines = capsys.readouterr().out.splitlines()
     assert [line.split(",")[0] for line in lines] == ["gamma 0.99", "gamma 0.999"]
     assert all(re.search(r"worth a \d+\.\d\d% chance of a crash now$", line) for line in lines)
+
+
+def test_big_ledge_seeds_replay_the_generators_draws(diagnose):
+    from rough_terrain_gym.envs.traverse.terrain import ledges, rough
+
+    found = diagnose.big_ledge_seeds(4, first=0)
+    assert len(found) == 4 and len({seed for seed, _ in found}) == 4
+    for seed, size in found:
+        added = ledges(seed, 0.1).y - rough(seed, 0.1).y
+        assert added.max() == pytest.approx(size["rise"], abs=1e-9)  # the ledge's top, flat
+        assert 4.0 <= size["rise"] <= 6.0 and 5.0 <= size["gap"] <= 7.0 and 1.0 <= size["drop"] <= 2.0
+        xs = ledges(seed, 0.1).x
+        rising = (xs > size["x0"] + 1.0) & (xs < size["x0"] + 20.0)
+        assert np.abs(added[xs < size["x0"] - 1e-9]).max() < 1e-9 < added[rising].min()

@@ -20,6 +20,7 @@ from rough_terrain_gym.envs.traverse.terrain import (
     MAX_LENGTH,
     MAX_POINTS,
     MIN_SPACING,
+    RANDOM_GENERATORS,
     RUN_OUT,
     SEGMENT_LENGTH,
     TerrainProfile,
@@ -54,7 +55,7 @@ def _refused_quickly(call, *names):
 
 @pytest.mark.parametrize("name", sorted(LIBRARY))
 def test_every_library_profile_builds(name):
-    spec = f"{name}:3:0.7" if name in ("rough", "features") else name
+    spec = f"{name}:3:0.7" if name in RANDOM_GENERATORS else name
     profile = make_profile(spec)
     x0, dx, ys = profile.polyline()
     assert np.all(np.isfinite(ys)) and dx == pytest.approx(0.05)
@@ -174,7 +175,7 @@ def test_every_length_builds_a_profile_or_is_refused_by_name(name):
     """Over the whole range, from too short for the generator to far past MAX_LENGTH."""
     from rough_terrain_gym.envs.traverse.terrain import FEATURE_SPAN, ROUGH_START
 
-    shortest = ROUGH_START + 5.0 + FEATURE_SPAN if name == "features" else 20.0  # room for a feature
+    shortest = ROUGH_START + 5.0 + FEATURE_SPAN if name in ("features", "ledges") else 20.0  # room for a feature
     for length in [*np.geomspace(1e-9, 2 * MAX_LENGTH, 25), 10.0, 15.0, 19.99, 20.0, MAX_LENGTH, -1.0, 0.0]:
         args = _valid_args(name) | {"length": float(length)}
         try:
@@ -489,3 +490,48 @@ def test_features_name_replays_it_and_short_profiles_are_refused():
     np.testing.assert_array_equal(make_profile("features:7:0.45:150").x, features(7, 0.45, 150.0).x)
     with pytest.raises(ValueError, match="features length"):
         features(7, 0.45, 60.0)
+
+
+def _ledge_sizes(ledge: np.ndarray, xs: np.ndarray) -> tuple[float, float, float]:
+    """A ledge and ditch's rise, width across the ditch and far-lip drop, m, read off its heights."""
+    rise = float(ledge.max())
+    top = np.flatnonzero(ledge >= rise - 1e-9)
+    lip = int(top[-1])  # the ledge's last point at full height
+    bottom = lip + int(np.argmin(ledge[lip : lip + 400]))  # the ditch's floor, within 10 m
+    # The ditch's far wall climbs back to the ledge's height (as Fig 26's does), then the
+    # heights step down to the far lip: the biggest drop between two points past the floor.
+    far = bottom + 1 + int(np.argmin(np.diff(ledge[bottom:])))
+    return rise, float(xs[far] - xs[lip]), rise - float(ledge[far])
+
+
+def test_ledges_centre_the_ditch_on_hill_ditchs_sizes():
+    """``ledges`` draws its big ditches about hill_ditch's (5, 6, 1.5), and is ``features``' rough
+    ground with its own mix of the same kinds."""
+    from rough_terrain_gym.envs.traverse import terrain as t
+
+    xs = np.linspace(0.0, 100.0, 4001)
+    sizes = np.array([_ledge_sizes(t._big_ledge_ditch(np.random.default_rng(s), xs, 20.0), xs) for s in range(300)])
+    for column, (low, high), library in zip(sizes.T, [(4.0, 6.0), (5.0, 7.0), (1.0, 2.0)], (5.0, 6.0, 1.5)):
+        assert low - 0.05 <= column.min() and column.max() <= high + 0.05
+        assert 0.35 <= np.mean(column < library) <= 0.65  # the library's size is the middle
+    # Within 0.5 m of its rise and width and 0.25 m of its drop: 1 in 8 (features': 1 in 288).
+    near = np.all(np.abs(sizes - [5.0, 6.0, 1.5]) <= [0.5, 0.5, 0.25], axis=1)
+    assert 0.06 <= near.mean() <= 0.2
+
+    kinds = {k: 0 for k in t.LEDGE_FEATURES}
+    for seed in range(400):
+        ground, profile = t.rough(seed, 0.3), t.ledges(seed, 0.3)
+        np.testing.assert_array_equal(profile.x, ground.x)
+        added = profile.y - ground.y
+        if np.abs(added).max() < 1e-9:
+            kinds["none"] += 1
+        elif added.max() >= 4.0 - 1e-6:
+            # A ditch: past the ledge a floor, and a far lip at least 1.5 m above it (a big
+            # one's is 2 m or more; a hill has none). features' own ledge rises 4 m in 1 of 3.
+            top = int(np.flatnonzero(added >= added.max() - 1e-9)[-1])
+            floor = top + int(np.argmin(added[top : top + 40]))
+            kinds["big_ledge_ditch"] += bool(added[floor:].max() - added[floor] > 1.5)
+    # Expected: 0.4 big ones and 0.1 / 3 of the ledges features draws too.
+    assert 0.35 <= kinds["big_ledge_ditch"] / 400 <= 0.52 and 0.12 <= kinds["none"] / 400 <= 0.28
+    assert t.ledges(7, 0.45).name == "ledges:7:0.45"
+    np.testing.assert_array_equal(make_profile("ledges:7:0.45").y, t.ledges(7, 0.45).y)
