@@ -18,6 +18,8 @@
 #   bc_ledges_balance075_frozen_warm_ppo_g999_ledges  the second at balance 0.75 (the same
 #                                               collections): the balance-1 clone of `ledges`
 #                                               climbs to a big ditch at 0.5-0.9 torque, not 1
+#   bc_ledges_balance1_frozen_warm_ppo_g999_ledges_std1  the second exploring more: log std -1.0
+#                                               instead of -1.5 (the same collections)
 name: traverse-ledges
 algos: [ppo]
 seeds: [0, 1, 2, 3, 4]
@@ -61,6 +63,16 @@ variants:
       env_kwargs: {terrain: ledges, difficulty: [0.0, 0.7], time_weight: 1.0}
       pretrain:
         {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 0.75, critic_warmup: 100000,
+         freeze_normalization: true}
+  bc_ledges_balance1_frozen_warm_ppo_g999_ledges_std1:
+    learning_rate: lin_1e-4
+    n_timesteps: 400000
+    gamma: 0.999
+    policy_kwargs: {net_arch: [256, 256], log_std_init: -1.0}
+    rtg:
+      env_kwargs: {terrain: ledges, difficulty: [0.0, 0.7], time_weight: 1.0}
+      pretrain:
+        {reference: dfs, samples: 200000, epochs: 40, noise: 0.3, replan_every: 20, balance: 1.0, critic_warmup: 100000,
          freeze_normalization: true}
 cpus_per_job: 1
 retries: 2
