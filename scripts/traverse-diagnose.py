@@ -102,13 +102,9 @@ def big_ledge_seeds(count: int, difficulty: float = 0.1, first: int = 500_000) -
     seed = first
     while len(found) < count:
         rng = np.random.default_rng(seed)
-        length = 100.0
-        xs = np.linspace(0.0, length, int(length / 0.25) + 1)
-        t._rough_heights(rng, xs, difficulty, length)
-        kind = str(rng.choice(list(t.LEDGE_FEATURES), p=list(t.LEDGE_FEATURES.values())))
+        _, _, kind, x0 = t.drawn_feature(rng, t.LEDGE_FEATURES, difficulty, 100.0)
         if kind == "big_ledge_ditch":
-            x0 = rng.uniform(t.ROUGH_START, length - 5.0 - t.FEATURE_SPAN)
-            rise, gap, drop = rng.uniform(4.0, 6.0), rng.uniform(5.0, 7.0), rng.uniform(1.0, 2.0)
+            rise, gap, drop = t.ledge_draw(rng, t.BIG_LEDGE_SIZES)
             found.append((seed, {"rise": rise, "gap": gap, "drop": drop, "x0": x0}))
         seed += 1
     return found

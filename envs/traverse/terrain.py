@@ -411,21 +411,29 @@ def _ramps(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
     return np.convolve(ys, np.ones(3) / 3, mode="same")
 
 
+LEDGE_SIZES = {"rise": (2.0, 5.0), "gap": (2.0, 6.0), "drop": (0.0, 1.5)}
+"""The ranges, m, that :func:`features`' ledge and ditch draws its rise, the ditch's width and
+the far lip's drop below the ledge from."""
+BIG_LEDGE_SIZES = {"rise": (4.0, 6.0), "gap": (5.0, 7.0), "drop": (1.0, 2.0)}
+"""The same for :func:`ledges`' big ledge and ditch: centred on Fig 26's own (5, 6, 1.5), where
+:data:`LEDGE_SIZES` has them at its corner."""
+
+
+def ledge_draw(rng: np.random.Generator, sizes: Mapping[str, tuple[float, float]]) -> tuple[float, float, float]:
+    """A ledge and ditch's rise, gap and drop, m, each uniform in its range of ``sizes``."""
+    return rng.uniform(*sizes["rise"]), rng.uniform(*sizes["gap"]), rng.uniform(*sizes["drop"])
+
+
 def _ledge_ditch(
-    rng: np.random.Generator,
-    xs: np.ndarray,
-    x0: float,
-    rise: tuple[float, float] = (2.0, 5.0),
-    gap: tuple[float, float] = (2.0, 6.0),
-    drop: tuple[float, float] = (0.0, 1.5),
+    rng: np.random.Generator, xs: np.ndarray, x0: float, sizes: Mapping[str, tuple[float, float]] = LEDGE_SIZES
 ) -> np.ndarray:
     """Fig 26's shape: a rise to a ledge, a ditch to jump and a lower far lip, then down again.
 
-    The rise is 2-5 m over 20 m, the ditch 2-6 m across and up to 4 m deep, the far lip 0-1.5 m
-    below the ledge (each drawn uniformly from its range, m); at Fig 26's own sizes (5, 6, 1.5)
-    it takes about 13 m/s to clear.
+    The rise is over 20 m, the ditch up to 4 m deep, the sizes drawn from ``sizes``' ranges
+    (:data:`LEDGE_SIZES`: a rise of 2-5 m, 2-6 m across, the far lip 0-1.5 m below the ledge);
+    at Fig 26's own sizes (5, 6, 1.5) it takes about 13 m/s to clear.
     """
-    rise, gap, drop = rng.uniform(*rise), rng.uniform(*gap), rng.uniform(*drop)
+    rise, gap, drop = ledge_draw(rng, sizes)
     lip = x0 + 20.0 + rng.uniform(2.0, 6.0)
     ys = rise * _smoothstep((xs - x0) / 20.0)
     ditch = (xs > lip) & (xs < lip + gap)
@@ -436,9 +444,9 @@ def _ledge_ditch(
 
 
 def _big_ledge_ditch(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
-    """:func:`_ledge_ditch` at sizes centred on Fig 26's own (5, 6, 1.5), not at their corner:
-    the rise 4-6 m, the ditch 5-7 m across, the far lip 1-2 m below the ledge."""
-    return _ledge_ditch(rng, xs, x0, rise=(4.0, 6.0), gap=(5.0, 7.0), drop=(1.0, 2.0))
+    """:func:`_ledge_ditch` at :data:`BIG_LEDGE_SIZES`: a rise of 4-6 m, 5-7 m across, the far
+    lip 1-2 m below the ledge."""
+    return _ledge_ditch(rng, xs, x0, BIG_LEDGE_SIZES)
 
 
 def _climb(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
@@ -451,11 +459,16 @@ def _climb(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
 
 FEATURES = {"none": 0.4, "hill": 0.15, "ramps": 0.15, "ledge_ditch": 0.15, "climb": 0.15}
 """The features :func:`features` draws from, with their probabilities (``none``: rough ground alone)."""
-_FEATURE_MAKERS = {"hill": _big_hill, "ramps": _ramps, "ledge_ditch": _ledge_ditch, "climb": _climb}
 LEDGE_FEATURES = {"none": 0.2, "hill": 0.1, "ramps": 0.1, "ledge_ditch": 0.1, "big_ledge_ditch": 0.4, "climb": 0.1}
 """The features :func:`ledges` draws from: :data:`FEATURES` with four profiles in ten holding a
 ledge and ditch sized around Fig 26's (:func:`_big_ledge_ditch`)."""
-_FEATURE_MAKERS["big_ledge_ditch"] = _big_ledge_ditch
+_FEATURE_MAKERS = {
+    "hill": _big_hill,
+    "ramps": _ramps,
+    "ledge_ditch": _ledge_ditch,
+    "big_ledge_ditch": _big_ledge_ditch,
+    "climb": _climb,
+}
 FEATURE_SPAN = 55.0
 """Longest stretch a feature takes, m: a ledge and ditch (20 m up, 6 m to the lip, 7 m across, 20 m
 down: 53 m)."""
@@ -492,13 +505,23 @@ def _with_feature(
     difficulty = checked_number("terrain difficulty", difficulty, 0.0, 1.0)
     length = _length(generator, length, ROUGH_START + 5.0 + FEATURE_SPAN)
     rng = np.random.default_rng(seed)
+    xs, ys, kind, x0 = drawn_feature(rng, kinds, difficulty, length)
+    if kind != "none":
+        ys = ys + _FEATURE_MAKERS[kind](rng, xs, x0)
+    return TerrainProfile(xs, _calm_start(xs, ys), name=_name(generator, seed, difficulty, length=length))
+
+
+def drawn_feature(
+    rng: np.random.Generator, kinds: Mapping[str, float], difficulty: float, length: float
+) -> tuple[np.ndarray, np.ndarray, str, float]:
+    """A feature profile's first draws, in its generator's order: the points' x, the rough
+    ground's heights, the feature's kind and where it starts (nan for ``none``). Its maker draws
+    its sizes from ``rng`` next."""
     xs = np.linspace(0.0, length, int(length / 0.25) + 1)
     ys = _rough_heights(rng, xs, difficulty, length)
     kind = str(rng.choice(list(kinds), p=list(kinds.values())))
-    if kind != "none":
-        x0 = rng.uniform(ROUGH_START, length - 5.0 - FEATURE_SPAN)
-        ys = ys + _FEATURE_MAKERS[kind](rng, xs, x0)
-    return TerrainProfile(xs, _calm_start(xs, ys), name=_name(generator, seed, difficulty, length=length))
+    x0 = rng.uniform(ROUGH_START, length - 5.0 - FEATURE_SPAN) if kind != "none" else math.nan
+    return xs, ys, kind, x0
 
 
 LIBRARY = {

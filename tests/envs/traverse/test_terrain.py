@@ -511,7 +511,9 @@ def test_ledges_centre_the_ditch_on_hill_ditchs_sizes():
 
     xs = np.linspace(0.0, 100.0, 4001)
     sizes = np.array([_ledge_sizes(t._big_ledge_ditch(np.random.default_rng(s), xs, 20.0), xs) for s in range(300)])
-    for column, (low, high), library in zip(sizes.T, [(4.0, 6.0), (5.0, 7.0), (1.0, 2.0)], (5.0, 6.0, 1.5)):
+    ranges = [t.BIG_LEDGE_SIZES[k] for k in ("rise", "gap", "drop")]
+    assert ranges == [(4.0, 6.0), (5.0, 7.0), (1.0, 2.0)]
+    for column, (low, high), library in zip(sizes.T, ranges, (5.0, 6.0, 1.5)):
         assert low - 0.05 <= column.min() and column.max() <= high + 0.05
         assert 0.35 <= np.mean(column < library) <= 0.65  # the library's size is the middle
     # Within 0.5 m of its rise and width and 0.25 m of its drop: 1 in 8 (features': 1 in 288).
