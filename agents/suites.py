@@ -1,7 +1,8 @@
 """Named, versioned, frozen held-out evaluation suites: a benchmark protocol to cite.
 
 A suite is a JSON file in ``configs/suites/`` (``srr-test-v0``, ``srr-reversals-test-v0``,
-``traverse-test-v0``): its env,
+``traverse-test-v0``, and ``traverse-val-v0`` to choose among a run's checkpoints without
+looking at the test suite): its env,
 the env's fixed ``gymnasium.make`` kwargs, and a list of episodes, each replayed exactly by
 ``env.reset(seed=episode.seed, options={"terrain": episode.terrain})``. Every terrain is drawn
 from its env's held-out TEST seeds or is a deterministic library profile. Each episode records
@@ -38,12 +39,14 @@ SUITES: dict[str, str] = {
     "srr-test-v0": "77020f2fdc67de4f98a5399393c305e216c38e8d7b8063d5d9580d678305f950",
     "srr-reversals-test-v0": "6c2e105695f0886a854e2f5f5ace9752fa7ee83ccc0327051cbf78b94a7420a0",
     "traverse-test-v0": "3226f06c86882940feb846f299341b527ff0fac20c7cabd5ae82c51721d0e8dd",
+    "traverse-val-v0": "558b25bd0e6936d74c473d85e3e01bcf8f0490cd36b4b520d6ca1495f1044156",
 }
 """Every shipped suite by name, with the SHA-256 of its file's bytes: the ones that count."""
 SUITE_ENVS: dict[str, str] = {
     "srr-test-v0": "SRRReconfig-v0",
     "srr-reversals-test-v0": "SRRReconfig-v0",
     "traverse-test-v0": "HighSpeedTraverse-v0",
+    "traverse-val-v0": "HighSpeedTraverse-v0",
 }
 """Each suite's env, known without reading its file (``rtg evaluate --help`` lists them)."""
 
@@ -192,12 +195,14 @@ def terrain_seed(env_id: str, terrain: Any) -> tuple[int | None, float | None]:
         )
     if not isinstance(terrain, str) or terrain == "rough" or terrain.lower().endswith(".csv"):
         raise ValueError(f"a traverse suite terrain is a library spec such as 'rough:SEED:DIFFICULTY', got {terrain!r}")
+    from rough_terrain_gym.envs.traverse.terrain import RANDOM_GENERATORS
+
     name, *params = terrain.split(":")
-    if name != "rough":
+    if name not in RANDOM_GENERATORS:
         return None, None
     if len(params) != 2 or not params[0].isdigit():
         raise ValueError(
-            f"a rough suite terrain names its seed and difficulty, 'rough:SEED:DIFFICULTY', got {terrain!r}"
+            f"a {name} suite terrain names its seed and difficulty, '{name}:SEED:DIFFICULTY', got {terrain!r}"
         )
     return int(params[0]), float(params[1])
 
@@ -523,6 +528,9 @@ TRAVERSE_FEATURES = (
     ("incline", "incline:30", 1),  # past what full torque climbs from the 10 m run-up: infeasible
 )
 """The library's features: (feature, terrain spec, episodes with different start noise)."""
+VALIDATION_TRAVERSE = (("rough", (0.1, 0.3, 0.5, 0.7), 8), ("ledges", (0.3,), 12))
+"""``traverse-val-v0``'s episodes: (generator, difficulties, profiles at each). Difficulty 1.0,
+where DFS crosses none of the test suite's, would tell checkpoints nothing apart."""
 SRR_DIFFICULTIES = (0.4, 0.7, 1.0)
 SRR_PER_DIFFICULTY = 7
 SRR_REVERSALS_EPISODES = 20
@@ -540,6 +548,13 @@ _DESCRIPTIONS = {
         "3 deg/s) on 20 held-out paths of cross-slope reversals (terrain reversals:SEED: +-35 deg flipping over "
         "0.3 m every 0.8-1.6 m after a level metre), where the rover must start its swing before each flip. "
         "Fingerprint: the fixed policy's return and length."
+    ),
+    "traverse-val-v0": (
+        "HighSpeedTraverse-v0 (the Table 1 car, time_weight 1.0) for choosing among a run's checkpoints: 32 "
+        "held-out random rough profiles, 8 at each difficulty 0.1, 0.3, 0.5 and 0.7, and 12 held-out ledges "
+        "profiles at difficulty 0.3 (rough ground with, 8 times in 10, a hill, take-off ramps, a ledge and ditch "
+        "or a climb; ledges:SEED:0.3), none of them traverse-test-v0's and no library profile. dfs: as in "
+        "traverse-test-v0. Fingerprint: the full_throttle policy's return and length."
     ),
     "traverse-test-v0": (
         "HighSpeedTraverse-v0 (the Table 1 car, time_weight 1.0) on 30 held-out random rough profiles, 6 at each "
@@ -593,6 +608,20 @@ def _drafts(name: str) -> tuple[str, dict[str, Any], list[dict[str, Any]]]:
                 episode_id = terrain.replace(":", "-") + f"-{k}"
                 episodes.append({"id": episode_id, "terrain": terrain, "difficulty": None, "feature": feature})
         # The README's PPO recipe evaluates with these (configs/ppo.yml, rtg:), less the terrain's.
+        env_id, kwargs = "HighSpeedTraverse-v0", {"time_weight": 1.0}
+    elif name == "traverse-val-v0":
+        from rough_terrain_gym.envs.traverse.terrain import TEST_SEEDS
+
+        episodes = []
+        for generator, difficulties, count in VALIDATION_TRAVERSE:
+            for difficulty in difficulties:
+                for k in range(count):
+                    episode_id = f"{generator}-{difficulty:g}-{k}"
+                    seed = _derived_seed(f"{name}/{episode_id}/terrain", TEST_SEEDS)
+                    terrain = f"{generator}:{seed}:{difficulty:g}"
+                    episodes.append(
+                        {"id": episode_id, "terrain": terrain, "difficulty": difficulty, "feature": generator}
+                    )
         env_id, kwargs = "HighSpeedTraverse-v0", {"time_weight": 1.0}
     else:
         raise ValueError(f"unknown evaluation suite {name!r}; choose from {sorted(SUITES)}")

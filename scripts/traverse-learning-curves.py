@@ -38,6 +38,18 @@ def _targets_module():
     return module
 
 
+def run_bundles(run_dir: Path) -> list[tuple[int, Path]]:
+    """A training run's checkpoints (``checkpoints/step_N.zip``) and its last model, as (PPO
+    steps, bundle) in order of steps; the last model only where no checkpoint is at its step."""
+    bundles = sorted((run_dir / "checkpoints").glob("step_*.zip"))
+    steps = [int(re.fullmatch(r"step_(\d+)", z.stem).group(1)) for z in bundles]
+    final = json.loads((run_dir / "model.json").read_text())["num_timesteps"]
+    if not steps or steps[-1] != final:
+        bundles.append(run_dir / "model.zip")
+        steps.append(final)
+    return list(zip(steps, bundles))
+
+
 def curves(out: str, only: list[str] | None = None) -> dict:
     module = _targets_module()
     suite = load_suite(module.SUITE)
@@ -50,15 +62,8 @@ def curves(out: str, only: list[str] | None = None) -> dict:
         p = r["params"]
         if p["kind"] != "train" or (only and p["variant"] not in only):
             continue
-        run_dir = Path(out) / r["run_dir"]
-        bundles = sorted((run_dir / "checkpoints").glob("step_*.zip"))
-        steps = [int(re.fullmatch(r"step_(\d+)", z.stem).group(1)) for z in bundles]
-        final = json.loads((run_dir / "model.json").read_text())["num_timesteps"]
-        if not steps or steps[-1] != final:
-            bundles.append(run_dir / "model.zip")
-            steps.append(final)
         points = []
-        for step, bundle in zip(steps, bundles):
+        for step, bundle in run_bundles(Path(out) / r["run_dir"]):
             scores = module.seed_scores(run_suite(suite, load_agent(bundle)), dfs)
             scores["met"] = module._met(scores, dfs_scores["success_by_group"])
             points.append({"step": step, **scores})

@@ -86,11 +86,11 @@ def _met(scores: dict, dfs_by_group: dict[str, float]) -> dict[str, bool]:
     return met
 
 
-def _robustness(run_dir: str, seed: int) -> dict[str, float]:
+def robustness_rates(model: str | Path) -> dict[str, float]:
+    """Success per robustness case of the trained bundle ``model`` (a ``.zip``), closed loop."""
     from rough_terrain_gym.agents.compare import robustness
 
-    model = Path(run_dir) / "model.zip"
-    result = robustness(ROBUSTNESS_EPISODES, seed, policy=f"ppo:{model}", open_loop_dfs=False)
+    result = robustness(ROBUSTNESS_EPISODES, 0, policy=f"ppo:{model}", open_loop_dfs=False)
     return {label: next(iter(by_policy.values()))["success_rate"] for label, by_policy in result.items()}
 
 
@@ -129,7 +129,7 @@ def targets(outs: list[str], with_robustness: bool = False, only: list[str] | No
         scores = seed_scores(r["suites"][SUITE]["episodes"], dfs)
         scores["wall_time_s"] = r.get("wall_time_s")
         if with_robustness:
-            scores["robustness"] = _robustness(str(Path(out) / r["run_dir"]), 0)
+            scores["robustness"] = robustness_rates(Path(out) / r["run_dir"] / "model.zip")
         scores["met"] = _met(scores, dfs_by_group)
         variants[name][int(p["seed"])] = scores
     result["variants"] = {name: summarize(seeds, dfs_by_group) for name, seeds in sorted(variants.items())}

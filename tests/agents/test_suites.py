@@ -30,7 +30,7 @@ def _held_out_seed(env_id, terrain):
         return terrain["seed"]
     assert isinstance(terrain, str) and terrain != "rough", terrain
     name, *params = terrain.split(":")
-    return int(params[0]) if name == "rough" else None
+    return int(params[0]) if name in ("rough", "features", "ledges") else None
 
 
 @pytest.mark.parametrize("name", sorted(SUITES))
@@ -60,11 +60,34 @@ def test_every_shipped_suite_loads_with_its_hash_and_only_held_out_terrains(name
 
 
 def test_suite_names_by_env():
-    assert suite_names() == sorted(SUITES) == ["srr-reversals-test-v0", "srr-test-v0", "traverse-test-v0"]
-    assert suite_names("HighSpeedTraverse-v0") == ["traverse-test-v0"]
+    assert suite_names() == sorted(SUITES)
+    assert sorted(SUITES) == ["srr-reversals-test-v0", "srr-test-v0", "traverse-test-v0", "traverse-val-v0"]
+    assert suite_names("HighSpeedTraverse-v0") == ["traverse-test-v0", "traverse-val-v0"]
     assert suite_names("rough_terrain_gym:SRRReconfig-v0") == ["srr-reversals-test-v0", "srr-test-v0"]
     with pytest.raises(ValueError, match="unknown environment id"):
         suite_names("Nope-v0")
+
+
+def test_the_validation_suite_shares_no_profile_with_the_test_suite():
+    """Choosing a checkpoint on ``traverse-val-v0`` must not see a scored profile: no terrain of
+    ``traverse-test-v0``'s, no library profile, and every random profile a held-out one."""
+    val, test = load_suite("traverse-val-v0"), load_suite("traverse-test-v0")
+    val_seeds = [_held_out_seed(val.env, ep.terrain) for ep in val.episodes]
+    test_seeds = {_held_out_seed(test.env, ep.terrain) for ep in test.episodes} - {None}
+    assert None not in val_seeds and not set(val_seeds) & test_seeds
+    assert {ep.feature for ep in val.episodes} == {"rough", "ledges"}
+    by_group = {}
+    for ep in val.episodes:
+        by_group.setdefault((ep.feature, ep.difficulty), []).append(ep.dfs.feasible)
+    assert {group: len(v) for group, v in by_group.items()} == {
+        ("rough", 0.1): 8,
+        ("rough", 0.3): 8,
+        ("rough", 0.5): 8,
+        ("rough", 0.7): 8,
+        ("ledges", 0.3): 12,
+    }
+    # Each group holds profiles DFS crosses, so success there tells checkpoints apart.
+    assert all(any(v) for v in by_group.values())
 
 
 def test_an_unknown_suite_is_refused_with_the_known_names():
@@ -112,6 +135,8 @@ def _with_episode(monkeypatch, name, change):
         ("traverse-test-v0", lambda ep: ep.update(difficulty=0.9), "is not its terrain's"),
         ("traverse-test-v0", lambda ep: ep["dfs"].update(feasible=False), "a feasible episode has a time"),
         ("traverse-test-v0", lambda ep: ep.update(extra=1), "unknown keys \\['extra'\\]"),
+        ("traverse-val-v0", lambda ep: ep.update(terrain="ledges:17:0.1"), "not a held-out TEST seed"),
+        ("traverse-val-v0", lambda ep: ep.update(terrain="features:1500000"), "'features:SEED:DIFFICULTY'"),
         ("srr-test-v0", lambda ep: ep["terrain"].update(seed=5), "not a held-out TEST seed"),
         ("srr-test-v0", lambda ep: ep.update(terrain="random"), "SRR suite terrain"),
         ("srr-test-v0", lambda ep: ep.update(seed=-1), "seed must lie in"),
