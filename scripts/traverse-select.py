@@ -11,7 +11,9 @@ over the profiles both crossed <= 1.10 x DFS's), then the one nearest DFS's succ
 groups, then the fastest; on a tie, the later. Only the chosen one is run on the test suite, so
 the choice never sees a scored profile. The result has ``scripts/traverse-targets.py``'s form
 (``--robustness`` runs its cases on the chosen bundle), with each seed's chosen step and
-validation scores beside it, and the last model's test scores from the sweep for comparison.
+validation scores beside it; for comparison, the last model's test scores from the sweep and
+those of the run's ``best.*`` (the EvalCallback's choice: the best mean return on its own 10
+episodes of the training distribution, at each evaluation).
 """
 
 from __future__ import annotations
@@ -96,6 +98,7 @@ def select(outs: list[str], with_robustness: bool = False, only: list[str] | Non
     }
     chosen_by_variant: dict[str, dict[int, dict]] = defaultdict(dict)
     last_by_variant: dict[str, dict[int, dict]] = defaultdict(dict)
+    callback_by_variant: dict[str, dict[int, dict]] = defaultdict(dict)
     for out, r in latest:
         p = r["params"]
         if p["kind"] != "train" or (only and p["variant"] not in only):
@@ -116,10 +119,20 @@ def select(outs: list[str], with_robustness: bool = False, only: list[str] | Non
         last = targets.seed_scores(r["suites"][targets.SUITE]["episodes"], dfs)
         last["met"] = targets._met(last, dfs_by_group)
         last_by_variant[p["variant"]][int(p["seed"])] = last
+        best = Path(out) / r["run_dir"] / "best.zip"
+        if best.is_file():
+            callback = targets.seed_scores(run_suite(test, load_agent(best)), dfs)
+            callback["met"] = targets._met(callback, dfs_by_group)
+            callback_by_variant[p["variant"]][int(p["seed"])] = callback
     result["variants"] = {
         name: {
             **targets.summarize(seeds, dfs_by_group),
             "last_model": targets.summarize(last_by_variant[name], dfs_by_group),
+            **(
+                {"eval_callback_best": targets.summarize(callback_by_variant[name], dfs_by_group)}
+                if sorted(callback_by_variant[name]) == sorted(seeds)
+                else {}
+            ),
         }
         for name, seeds in sorted(chosen_by_variant.items())
     }
@@ -132,9 +145,15 @@ def markdown(result: dict) -> str:
     for name, v in result["variants"].items():
         steps = ", ".join(f"seed {s}: {v['per_seed'][s]['chosen_step']:,}" for s in v["seeds"])
         lines.append(f"{name}: chosen on {result['validation_suite']} at {steps}")
-        lines.append("targets met, seeds of the chosen against the last model's:")
+        others = [("the last model's", v["last_model"])]
+        if "eval_callback_best" in v:
+            others.append(("the EvalCallback's best.*", v["eval_callback_best"]))
+        lines.append("targets met, seeds of the chosen against " + " and ".join(label for label, _ in others) + ":")
         for target, k in v["targets_seeds_met"].items():
-            lines.append(f"  {target}: {k} against {v['last_model']['targets_seeds_met'].get(target, '–')}")
+            against = " and ".join(str(o["targets_seeds_met"].get(target, "–")) for _, o in others)
+            lines.append(f"  {target}: {k} against {against}")
+        success = " and ".join(f"{100 * o['success']['mean']:.3g} %" for _, o in others)
+        lines.append(f"  whole suite: {100 * v['success']['mean']:.3g} % against {success}")
     return "\n".join(lines)
 
 

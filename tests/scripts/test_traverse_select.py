@@ -65,6 +65,7 @@ def _sweep_folder(tmp_path):
     for step in (100, 200):
         (run_dir / "checkpoints" / f"step_{step:09d}.zip").write_bytes(b"")
     (run_dir / "model.json").write_text(json.dumps({"num_timesteps": 300}))
+    (run_dir / "best.zip").write_bytes(b"")
     records = [
         {"job": "dfs", "status": "done", "params": {"kind": "reference", "algo": "dfs"}},
         {"job": "run", "status": "done", "params": {"kind": "train", "algo": "ppo", "variant": "v", "seed": 3}},
@@ -96,6 +97,7 @@ def test_only_the_checkpoint_chosen_on_validation_is_run_on_the_test_suite(
         ("traverse-val-v0", "step_000000200"),
         ("traverse-val-v0", "model"),
         ("traverse-test-v0", "step_000000200"),
+        ("traverse-test-v0", "best"),  # the EvalCallback's choice, for comparison
     ]
     seed = result["variants"]["v"]["per_seed"][3]
     assert seed["chosen_step"] == 200 and [p["step"] for p in seed["validation"]] == [100, 200, 300]
@@ -103,3 +105,5 @@ def test_only_the_checkpoint_chosen_on_validation_is_run_on_the_test_suite(
     # Beside it, the last model's test scores from the sweep: it crosses nothing.
     assert result["variants"]["v"]["last_model"]["per_seed"][3]["success"] == 0.0
     assert not result["variants"]["v"]["last_model"]["targets_seeds_met"]["every library profile DFS crosses"]
+    assert result["variants"]["v"]["eval_callback_best"]["per_seed"][3]["success"] == seed["success"]
+    assert "chosen on traverse-val-v0 at seed 3: 200" in select_script.markdown(result)
