@@ -18,7 +18,6 @@ episodes of the training distribution, at each evaluation).
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import json
 from collections import defaultdict
@@ -158,20 +157,19 @@ def markdown(result: dict) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out", nargs="+", help="sweep folders (rtg sweep --out); DFS's from the first holding it")
-    parser.add_argument("--robustness", action="store_true", help="also run the robustness cases per seed")
-    parser.add_argument("--json", metavar="FILE", help="write the result as JSON here too")
-    parser.add_argument("--variant", action="append", help="only this variant (repeatable; default: all)")
+    targets = _script("traverse-targets")
+    parser = targets.sweep_arguments(__doc__.splitlines()[0])
     parser.add_argument("--replot", action="store_true", help="print the result --json holds, running nothing")
     args = parser.parse_args()
     if args.replot:
-        print(markdown(json.loads(Path(args.json).read_text())))
+        result = json.loads(Path(args.json).read_text())
+        for v in result["variants"].values():  # JSON keys are strings; the seeds are ints
+            for summary in (v, v["last_model"], v.get("eval_callback_best", {"per_seed": {}})):
+                summary["per_seed"] = {int(seed): scores for seed, scores in summary["per_seed"].items()}
+        print(markdown(result))
         return
     result = select(args.out, args.robustness, args.variant)
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=1, default=str))
+    targets.write_json(args.json, result)
     print(markdown(result))
 
 

@@ -200,17 +200,26 @@ def markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def sweep_arguments(description: str) -> argparse.ArgumentParser:
+    """The command line of a script that scores sweep folders' runs against the targets."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("out", nargs="+", help="sweep folders (rtg sweep --out); DFS's from the first holding it")
     parser.add_argument("--robustness", action="store_true", help="also run the robustness cases per seed")
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON here too")
     parser.add_argument("--variant", action="append", help="only this variant (repeatable; default: all)")
-    args = parser.parse_args()
+    return parser
+
+
+def write_json(path: str | None, result: dict) -> None:
+    if path:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(json.dumps(result, indent=1, default=str))
+
+
+def main() -> None:
+    args = sweep_arguments(__doc__.splitlines()[0]).parse_args()
     result = targets(args.out, args.robustness, args.variant)
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=1, default=str))
+    write_json(args.json, result)
     print(markdown(result))
 
 
