@@ -1,6 +1,6 @@
 """Issue 14's traverse targets, per training seed, from a sweep's results on traverse-test-v0.
 
-    python scripts/traverse-targets.py sweeps/traverse [--robustness] [--json FILE] [--variant NAME ...]
+    python scripts/traverse-targets.py sweeps/traverse [--robustness] [--json FILE] [--variant NAME ...] [--by-profile]
 
 For each learned variant, per seed, against the DFS planner (the sweep's ``dfs`` reference job,
 scored on the same profiles):
@@ -15,13 +15,17 @@ scored on the same profiles):
   difficulty 0.3, the run's last model closed loop), with the open-loop DFS plan beside it.
 
 The interval is a 95 % percentile bootstrap of the mean over seeds (2,000 resamples, seeded).
+
+With ``--by-profile``, also: for each profile DFS crosses, how many of the runs scored cross it
+(every seed of every variant named), and how the others end (``failure``), hardest first: which
+profiles hold the targets back.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-from collections import defaultdict
+from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
@@ -94,9 +98,25 @@ def robustness_rates(model: str | Path) -> dict[str, float]:
     return {label: next(iter(by_policy.values()))["success_rate"] for label, by_policy in result.items()}
 
 
-def targets(outs: list[str], with_robustness: bool = False, only: list[str] | None = None) -> dict:
+def by_profile(runs: list[list[dict]], dfs: dict[str, dict]) -> list[dict]:
+    """Of the profiles DFS crosses, per profile: of ``runs`` (each a run's suite episodes) how
+    many cross it and how the rest end, the least crossed first (ties in suite order)."""
+    order = [i for i, e in dfs.items() if e["success"]]
+    rows = []
+    for id_ in order:
+        ends = [next(e for e in episodes if e["id"] == id_) for episodes in runs]
+        failures = Counter(str(e["failure"]) for e in ends if not e["success"])
+        rows.append({"id": id_, "crossed": sum(bool(e["success"]) for e in ends), "runs": len(ends)})
+        rows[-1]["failures"] = dict(failures.most_common())
+    return sorted(rows, key=lambda row: row["crossed"])
+
+
+def targets(
+    outs: list[str], with_robustness: bool = False, only: list[str] | None = None, profiles: bool = False
+) -> dict:
     """The targets of every learned variant in the sweep folders ``outs`` (of those named in
-    ``only``, where given), with DFS's from its reference job there."""
+    ``only``, where given), with DFS's from its reference job there; with ``profiles``, also
+    :func:`by_profile` over all their runs."""
     latest = [
         (out, r)
         for out in outs
@@ -119,6 +139,8 @@ def targets(outs: list[str], with_robustness: bool = False, only: list[str] | No
             label: by_policy["dfs_open_loop"]["success_rate"] for label, by_policy in open_loop.items()
         }
     variants: dict[str, dict[int, dict]] = defaultdict(dict)
+    algos: dict[str, str] = {}
+    runs: list[list[dict]] = []
     for out, r in latest:
         p = r["params"]
         if p["kind"] != "train":
@@ -126,13 +148,19 @@ def targets(outs: list[str], with_robustness: bool = False, only: list[str] | No
         name = p["variant"] if p["algo"] == "ppo" else f"{p['algo']} ({p['variant']})"
         if only and name not in only:
             continue
-        scores = seed_scores(r["suites"][SUITE]["episodes"], dfs)
+        algos[name] = p["algo"]
+        runs.append(r["suites"][SUITE]["episodes"])
+        scores = seed_scores(runs[-1], dfs)
         scores["wall_time_s"] = r.get("wall_time_s")
         if with_robustness:
             scores["robustness"] = robustness_rates(Path(out) / r["run_dir"] / "model.zip")
         scores["met"] = _met(scores, dfs_by_group)
         variants[name][int(p["seed"])] = scores
-    result["variants"] = {name: summarize(seeds, dfs_by_group) for name, seeds in sorted(variants.items())}
+    result["variants"] = {
+        name: {"algo": algos[name], **summarize(seeds, dfs_by_group)} for name, seeds in sorted(variants.items())
+    }
+    if profiles:
+        result["by_profile"] = by_profile(runs, dfs)
     return result
 
 
@@ -177,8 +205,10 @@ def markdown(result: dict) -> str:
         + f" | {100 * result['dfs']['success']:.3g} % | 1 | 1 |",
     ]
     for name, v in result["variants"].items():
+        # Other algorithms' variants are named "td3 (default)" already.
+        label = f"ppo ({name})" if v.get("algo", "ppo") == "ppo" else name
         lines.append(
-            f"| ppo ({name}) | {len(v['seeds'])} | "
+            f"| {label} | {len(v['seeds'])} | "
             + " | ".join(_fmt(v["success_by_group"][g], percent=True) for g in groups)
             + f" | {_fmt(v['success'], percent=True)} | {_fmt(v['time_ratio'])} | {_fmt(v['single_hill_time_ratio'])} |"
         )
@@ -197,6 +227,11 @@ def markdown(result: dict) -> str:
             for label, rate in result["dfs"]["robustness_open_loop"].items():
                 row = " | ".join(f"{100 * v['per_seed'][s]['robustness'][label]:.0f} %" for s in v["seeds"])
                 lines.append(f"| {label} | {100 * rate:.0f} % | {row} |")
+    if "by_profile" in result:
+        lines += ["", "| profile DFS crosses | runs crossing | the others' ends |", "|---|---|---|"]
+        for row in result["by_profile"]:
+            ends = ", ".join(f"{kind} {n}" for kind, n in row["failures"].items()) or "–"
+            lines.append(f"| {row['id']} | {row['crossed']} of {row['runs']} | {ends} |")
     return "\n".join(lines)
 
 
@@ -217,8 +252,10 @@ def write_json(path: str | None, result: dict) -> None:
 
 
 def main() -> None:
-    args = sweep_arguments(__doc__.splitlines()[0]).parse_args()
-    result = targets(args.out, args.robustness, args.variant)
+    parser = sweep_arguments(__doc__.splitlines()[0])
+    parser.add_argument("--by-profile", action="store_true", help="also each profile DFS crosses: the runs crossing it")
+    args = parser.parse_args()
+    result = targets(args.out, args.robustness, args.variant, args.by_profile)
     write_json(args.json, result)
     print(markdown(result))
 

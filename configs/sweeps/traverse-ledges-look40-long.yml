@@ -1,6 +1,6 @@
 # traverse-ledges-look40.yml's run (the exploring run on `ledges`, its clone and PPO with 40 m
 # of terrain ahead) with 1,000,000 steps of PPO instead of 400,000, as traverse-ledges-long.yml
-# does for 10 m (issue 14): a probe on two seeds, its collections traverse-ledges-look40's:
+# does for 10 m (issue 14), on five seeds, its collections traverse-ledges-look40's:
 #   rtg sweep configs/sweeps/traverse-ledges-look40-long.yml --out sweeps/traverse-ledges-look40-long
 #   python scripts/traverse-targets.py sweeps/traverse-ledges-look40-long --robustness
 # Why: with 10 m ahead the longer run's seeds stopped splitting (rough 0.3 5 of 6 on four seeds,
@@ -8,7 +8,7 @@
 # 1.10 x DFS's time but crosses fewer rough 0.3 profiles.
 name: traverse-ledges-look40-long
 algos: [ppo]
-seeds: [0, 1]
+seeds: [0, 1, 2, 3, 4]
 variants:
   bc_ledges_look40_balance1_frozen_warm_ppo_g999_ledges_std1_1m:
     learning_rate: lin_1e-4

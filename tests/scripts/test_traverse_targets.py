@@ -51,3 +51,42 @@ def test_the_library_and_time_targets(targets):
     assert not met["time <= 1.1 x DFS"]
     run[-2]["success"] = False
     assert not targets._met(targets.seed_scores(run, dfs), {"library": 0.5})["every library profile DFS crosses"]
+
+
+def test_by_profile_counts_the_runs_crossing_each_profile_dfs_crosses(targets):
+    dfs = _dfs()
+
+    def run(crossed_hill, crossed_rough):
+        episodes = [_episode(f"rough-0.5-{k}", "rough", 0.5, k < crossed_rough, None) for k in range(6)]
+        episodes += [_episode("single_hill-0", "single_hill", None, crossed_hill, None)]
+        episodes += [_episode("incline-30-0", "incline", None, False, None)]
+        for e in episodes:
+            e["failure"] = None if e["success"] else "pitch"
+        return episodes
+
+    rows = targets.by_profile([run(True, 5), run(False, 3), run(False, 4)], dfs)
+    # The incline and rough-0.5-5, which DFS fails, are not asked for; the least crossed first,
+    # ties in the suite's order.
+    assert [r["id"] for r in rows] == [
+        "rough-0.5-4",
+        "single_hill-0",
+        "rough-0.5-3",
+        "rough-0.5-0",
+        "rough-0.5-1",
+        "rough-0.5-2",
+    ]
+    assert rows[1] == {"id": "single_hill-0", "crossed": 1, "runs": 3, "failures": {"pitch": 2}}
+    assert [r["crossed"] for r in rows] == [1, 1, 2, 3, 3, 3] and rows[-1]["failures"] == {}
+
+
+def test_the_markdown_names_other_algorithms_as_they_are(targets):
+    dfs = _dfs()
+    scores = targets.seed_scores(list(dfs.values()), dfs)
+    scores["met"] = targets._met(scores, scores["success_by_group"])
+    result = {"suite": "traverse-test-v0", "dfs": {"success": 0.75, "success_by_group": scores["success_by_group"]}}
+    result["variants"] = {
+        "default": {"algo": "ppo", **targets.summarize({0: scores}, scores["success_by_group"])},
+        "td3 (default)": {"algo": "td3", **targets.summarize({0: scores}, scores["success_by_group"])},
+    }
+    text = targets.markdown(result)
+    assert "| ppo (default) | 1 |" in text and "| td3 (default) | 1 |" in text and "ppo (td3" not in text
