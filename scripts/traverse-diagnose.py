@@ -8,6 +8,7 @@
     python scripts/traverse-diagnose.py rough-train ppo:RUN/model.zip --difficulty 0.3 --profiles 12
     python scripts/traverse-diagnose.py fit ppo:RUN/model.zip --samples 20000 --seed 7
     python scripts/traverse-diagnose.py crash-price --gamma 0.99 --gamma 0.999
+    python scripts/traverse-diagnose.py climbs ppo:RUN/model.zip --angle 20 --run 20 --run 45 --run 60
 
 ``failures``: for each traverse-test-v0 episode named, the policy's end (failure, x, speed) and
 its speed and DFS's at that x and 10 and 20 m before it: whether a failure DFS avoids comes
@@ -32,6 +33,12 @@ mean torque and its root-mean-square error there, and of the states DFS drives a
 of a state where DFS's torque is below 0.8, against all full-torque states: whether the clone
 errs where DFS's choice changes.
 
+``climbs``: whether the policy crosses straight climbs at ``--angle`` deg of each ``--run`` m
+(built as the ``features`` and ``ledges`` climbs are, whose runs are 10-30 m, on a 100 m profile
+after 10 m of flat, the goal 10 m before its end), and the library's ``incline`` at that angle:
+whether a climb is missed for its length, past the training climbs', or for the incline's
+ending at the goal.
+
 ``crash-price``: what the env's reward (``max_velocity``, the default ``time_weight``) pays for
 speed against a crash, at each discount: a car holds a speed to the goal, L m ahead, and earns
 each control step its progress less the price of time, and the success bonus at the goal. Going
@@ -45,6 +52,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import math
 from pathlib import Path
 
 import gymnasium as gym
@@ -53,6 +61,7 @@ import numpy as np
 from rough_terrain_gym.agents.evaluation import make_policy, run_episode, sensing_kwargs
 from rough_terrain_gym.agents.suites import load_suite
 from rough_terrain_gym.envs.traverse.env import HighSpeedTraverseEnv
+from rough_terrain_gym.envs.traverse.terrain import TerrainProfile, climb_heights, incline
 
 ENV = "rough_terrain_gym:HighSpeedTraverse-v0"
 
@@ -252,6 +261,29 @@ def crash_price(gammas: list[float], speed: float, fast: float, remaining: list[
             )
 
 
+CLIMB_START_M = 10.0
+"""Where :func:`climbs`' slopes start, m: after the 10 m of flat the library's incline has."""
+
+
+def climb_profile(angle_deg: float, run_m: float, length: float = 100.0) -> TerrainProfile:
+    """A straight climb at ``angle_deg`` for ``run_m`` m from 10 m on, as :func:`terrain.features`
+    draws its climbs, to a plateau; the goal 10 m before the profile's end."""
+    xs = np.linspace(0.0, length, int(length / 0.5) + 1)
+    ys = climb_heights(xs, CLIMB_START_M, math.tan(math.radians(angle_deg)), run_m)
+    return TerrainProfile(xs, ys, goal_x=length - 10.0, name=f"climb-{angle_deg:g}deg-{run_m:g}m")
+
+
+def climbs(policy: str, angle_deg: float, runs_m: list[float]) -> None:
+    profiles = [climb_profile(angle_deg, run) for run in runs_m] + [incline(angle_deg)]
+    for profile in profiles:
+        ends = []
+        for name in (policy, "dfs"):
+            env = gym.make(ENV, **sensing_kwargs("HighSpeedTraverse-v0", name))
+            result = run_episode(env, make_policy(name, env), 0, options={"terrain": profile})
+            ends.append(f"{'success' if result.success else result.failure} (top speed {max(result.vx):.1f} m/s)")
+        print(f"{profile.name}: {ends[0]}; DFS {ends[1]}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -273,6 +305,10 @@ def main() -> None:
     p.add_argument("policy", help="ppo:RUN/model.zip, a run that cloned DFS")
     p.add_argument("--samples", type=int, default=20_000)
     p.add_argument("--seed", type=int, default=7, help="the collection's seed (the runs' own are 0-4)")
+    p = sub.add_parser("climbs")
+    p.add_argument("policy", help="ALGO:PATH (a trained bundle) or a reference's name")
+    p.add_argument("--angle", type=float, default=20.0, help="deg (default 20)")
+    p.add_argument("--run", type=float, action="append", help="m of slope (repeatable; default 20, 30, 45, 60)")
     p = sub.add_parser("crash-price")
     p.add_argument("--gamma", type=float, action="append", help="discount (repeatable; default 0.99 and 0.999)")
     p.add_argument("--speed", type=float, default=10.0, help="m/s (default 10)")
@@ -287,6 +323,8 @@ def main() -> None:
         torques(args.policy, args.episode)
     elif args.command == "rough-train":
         rough_train(args.policy, args.difficulty, args.profiles)
+    elif args.command == "climbs":
+        climbs(args.policy, args.angle, args.run or [20.0, 30.0, 45.0, 60.0])
     elif args.command == "fit":
         fit(args.policy, args.samples, args.seed)
     elif args.big_ledges:

@@ -452,7 +452,12 @@ def _big_ledge_ditch(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.
 def _climb(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
     """A straight climb of 8-25 deg for 10-30 m to a plateau, eased in and out over 3 m each."""
     grade = math.tan(math.radians(rng.uniform(8.0, 25.0)))
-    run = rng.uniform(10.0, 30.0)
+    return climb_heights(xs, x0, grade, rng.uniform(10.0, 30.0))
+
+
+def climb_heights(xs: np.ndarray, x0: float, grade: float, run: float) -> np.ndarray:
+    """The rise at ``xs`` (m) of a straight climb at ``grade`` (rise over run) from ``x0`` for
+    ``run`` m to a plateau, its slope eased in and out over 3 m each: :func:`features`' climbs."""
     slope = grade * _smoothstep((xs - x0) / 3.0) * (1.0 - _smoothstep((xs - x0 - run) / 3.0))
     return np.concatenate([[0.0], np.cumsum(0.5 * (slope[1:] + slope[:-1]) * np.diff(xs))])
 

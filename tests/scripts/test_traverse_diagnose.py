@@ -83,3 +83,14 @@ def test_big_ledge_seeds_replay_the_generators_draws(diagnose):
         xs = ledges(seed, 0.1).x
         rising = (xs > size["x0"] + 1.0) & (xs < size["x0"] + 20.0)
         assert np.abs(added[xs < size["x0"] - 1e-9]).max() < 1e-9 < added[rising].min()
+
+
+def test_climbs_are_the_training_climbs_at_one_angle_and_length(diagnose, capsys):
+    profile = diagnose.climb_profile(20.0, 30.0)
+    assert profile.name == "climb-20deg-30m" and profile.goal_x == 90.0
+    assert profile.height(95.0) == pytest.approx(np.tan(np.radians(20.0)) * 30.0, rel=1e-3)
+    diagnose.climbs("full_throttle", 10.0, [20.0])
+    lines = capsys.readouterr().out.splitlines()
+    # Full throttle climbs 10 deg from rest (20 deg too, tests/envs/traverse/test_vehicle.py).
+    assert [line.split(": ")[0] for line in lines] == ["climb-10deg-20m", "incline:10"]
+    assert all(re.match(r"\S+: success \(top speed [\d.]+ m/s\); DFS success", line) for line in lines)

@@ -481,6 +481,23 @@ def test_each_kind_of_feature_has_its_library_shape():
         assert np.diff(climb).min() >= 0.0 and np.ptp(climb[xs > 20.0 + 30.0 + 3.5]) < 1e-9  # then level
 
 
+def test_a_climb_rises_its_grade_times_its_run_then_levels():
+    from rough_terrain_gym.envs.traverse import terrain as t
+    from rough_terrain_gym.envs.traverse.terrain import climb_heights
+
+    xs = np.linspace(0.0, 100.0, 401)
+    grade = math.tan(math.radians(20.0))
+    climb = climb_heights(xs, 10.0, grade, 45.0)
+    # The 3 m eases in and out are the same shape, so the rise is the full grade's over the run.
+    assert climb[-1] == pytest.approx(grade * 45.0, rel=1e-3)
+    middle = (xs > 14.0) & (xs < 51.0)
+    np.testing.assert_allclose(np.diff(climb)[middle[1:]] / 0.25, grade, rtol=1e-12)
+    assert climb[xs <= 10.0].max() == 0.0 and np.ptp(climb[xs >= 10.0 + 45.0 + 3.0]) < 1e-9
+    rng, again = np.random.default_rng(3), np.random.default_rng(3)
+    grade, run = math.tan(math.radians(again.uniform(8.0, 25.0))), again.uniform(10.0, 30.0)
+    np.testing.assert_array_equal(t._climb(rng, xs, 20.0), climb_heights(xs, 20.0, grade, run))
+
+
 def test_features_name_replays_it_and_short_profiles_are_refused():
     from rough_terrain_gym.envs.traverse.terrain import features
 
