@@ -15,4 +15,4 @@ retries: 2
 envs:
   HighSpeedTraverse-v0:
     suites: [traverse-test-v0]
-    references: [dfs]
+    references: [dfs, zero]
