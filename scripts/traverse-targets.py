@@ -1,6 +1,7 @@
 """Issue 14's traverse targets, per training seed, from a sweep's results on traverse-test-v0.
 
     python scripts/traverse-targets.py sweeps/traverse [--robustness] [--json FILE] [--variant NAME ...] [--by-profile]
+        [--together ID --together ID ...]
 
 For each learned variant, per seed, against the DFS planner (the sweep's ``dfs`` reference job,
 scored on the same profiles):
@@ -18,7 +19,10 @@ The interval is a 95 % percentile bootstrap of the mean over seeds (2,000 resamp
 
 With ``--by-profile``, also: for each profile DFS crosses, how many of the runs scored cross it
 (every seed of every variant named), and how the others end (``failure``), hardest first: which
-profiles hold the targets back.
+profiles hold the targets back. With ``--together ID ...`` (two or more episode ids), also how
+many of those runs cross all the named profiles, beside the count expected were each run's
+crossings independent (the runs times the product of each profile's share crossed): whether
+crossing one profile goes with missing another.
 """
 
 from __future__ import annotations
@@ -111,12 +115,32 @@ def by_profile(runs: list[list[dict]], dfs: dict[str, dict]) -> list[dict]:
     return sorted(rows, key=lambda row: row["crossed"])
 
 
+def together(runs: list[list[dict]], ids: list[str]) -> dict:
+    """Of ``runs`` (each a run's suite episodes), how many cross every profile of ``ids``, and
+    how many would were the crossings independent: len(runs) x the product of the shares."""
+    crossed = [{e["id"]: bool(e["success"]) for e in episodes} for episodes in runs]
+    unknown = sorted(set(ids) - set(crossed[0])) if crossed else []
+    if len(ids) < 2 or unknown:
+        raise ValueError(f"--together needs two or more of the suite's episode ids, got {ids!r}")
+    shares = [sum(c[i] for c in crossed) / len(crossed) for i in ids]
+    return {
+        "ids": list(ids),
+        "runs": len(crossed),
+        "crossed_all": sum(all(c[i] for i in ids) for c in crossed),
+        "expected_if_independent": len(crossed) * float(np.prod(shares)),
+    }
+
+
 def targets(
-    outs: list[str], with_robustness: bool = False, only: list[str] | None = None, profiles: bool = False
+    outs: list[str],
+    with_robustness: bool = False,
+    only: list[str] | None = None,
+    profiles: bool = False,
+    jointly: list[str] | None = None,
 ) -> dict:
     """The targets of every learned variant in the sweep folders ``outs`` (of those named in
     ``only``, where given), with DFS's from its reference job there; with ``profiles``, also
-    :func:`by_profile` over all their runs."""
+    :func:`by_profile` over all their runs; with ``jointly``, :func:`together` of those ids."""
     latest = [
         (out, r)
         for out in outs
@@ -161,6 +185,8 @@ def targets(
     }
     if profiles:
         result["by_profile"] = by_profile(runs, dfs)
+    if jointly:
+        result["together"] = together(runs, jointly)
     return result
 
 
@@ -232,6 +258,13 @@ def markdown(result: dict) -> str:
         for row in result["by_profile"]:
             ends = ", ".join(f"{kind} {n}" for kind, n in row["failures"].items()) or "–"
             lines.append(f"| {row['id']} | {row['crossed']} of {row['runs']} | {ends} |")
+    if "together" in result:
+        t = result["together"]
+        lines += [
+            "",
+            f"{' and '.join(t['ids'])}: crossed together by {t['crossed_all']} of {t['runs']} runs, "
+            f"{t['expected_if_independent']:.1f} expected were the crossings independent",
+        ]
     return "\n".join(lines)
 
 
@@ -254,8 +287,9 @@ def write_json(path: str | None, result: dict) -> None:
 def main() -> None:
     parser = sweep_arguments(__doc__.splitlines()[0])
     parser.add_argument("--by-profile", action="store_true", help="also each profile DFS crosses: the runs crossing it")
+    parser.add_argument("--together", action="append", metavar="ID", help="an episode id: the runs crossing all named")
     args = parser.parse_args()
-    result = targets(args.out, args.robustness, args.variant, args.by_profile)
+    result = targets(args.out, args.robustness, args.variant, args.by_profile, args.together)
     write_json(args.json, result)
     print(markdown(result))
 

@@ -90,3 +90,16 @@ def test_the_markdown_names_other_algorithms_as_they_are(targets):
     }
     text = targets.markdown(result)
     assert "| ppo (default) | 1 |" in text and "| td3 (default) | 1 |" in text and "ppo (td3" not in text
+
+
+def test_together_counts_the_runs_crossing_every_named_profile_against_independence(targets):
+    def run(a, b):
+        return [_episode("a", "rough", 0.3, a, None), _episode("b", "rough", 0.3, b, None)]
+
+    # Two runs cross a, two cross b, none both: independence would have 4 x 1/2 x 1/2 = 1.
+    result = targets.together([run(True, False), run(True, False), run(False, True), run(False, True)], ["a", "b"])
+    assert result == {"ids": ["a", "b"], "runs": 4, "crossed_all": 0, "expected_if_independent": 1.0}
+    assert targets.together([run(True, True), run(False, True)], ["a", "b"])["crossed_all"] == 1
+    for ids in (["a"], ["a", "c"]):
+        with pytest.raises(ValueError, match="--together needs two or more"):
+            targets.together([run(True, True)], ids)
