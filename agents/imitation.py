@@ -37,6 +37,15 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
   By default (false) VecNormalize goes on updating them from the learner's own rollouts, and
   the clone's inputs move under it: 400,000 steps of PPO at learning rate 0, weights untouched,
   took the traverse clone's rough 0.3 profiles from 6 of 6 to 2 (README, *The traverse recipe*);
+* ``anchor_steps``, ``anchor_learning_rate``: after the fit, the clone as an anchor for the
+  learner (in the manner of Rajeswaran et al. 2018's demo-augmented policy gradient): before
+  each rollout past ``critic_warmup``, ``anchor_steps`` minibatches (of ``batch_size``) of the
+  same weighted regression on the collected states, at a learning rate falling linearly from
+  ``anchor_learning_rate`` (the default 1e-4) at the run's start to 0 at its end
+  (:func:`clone_anchor`). PPO alone would trade the clone's braking for speed in its first few
+  hundred thousand steps; the anchor pulls the actor back toward the reference's actions
+  while the returns move it. 0 (the default): no anchor. The anchor fits the first
+  collection's states, not DAgger's;
 * ``env_kwargs``: the collecting envs' own kwargs, merged over the run's (``rtg.env_kwargs``):
   clone on one distribution and train on another. They may not change what the policy senses
   (:data:`envs.SENSING_KWARGS`) or its actions (``per_wheel_torque``);
@@ -77,6 +86,8 @@ PRETRAIN_KEYS = {
     "loss",
     "critic_warmup",
     "freeze_normalization",
+    "anchor_steps",
+    "anchor_learning_rate",
 }
 PLANNED_ONLY = ("replan_every", "dagger", "balance")
 """The keys of the ``dfs`` reference alone."""
@@ -98,6 +109,8 @@ DEFAULTS = {
     "loss": "mse",
     "critic_warmup": 0,
     "freeze_normalization": False,
+    "anchor_steps": 0,
+    "anchor_learning_rate": 1e-4,
 }
 LOSSES = ("mse", "l1")
 """The regression losses a clone is fitted with: squared and absolute error."""
@@ -142,7 +155,8 @@ def check_pretrain(env_id: str, value: Any) -> None:
         if key in value and value["reference"] != "dfs":
             raise ValueError(f"{where}.{key} is for reference 'dfs' only, not {value['reference']!r}")
     wholes = (("samples", 1, MAX_SAMPLES), ("envs", 1, 4096), ("epochs", 1, 10**4), ("batch_size", 1, 2**20))
-    for key, low, high in (*wholes, ("replan_every", 0, 10**6), ("dagger", 0, 20), ("critic_warmup", 0, 10**12)):
+    ranges = (("replan_every", 0, 10**6), ("dagger", 0, 20), ("critic_warmup", 0, 10**12), ("anchor_steps", 0, 10**4))
+    for key, low, high in (*wholes, *ranges):
         if key == "samples" or key in value:
             number = value.get(key)
             if isinstance(number, float) and number.is_integer():  # YAML's !!float 2e5, as n_timesteps may be
@@ -154,7 +168,8 @@ def check_pretrain(env_id: str, value: Any) -> None:
         raise ValueError(f"{where}.freeze_normalization must be true or false, got {got!r:.80}")
     if "loss" in value and value["loss"] not in LOSSES:
         raise ValueError(f"{where}.loss must be one of {list(LOSSES)}, got {value['loss']!r:.80}")
-    for key, low, high in (("noise", 0.0, 2.0), ("learning_rate", 1e-8, 1.0), ("balance", 0.0, 1.0)):
+    rates = (("learning_rate", 1e-8, 1.0), ("anchor_learning_rate", 1e-8, 1.0))
+    for key, low, high in (("noise", 0.0, 2.0), *rates, ("balance", 0.0, 1.0)):
         if key in value:
             number = value[key]
             if isinstance(number, bool) or not isinstance(number, (int, float)) or not low <= number <= high:
@@ -400,11 +415,7 @@ def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dic
         for start in range(0, len(x), batch):
             index = order[start : start + batch]
             action = actor_action(algo, policy, x[index])
-            if absolute or balance:
-                error = (action - y[index]).abs() if absolute else (action - y[index]).pow(2)
-                loss = (w[index] * error.mean(dim=1)).mean()
-            else:  # as it always was, so that the recipes before ``balance`` refit bit for bit
-                loss = torch.nn.functional.mse_loss(action, y[index])
+            loss = _regression_loss(action, y[index], w[index], absolute, balance)
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
@@ -413,6 +424,74 @@ def clone(model: Any, observations: np.ndarray, labels: np.ndarray, options: dic
     policy.set_training_mode(False)
     after_cloning(algo, policy)
     return losses
+
+
+def _regression_loss(action: Any, label: Any, weight: Any, absolute: bool, balance: float) -> Any:
+    """The clone's loss on a minibatch: squared (or, ``absolute``, absolute) error, each state
+    weighted by ``weight`` where ``balance`` or ``absolute`` asks for weights."""
+    import torch
+
+    if absolute or balance:
+        error = (action - label).abs() if absolute else (action - label).pow(2)
+        return (weight * error.mean(dim=1)).mean()
+    # As it always was, so that the recipes before ``balance`` refit bit for bit.
+    return torch.nn.functional.mse_loss(action, label)
+
+
+def clone_anchor(
+    model: Any, observations: np.ndarray, labels: np.ndarray, options: dict[str, Any], seed: int, total: int
+) -> Any:
+    """A callback that, before each rollout of a run of ``total`` steps once the run is past
+    ``options["critic_warmup"]`` steps (counted from its start, so a resumed run keeps the
+    schedule), fits the model's deterministic action to ``labels`` on ``observations`` (raw:
+    normalized with the model's VecNormalize at each call) for ``options["anchor_steps"]``
+    minibatches of the clone's weighted loss, at ``anchor_learning_rate`` x the share of the run
+    left: ``pretrain.anchor_steps``. Before a rollout, so that PPO's rollout and its update are
+    both of the anchored policy: it stays on-policy."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from rough_terrain_gym.agents.algorithms import actor_action, actor_parameters, labels_in_policy_units
+
+    options = settings(options)
+    algo = _algo_of(model)
+    steps, start = int(options["anchor_steps"]), int(options["critic_warmup"])
+    balance, absolute = float(options["balance"]), options["loss"] == "l1"
+    batch, rate = int(options["batch_size"]), float(options["anchor_learning_rate"])
+    y = torch.as_tensor(np.asarray(labels_in_policy_units(algo, model.policy, labels), dtype=np.float32))
+    w = torch.as_tensor(label_weights(labels, balance), dtype=torch.float32)
+    generator = torch.Generator().manual_seed(seed)
+
+    class CloneAnchor(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.optimizer = torch.optim.Adam(actor_parameters(algo, self.model.policy), lr=rate)
+            self.fits = 0
+
+        def _on_rollout_start(self) -> None:
+            done = self.model.num_timesteps
+            if not steps or done <= start or done >= total:
+                return
+            venv = self.model.get_vec_normalize_env()
+            inputs = venv.normalize_obs(observations) if venv is not None and venv.norm_obs else observations
+            x = torch.as_tensor(np.asarray(inputs, dtype=np.float32))
+            for group in self.optimizer.param_groups:
+                group["lr"] = rate * (1.0 - done / total)
+            policy = self.model.policy
+            policy.set_training_mode(True)
+            for _ in range(steps):
+                index = torch.randint(len(x), (batch,), generator=generator)
+                loss = _regression_loss(actor_action(algo, policy, x[index]), y[index], w[index], absolute, balance)
+                self.optimizer.zero_grad()
+                loss.backward()
+                self.optimizer.step()
+            policy.set_training_mode(False)
+            self.fits += 1
+            self.logger.record("train/anchor_loss", loss.item())
+
+        def _on_step(self) -> bool:
+            return True
+
+    return CloneAnchor()
 
 
 def _algo_of(model: Any) -> str:
@@ -424,11 +503,12 @@ def _algo_of(model: Any) -> str:
     return name
 
 
-def pretrain(model: Any, config: Any, seed: int) -> dict[str, Any]:
-    """Behaviour cloning of ``config.rtg["pretrain"]``'s reference into ``model``; what it did."""
+def pretrain(model: Any, config: Any, seed: int) -> tuple[dict[str, Any], tuple[np.ndarray, np.ndarray]]:
+    """Behaviour cloning of ``config.rtg["pretrain"]``'s reference into ``model``: what it did,
+    and the first collection's (observations, labels), which :func:`clone_anchor` fits."""
     options = settings(config.rtg["pretrain"])
     env_kwargs = {**config.env_kwargs, **(options.get("env_kwargs") or {})}
-    observations, labels = collect(config.env_id, env_kwargs, options, seed, config.env_wrapper)
+    observations, labels = first = collect(config.env_id, env_kwargs, options, seed, config.env_wrapper)
     losses = clone(model, observations, labels, options, seed)
     done = {"reference": options["reference"], "samples": len(labels), "mse_first": losses[0], "mse_last": losses[-1]}
     for round_ in range(1, int(options["dagger"]) + 1):
@@ -439,7 +519,15 @@ def pretrain(model: Any, config: Any, seed: int) -> dict[str, Any]:
         observations, labels = np.concatenate([observations, more[0]]), np.concatenate([labels, more[1]])
         losses = clone(model, observations, labels, options, seed + round_)
         done.update(samples=len(labels), mse_last=losses[-1], dagger=round_)
-    return done
+    return done, first
+
+
+def collected(config: Any, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The first collection :func:`pretrain` made for ``config`` and ``seed`` (collected again,
+    or loaded from a shared folder): for a resumed run's :func:`clone_anchor`."""
+    options = settings(config.rtg["pretrain"])
+    env_kwargs = {**config.env_kwargs, **(options.get("env_kwargs") or {})}
+    return collect(config.env_id, env_kwargs, options, seed, config.env_wrapper)
 
 
 def _driver(model: Any) -> Callable[[np.ndarray], np.ndarray]:

@@ -86,12 +86,14 @@ _PROFILE_WORDS = {
     "rough": "rough profile",
     "features": "rough profile with a feature",
     "ledges": "rough profile with ledges",
+    "ledges_long_climbs": "rough profile with ledges and long climbs",
 }
 _RANDOM_WORDS = {
     "rough": "profiles",
     "random": "terrain",
     "features": "profiles with features",
     "ledges": "profiles with ledges",
+    "ledges_long_climbs": "profiles with ledges and long climbs",
 }
 """A random generator's words, for one of its profiles and for the profiles it draws."""
 

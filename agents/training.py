@@ -1124,15 +1124,18 @@ class TrainingStopped(OSError):
         return f"{what}: {reason}; training stopped ({self.run_dir}: {record})"
 
 
-def _pretrain_once(model: Any, config: TrainConfig, seed: int, run_dir: Path, done_steps: int) -> None:
-    """Clone the reference into ``model`` unless this run has done so (its ``run.json`` says).
+def _pretrain_once(
+    model: Any, config: TrainConfig, seed: int, run_dir: Path, done_steps: int
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Clone the reference into ``model`` unless this run has done so (its ``run.json`` says);
+    the collection it fitted, or None where it had cloned before.
 
     A session cut short while cloning saves its step-0 model all the same, so a resumed run at
     step 0 without the record clones again rather than going on from uncloned weights as if
     they were the recipe's; past step 0 the record is there, since training starts after it."""
     record = _read_run_record(run_dir / "run.json")
     if "pretrain" in record:
-        return
+        return None
     if done_steps:
         raise ValueError(
             f"run {run_dir} is at step {done_steps} but its run.json records no pretraining, "
@@ -1140,8 +1143,9 @@ def _pretrain_once(model: Any, config: TrainConfig, seed: int, run_dir: Path, do
         )
     from rough_terrain_gym.agents.imitation import pretrain
 
-    record["pretrain"] = pretrain(model, config, seed)
+    record["pretrain"], data = pretrain(model, config, seed)
     artifacts.atomic_write_bytes(run_dir / "run.json", (json.dumps(record, indent=2) + "\n").encode())
+    return data
 
 
 def run_name(env_id: str, exp: str, seed: int, when: datetime.datetime | None = None) -> str:
@@ -1427,14 +1431,20 @@ def _session(
             _restore(model, state, run_dir)
             if state.normalization is not None:
                 apply_normalization(venv, state.normalization)
+        data = None
         if config.rtg.get("pretrain") is not None:
-            _pretrain_once(model, config, seed, run_dir, done_steps)
+            data = _pretrain_once(model, config, seed, run_dir, done_steps)
         logger = _logger(run_dir, session)
         model.set_logger(logger)
         callbacks = _callbacks(run_dir, config, meta, total, seed, progress)
         after_fit = config.rtg.get("pretrain") or {}
         if after_fit.get("critic_warmup", 0):
             callbacks.callbacks.insert(0, critic_warmup(int(after_fit["critic_warmup"]), config.algo))
+        if after_fit.get("anchor_steps", 0):
+            from rough_terrain_gym.agents.imitation import clone_anchor, collected
+
+            data = data if data is not None else collected(config, seed)
+            callbacks.callbacks.insert(0, clone_anchor(model, *data, after_fit, seed, total))
         if after_fit.get("freeze_normalization", False):
             # First, so that a checkpoint saved at a step holds the statistics put back.
             callbacks.callbacks.insert(0, frozen_observation_normalization(model.get_vec_normalize_env()))

@@ -106,9 +106,10 @@ def by_profile(runs: list[list[dict]], dfs: dict[str, dict]) -> list[dict]:
     """Of the profiles DFS crosses, per profile: of ``runs`` (each a run's suite episodes) how
     many cross it and how the rest end, the least crossed first (ties in suite order)."""
     order = [i for i, e in dfs.items() if e["success"]]
+    by_id = [{e["id"]: e for e in episodes} for episodes in runs]
     rows = []
     for id_ in order:
-        ends = [next(e for e in episodes if e["id"] == id_) for episodes in runs]
+        ends = [episodes[id_] for episodes in by_id]
         failures = Counter(str(e["failure"]) for e in ends if not e["success"])
         rows.append({"id": id_, "crossed": sum(bool(e["success"]) for e in ends), "runs": len(ends)})
         rows[-1]["failures"] = dict(failures.most_common())

@@ -260,11 +260,13 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
 
     ``terrain`` is a library name (``flat``, ``incline[:deg]``, ``single_hill``, ``two_ramps``,
     ``hill_ditch``, ``rough[:seed[:difficulty]]``, ``features[:seed[:difficulty]]``,
-    ``ledges[:seed[:difficulty]]``), ``"rough"``, ``"features"`` or ``"ledges"`` for a random
-    profile of that generator drawn at each reset from the ``terrain_split`` seeds (``features``
-    is rough ground with, at a random place, a big hill, take-off ramps, a ledge and ditch or a
-    climb, sized around the library's own: a training distribution; ``ledges`` the same with four
-    profiles in ten holding a ledge and ditch sized around ``hill_ditch``'s),
+    ``ledges[:seed[:difficulty]]``, ``ledges_long_climbs[:seed[:difficulty]]``), ``"rough"``,
+    ``"features"``, ``"ledges"`` or ``"ledges_long_climbs"`` for a random profile of that
+    generator drawn at each reset from the ``terrain_split`` seeds (``features`` is rough ground
+    with, at a random place, a big hill, take-off ramps, a ledge and ditch or a climb, sized
+    around the library's own: a training distribution; ``ledges`` the same with four profiles in
+    ten holding a ledge and ditch sized around ``hill_ditch``'s; ``ledges_long_climbs`` that with
+    its climbs 10-60 m long instead of 10-30 m, as long as the library's inclines),
     ``{"x": [...], "y": [...]}``, or a CSV path with columns x,y; it must contain the start,
     x = 0, and put its goal past it.
     ``reset(options={"terrain": ...})`` takes the same forms.
@@ -287,7 +289,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
       ``terrain="features"`` and the ``features:SEED:DIFFICULTY`` profiles, ``difficulty``
       as a pair ``(low, high)``, and ``lookahead_m`` and ``lookahead_spacing_m`` (the defaults, 10
       and 1, are the observation as it was). Later, the same way: ``terrain="ledges"`` and the
-      ``ledges:SEED:DIFFICULTY`` profiles (``features`` profiles are unchanged).
+      ``ledges:SEED:DIFFICULTY`` profiles (``features`` profiles are unchanged), and then
+      ``terrain="ledges_long_climbs"`` and its profiles (``ledges`` profiles are unchanged).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}

@@ -449,10 +449,23 @@ def _big_ledge_ditch(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.
     return _ledge_ditch(rng, xs, x0, BIG_LEDGE_SIZES)
 
 
-def _climb(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
-    """A straight climb of 8-25 deg for 10-30 m to a plateau, eased in and out over 3 m each."""
+CLIMB_RUN_M = (10.0, 30.0)
+"""The range, m, that :func:`features`' and :func:`ledges`' climbs draw their run from."""
+LONG_CLIMB_RUN_M = (10.0, 60.0)
+"""The same for :func:`ledges_long_climbs`: up to the library's :func:`incline`, 50 m of grade
+from a 10 m run-up to its goal."""
+
+
+def _climb(rng: np.random.Generator, xs: np.ndarray, x0: float, run_m: tuple[float, float] = CLIMB_RUN_M) -> np.ndarray:
+    """A straight climb of 8-25 deg for a run drawn from ``run_m`` (10-30 m) to a plateau, eased in
+    and out over 3 m each."""
     grade = math.tan(math.radians(rng.uniform(8.0, 25.0)))
-    return climb_heights(xs, x0, grade, rng.uniform(10.0, 30.0))
+    return climb_heights(xs, x0, grade, rng.uniform(*run_m))
+
+
+def _long_climb(rng: np.random.Generator, xs: np.ndarray, x0: float) -> np.ndarray:
+    """:func:`_climb` with its run drawn from :data:`LONG_CLIMB_RUN_M` (10-60 m)."""
+    return _climb(rng, xs, x0, LONG_CLIMB_RUN_M)
 
 
 def climb_heights(xs: np.ndarray, x0: float, grade: float, run: float) -> np.ndarray:
@@ -467,16 +480,23 @@ FEATURES = {"none": 0.4, "hill": 0.15, "ramps": 0.15, "ledge_ditch": 0.15, "clim
 LEDGE_FEATURES = {"none": 0.2, "hill": 0.1, "ramps": 0.1, "ledge_ditch": 0.1, "big_ledge_ditch": 0.4, "climb": 0.1}
 """The features :func:`ledges` draws from: :data:`FEATURES` with four profiles in ten holding a
 ledge and ditch sized around Fig 26's (:func:`_big_ledge_ditch`)."""
+LONG_CLIMB_FEATURES = {**{k: p for k, p in LEDGE_FEATURES.items() if k != "climb"}, "long_climb": 0.1}
+"""The features :func:`ledges_long_climbs` draws from: :data:`LEDGE_FEATURES` with its climbs'
+runs drawn from :data:`LONG_CLIMB_RUN_M` (kept last, so that the kinds are drawn as ``ledges``' are)."""
 _FEATURE_MAKERS = {
     "hill": _big_hill,
     "ramps": _ramps,
     "ledge_ditch": _ledge_ditch,
     "big_ledge_ditch": _big_ledge_ditch,
     "climb": _climb,
+    "long_climb": _long_climb,
 }
 FEATURE_SPAN = 55.0
 """Longest stretch a feature takes, m: a ledge and ditch (20 m up, 6 m to the lip, 7 m across, 20 m
 down: 53 m)."""
+FEATURE_SPANS = {"long_climb": LONG_CLIMB_RUN_M[1] + 3.0}
+"""The kinds whose stretch can pass :data:`FEATURE_SPAN`, m, with theirs: a long climb's run and
+its 3 m easing out. Their start is drawn so that they end 5 m before the profile does."""
 
 
 def features(seed: int, difficulty: float = 0.5, length: float = 100.0) -> TerrainProfile:
@@ -502,13 +522,26 @@ def ledges(seed: int, difficulty: float = 0.5, length: float = 100.0) -> Terrain
     return _with_feature("ledges", LEDGE_FEATURES, seed, difficulty, length)
 
 
+def ledges_long_climbs(seed: int, difficulty: float = 0.5, length: float = 100.0) -> TerrainProfile:
+    """:func:`ledges` with its climbs 10-60 m long (:data:`LONG_CLIMB_RUN_M`) instead of 10-30 m.
+
+    A ``ledges`` policy that sees 40 m ahead can hold half torque up a climb it has seen end
+    within 30 m, and roll back on the library's 25 deg incline, 50 m of grade. The kinds are
+    drawn as ``ledges``' are, so a profile whose kind is not a climb is its ``ledges`` profile of
+    the same seed and difficulty. A training distribution; nothing checks that a profile can be
+    crossed (a 60 m climb at 25 deg is past what the car's torque holds).
+    """
+    return _with_feature("ledges_long_climbs", LONG_CLIMB_FEATURES, seed, difficulty, length)
+
+
 def _with_feature(
     generator: str, kinds: Mapping[str, float], seed: int, difficulty: float, length: float
 ) -> TerrainProfile:
     """Rough ground at ``difficulty`` with one feature drawn from ``kinds`` (name: probability)."""
     seed = checked_number("terrain seed", seed, 0, MAX_SEED, integer=True)
     difficulty = checked_number("terrain difficulty", difficulty, 0.0, 1.0)
-    length = _length(generator, length, ROUGH_START + 5.0 + FEATURE_SPAN)
+    longest = max(FEATURE_SPAN, *(FEATURE_SPANS.get(kind, FEATURE_SPAN) for kind in kinds))
+    length = _length(generator, length, ROUGH_START + 5.0 + longest)
     rng = np.random.default_rng(seed)
     xs, ys, kind, x0 = drawn_feature(rng, kinds, difficulty, length)
     if kind != "none":
@@ -525,7 +558,8 @@ def drawn_feature(
     xs = np.linspace(0.0, length, int(length / 0.25) + 1)
     ys = _rough_heights(rng, xs, difficulty, length)
     kind = str(rng.choice(list(kinds), p=list(kinds.values())))
-    x0 = rng.uniform(ROUGH_START, length - 5.0 - FEATURE_SPAN) if kind != "none" else math.nan
+    span = FEATURE_SPANS.get(kind, FEATURE_SPAN)
+    x0 = rng.uniform(ROUGH_START, length - 5.0 - span) if kind != "none" else math.nan
     return xs, ys, kind, x0
 
 
@@ -540,9 +574,10 @@ LIBRARY = {
     "rough": rough,
     "features": features,
     "ledges": ledges,
+    "ledges_long_climbs": ledges_long_climbs,
 }
 """Named profiles; parameters follow the name after colons, e.g. ``incline:25`` or ``rough:7:0.8``."""
-RANDOM_GENERATORS = ("rough", "features", "ledges")
+RANDOM_GENERATORS = ("rough", "features", "ledges", "ledges_long_climbs")
 """The generators of random profiles: ``name:seed:difficulty``, drawn afresh at each reset when named alone."""
 TRAIN_SEEDS = range(0, 1_000_000)
 TEST_SEEDS = range(1_000_000, 2_000_000)

@@ -8,7 +8,9 @@ import re
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 import yaml
+from stable_baselines3.common.logger import Logger
 
 from rough_terrain_gym.agents import imitation, training
 from rough_terrain_gym.agents.cli import main
@@ -41,6 +43,9 @@ def goal_x(env: gym.Env) -> float:
         ({"reference": "cg", "samples": 10, "critic_warmup": -5}, "critic_warmup must be a whole number from 0"),
         ({"reference": "cg", "samples": 10, "loss": ["l1"]}, "loss must be one of ['mse', 'l1'], got ['l1']"),
         ({"reference": "cg", "samples": 10, "epoch": 3}, "unknown key 'epoch'"),
+        ({"reference": "cg", "samples": 10, "anchor_steps": -1}, "anchor_steps must be a whole number from 0"),
+        ({"reference": "cg", "samples": 10, "anchor_steps": 2.5}, "anchor_steps must be a whole number"),
+        ({"reference": "cg", "samples": 10, "anchor_learning_rate": 0}, "anchor_learning_rate must be a number"),
         ({"reference": "cg", "samples": 1e7}, "samples must be a whole number from 1 to 5e+06"),
         ({"reference": "cg", "samples": 2.5}, "samples must be a whole number"),
         ([1], "must be a mapping"),
@@ -340,3 +345,64 @@ def test_inside_shared_collections_a_collection_alike_is_loaded_and_any_other_co
     assert sorted(p.suffix for p in (tmp_path / "shared").iterdir()) == [".npz"] * 4  # no partial file left
     imitation.collect(*args, options, 0, None)
     assert len(collected) == 5, "outside the context every collect collects"
+
+
+# ---------------------------------------------------------------------- the clone as an anchor
+
+
+def _srr_model_and_cg_data(samples: int = 2000):
+    config = training.load_config("SRRReconfig-v0")
+    options = imitation.settings({"reference": "cg", "samples": samples, "envs": 16})
+    obs, labels = imitation.collect("SRRReconfig-v0", {}, options, 0, JOINT_DELTA_WRAPPER)
+    venv = training._wrap_normalize(
+        training.make_vec_env("SRRReconfig-v0", 2, 0, {}, env_wrapper=JOINT_DELTA_WRAPPER), config, training=True
+    )
+    venv.obs_rms.mean, venv.obs_rms.var = obs.mean(axis=0), obs.var(axis=0)
+    return training.build_model(config, venv, 0), obs, labels
+
+
+def _clone_error(model, obs, labels) -> float:
+    got, _ = model.predict(model.get_vec_normalize_env().normalize_obs(obs), deterministic=True)
+    return float(np.mean((got - labels) ** 2))
+
+
+def test_the_anchor_fits_the_reference_before_a_rollout_past_the_warm_up_at_a_falling_rate():
+    model, obs, labels = _srr_model_and_cg_data()
+    options = {"reference": "cg", "anchor_steps": 40, "anchor_learning_rate": 1e-3, "critic_warmup": 1000}
+    anchor = imitation.clone_anchor(model, obs, labels, options, 0, total=10_000)
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    anchor.init_callback(model)
+    anchor.on_training_start({}, {})
+    weights = [p.detach().clone() for p in model.policy.parameters()]
+    for held in (0, 1000, 10_000):  # at the start, within the warm-up, at the end: nothing
+        model.num_timesteps = held
+        anchor.on_rollout_start()
+        assert all(torch.equal(a, b.detach()) for a, b in zip(weights, model.policy.parameters()))
+    before = _clone_error(model, obs, labels)
+    model.num_timesteps = 2500
+    anchor.on_rollout_start()
+    assert anchor.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3 * 0.75)
+    assert _clone_error(model, obs, labels) < 0.7 * before
+    # It moves the actor alone: the critic and PPO's exploration are the learner's.
+    changed = {n for (n, p), w in zip(model.policy.named_parameters(), weights) if not torch.equal(p.detach(), w)}
+    assert changed and all(n.startswith(("mlp_extractor.policy_net", "action_net")) for n in changed), changed
+
+
+def test_a_run_with_an_anchor_logs_its_loss_and_a_resumed_one_collects_its_data_again(tmp_path, monkeypatch):
+    config = tmp_path / "ppo.yml"
+    data = yaml.safe_load(training.default_config_path().read_text())
+    pretrain = {"reference": "cg", "samples": 256, "envs": 8, "epochs": 1, "anchor_steps": 5}
+    data["rtg"]["SRRReconfig-v0"]["pretrain"] = pretrain
+    config.write_text(yaml.safe_dump(data))
+    collections = []
+    real = imitation.collect
+    monkeypatch.setattr(imitation, "collect", lambda *args: collections.append(args[3]) or real(*args))
+    argv = ["train", "SRRReconfig-v0", "--n-envs", "2", "--out", str(tmp_path / "runs"), "--config", str(config)]
+    assert main([*argv, "--timesteps", "1536"]) == 0
+    assert collections == [0]  # the clone's collection is the anchor's: collected once
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    progress = (run_dir / "progress.csv").read_text().splitlines()
+    column = progress[0].split(",").index("train/anchor_loss")
+    assert any(line.split(",")[column] for line in progress[1:])
+    assert main(["train", "SRRReconfig-v0", "--resume", str(run_dir), "--timesteps", "2560"]) == 0
+    assert collections == [0, 0]

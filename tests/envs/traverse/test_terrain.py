@@ -173,9 +173,10 @@ def test_every_generator_parameter_takes_numpy_scalars(name, param):
 )
 def test_every_length_builds_a_profile_or_is_refused_by_name(name):
     """Over the whole range, from too short for the generator to far past MAX_LENGTH."""
-    from rough_terrain_gym.envs.traverse.terrain import FEATURE_SPAN, ROUGH_START
+    from rough_terrain_gym.envs.traverse.terrain import FEATURE_SPAN, LONG_CLIMB_RUN_M, ROUGH_START
 
-    shortest = ROUGH_START + 5.0 + FEATURE_SPAN if name in ("features", "ledges") else 20.0  # room for a feature
+    spans = {"features": FEATURE_SPAN, "ledges": FEATURE_SPAN, "ledges_long_climbs": LONG_CLIMB_RUN_M[1] + 3.0}
+    shortest = ROUGH_START + 5.0 + spans[name] if name in spans else 20.0  # room for a feature
     for length in [*np.geomspace(1e-9, 2 * MAX_LENGTH, 25), 10.0, 15.0, 19.99, 20.0, MAX_LENGTH, -1.0, 0.0]:
         args = _valid_args(name) | {"length": float(length)}
         try:
@@ -554,3 +555,33 @@ def test_ledges_centre_the_ditch_on_hill_ditchs_sizes():
     assert 0.35 <= kinds["big_ledge_ditch"] / 400 <= 0.52 and 0.12 <= kinds["none"] / 400 <= 0.28
     assert t.ledges(7, 0.45).name == "ledges:7:0.45"
     np.testing.assert_array_equal(make_profile("ledges:7:0.45").y, t.ledges(7, 0.45).y)
+
+
+def test_ledges_long_climbs_is_ledges_but_for_climbs_of_10_to_60_m():
+    """Its kinds are drawn as ``ledges``' are: a profile without a climb is the ``ledges`` one,
+    and a climb rises at 8-25 deg for 10-60 m from the ground, then levels before the goal."""
+    from rough_terrain_gym.envs.traverse import terrain as t
+
+    runs = []
+    for seed in range(300):
+        rng = np.random.default_rng(seed)
+        xs, ground, kind, x0 = t.drawn_feature(rng, t.LEDGE_FEATURES, 0.3, 100.0)
+        profile, ledges = t.ledges_long_climbs(seed, 0.3), t.ledges(seed, 0.3)
+        if kind != "climb":
+            np.testing.assert_array_equal(profile.y, ledges.y)
+            continue
+        added = profile.y - t._calm_start(xs, ground.copy())
+        rising = np.flatnonzero(np.diff(added) > 1e-9)
+        start, end = xs[rising[0]], xs[rising[-1] + 1]
+        assert start >= t.ROUGH_START and end <= 100.0 - 5.0 + 1e-9
+        steepest = math.degrees(math.atan(np.diff(added).max() / 0.25))
+        assert 8.0 - 0.5 <= steepest <= 25.0 + 0.5
+        runs.append(end - start - 3.0)  # the run, less one of its two 3 m eases
+    runs = np.array(runs)
+    # LEDGE_FEATURES gives a climb 10 %: about 30 of 300, their runs uniform in 10-60 m.
+    assert 15 <= runs.size <= 50 and runs.min() >= 10.0 - 0.5 and runs.max() <= 60.0 + 0.5
+    assert np.mean(runs > 30.0) >= 0.4  # ledges' own climbs never pass 30 m
+    assert t.ledges_long_climbs(7, 0.45).name == "ledges_long_climbs:7:0.45"
+    np.testing.assert_array_equal(make_profile("ledges_long_climbs:7:0.45").y, t.ledges_long_climbs(7, 0.45).y)
+    with pytest.raises(ValueError, match="ledges_long_climbs length"):
+        t.ledges_long_climbs(7, 0.45, 80.0)
