@@ -14,8 +14,9 @@
 its speed and DFS's at that x and 10 and 20 m before it: whether a failure DFS avoids comes
 from going faster than DFS there.
 
-``features-dfs``: the share of ``features`` (or ``--generator ledges``) training profiles (train
-seeds 500,000 on) that the DFS planner crosses, at each difficulty 0.1, 0.3, 0.5 and 0.7. With
+``features-dfs``: the share of ``features`` (or ``--generator ledges`` or ``ledges_long_climbs``)
+training profiles (train seeds 500,000 on) that the DFS planner crosses, at each difficulty 0.1,
+0.3, 0.5 and 0.7. With
 ``--big-ledges N``, instead: of the first N ``ledges`` profiles at difficulty 0.1 that hold a big
 ledge and ditch, those DFS crosses, each with its ledge's sizes, beside ``hill_ditch``.
 
@@ -34,10 +35,13 @@ of a state where DFS's torque is below 0.8, against all full-torque states: whet
 errs where DFS's choice changes.
 
 ``climbs``: whether the policy crosses straight climbs at ``--angle`` deg of each ``--run`` m
-(built as the ``features`` and ``ledges`` climbs are, whose runs are 10-30 m, on a 100 m profile
-after 10 m of flat, the goal 10 m before its end), and the library's ``incline`` at that angle:
-whether a climb is missed for its length, past the training climbs', or for the incline's
-ending at the goal.
+(built as the ``features`` and ``ledges`` climbs are, whose runs are 10-30 m, and
+``ledges_long_climbs``' 10-60 m, on a 100 m profile after 10 m of flat, the goal 10 m before
+its end), the library's ``incline`` at that angle, and that incline going on past its goal
+to 100 m (:func:`incline_going_on`): whether a climb is missed for its length, past the
+training climbs', or for the incline's ending at the goal. Past a profile's end the lookahead
+reads level ground, so that at the foot of the library's incline, 50 m from its end, a
+policy that sees 40 m ahead sees its top come into view 10 m up the slope.
 
 ``crash-price``: what the env's reward (``max_velocity``, the default ``time_weight``) pays for
 speed against a crash, at each discount: a car holds a speed to the goal, L m ahead, and earns
@@ -273,8 +277,15 @@ def climb_profile(angle_deg: float, run_m: float, length: float = 100.0) -> Terr
     return TerrainProfile(xs, ys, goal_x=length - 10.0, name=f"climb-{angle_deg:g}deg-{run_m:g}m")
 
 
+def incline_going_on(angle_deg: float) -> TerrainProfile:
+    """The library's :func:`incline` at ``angle_deg`` with its goal, 60 m, but its slope going on
+    to 100 m: the same ground up to the goal, and no top in view ahead of it."""
+    slope = incline(angle_deg, 100.0)
+    return TerrainProfile(slope.x, slope.y, goal_x=incline(angle_deg).goal_x, name=f"incline:{angle_deg:g}-going-on")
+
+
 def climbs(policy: str, angle_deg: float, runs_m: list[float]) -> None:
-    profiles = [climb_profile(angle_deg, run) for run in runs_m] + [incline(angle_deg)]
+    profiles = [climb_profile(angle_deg, run) for run in runs_m] + [incline(angle_deg), incline_going_on(angle_deg)]
     for profile in profiles:
         ends = []
         for name in (policy, "dfs"):
@@ -292,7 +303,7 @@ def main() -> None:
     p.add_argument("--episode", action="append", required=True, help="a traverse-test-v0 episode id (repeatable)")
     p = sub.add_parser("features-dfs")
     p.add_argument("--profiles", type=int, default=15, help="profiles per difficulty (default 15)")
-    p.add_argument("--generator", choices=["features", "ledges"], default="features")
+    p.add_argument("--generator", choices=["features", "ledges", "ledges_long_climbs"], default="features")
     p.add_argument("--big-ledges", type=int, default=0, help="N: DFS on the first N big ledges instead")
     p = sub.add_parser("torques")
     p.add_argument("policy", help="ALGO:PATH (a trained bundle) or a reference's name")

@@ -92,5 +92,13 @@ def test_climbs_are_the_training_climbs_at_one_angle_and_length(diagnose, capsys
     diagnose.climbs("full_throttle", 10.0, [20.0])
     lines = capsys.readouterr().out.splitlines()
     # Full throttle climbs 10 deg from rest (20 deg too, tests/envs/traverse/test_vehicle.py).
-    assert [line.split(": ")[0] for line in lines] == ["climb-10deg-20m", "incline:10"]
+    assert [line.split(": ")[0] for line in lines] == ["climb-10deg-20m", "incline:10", "incline:10-going-on"]
+    going_on, library = diagnose.incline_going_on(25.0), diagnose.incline(25.0)
+    assert going_on.goal_x == library.goal_x == 60.0 and going_on.x[-1] == 100.0
+    xs = np.linspace(0.0, 60.0, 241)
+    # The same ground up to the goal: to 1e-9 m, and to 5 mm in its last 3 m, where the
+    # library profile's spline meets its end.
+    np.testing.assert_allclose(going_on.height(xs[xs < 57.0]), library.height(xs[xs < 57.0]), atol=1e-9)
+    np.testing.assert_allclose(going_on.height(xs), library.height(xs), atol=5e-3)
+    assert going_on.height(80.0) == pytest.approx(library.height(60.0) + 20.0 * np.tan(np.radians(25.0)), rel=1e-6)
     assert all(re.match(r"\S+: success \(top speed [\d.]+ m/s\); DFS success", line) for line in lines)
