@@ -9,9 +9,11 @@
 # of the rough 0.3 profiles at 100,000 steps and PPO has traded that for speed and the library
 # by 300,000 (50 %), winning it back slowly (83 % at 2e6): whether an anchor keeps the braking
 # while PPO finds the rest. PPO itself takes 160 minibatch steps an update (10 epochs of 16).
+# Result (README, "The clone as an anchor"): it keeps the braking (rough 0.3 90 and 93 %) and
+# gives back hill_ditch (2 seeds of 5) and time (1.18 x DFS's): the same trade.
 name: traverse-ledges-look40-anchor
 algos: [ppo]
-seeds: [0, 1]
+seeds: [0, 1, 2, 3, 4]
 variants:
   bc_ledges_look40_balance1_frozen_warm_anchor16_ppo_g999_ledges_std1_1m:
     learning_rate: lin_1e-4
