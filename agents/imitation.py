@@ -465,7 +465,6 @@ def clone_anchor(
     class CloneAnchor(BaseCallback):
         def _on_training_start(self) -> None:
             self.optimizer = torch.optim.Adam(actor_parameters(algo, self.model.policy), lr=rate)
-            self.fits = 0
 
         def _on_rollout_start(self) -> None:
             done = self.model.num_timesteps
@@ -485,7 +484,6 @@ def clone_anchor(
                 loss.backward()
                 self.optimizer.step()
             policy.set_training_mode(False)
-            self.fits += 1
             self.logger.record("train/anchor_loss", loss.item())
 
         def _on_step(self) -> bool:
@@ -507,8 +505,8 @@ def pretrain(model: Any, config: Any, seed: int) -> tuple[dict[str, Any], tuple[
     """Behaviour cloning of ``config.rtg["pretrain"]``'s reference into ``model``: what it did,
     and the first collection's (observations, labels), which :func:`clone_anchor` fits."""
     options = settings(config.rtg["pretrain"])
-    env_kwargs = {**config.env_kwargs, **(options.get("env_kwargs") or {})}
-    observations, labels = first = collect(config.env_id, env_kwargs, options, seed, config.env_wrapper)
+    env_kwargs = _collecting_env_kwargs(config, options)
+    observations, labels = first = collected(config, seed)
     losses = clone(model, observations, labels, options, seed)
     done = {"reference": options["reference"], "samples": len(labels), "mse_first": losses[0], "mse_last": losses[-1]}
     for round_ in range(1, int(options["dagger"]) + 1):
@@ -523,11 +521,15 @@ def pretrain(model: Any, config: Any, seed: int) -> tuple[dict[str, Any], tuple[
 
 
 def collected(config: Any, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """The first collection :func:`pretrain` made for ``config`` and ``seed`` (collected again,
-    or loaded from a shared folder): for a resumed run's :func:`clone_anchor`."""
+    """The first collection :func:`pretrain` fits for ``config`` and ``seed`` (collected, or
+    loaded from a shared folder); again for a resumed run's :func:`clone_anchor`."""
     options = settings(config.rtg["pretrain"])
-    env_kwargs = {**config.env_kwargs, **(options.get("env_kwargs") or {})}
-    return collect(config.env_id, env_kwargs, options, seed, config.env_wrapper)
+    return collect(config.env_id, _collecting_env_kwargs(config, options), options, seed, config.env_wrapper)
+
+
+def _collecting_env_kwargs(config: Any, options: dict[str, Any]) -> dict[str, Any]:
+    """The collecting envs' kwargs: ``options["env_kwargs"]`` merged over the run's."""
+    return {**config.env_kwargs, **(options.get("env_kwargs") or {})}
 
 
 def _driver(model: Any) -> Callable[[np.ndarray], np.ndarray]:
