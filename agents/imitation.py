@@ -41,7 +41,8 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
   learner (in the manner of Rajeswaran et al. 2018's demo-augmented policy gradient): before
   each rollout past ``critic_warmup``, ``anchor_steps`` minibatches (of ``batch_size``) of the
   same weighted regression on the collected states, at a learning rate falling linearly from
-  ``anchor_learning_rate`` (the default 1e-4) at the run's start to 0 at its end
+  ``anchor_learning_rate`` (the default 1e-4) at the run's start to 0 at its end, or at
+  ``anchor_until`` steps where that is set (then the anchor stops and PPO goes on alone)
   (:func:`clone_anchor`). PPO alone would trade the clone's braking for speed in its first few
   hundred thousand steps; the anchor pulls the actor back toward the reference's actions
   while the returns move it. 0 (the default): no anchor. The anchor fits the first
@@ -88,6 +89,7 @@ PRETRAIN_KEYS = {
     "freeze_normalization",
     "anchor_steps",
     "anchor_learning_rate",
+    "anchor_until",
 }
 PLANNED_ONLY = ("replan_every", "dagger", "balance")
 """The keys of the ``dfs`` reference alone."""
@@ -111,6 +113,7 @@ DEFAULTS = {
     "freeze_normalization": False,
     "anchor_steps": 0,
     "anchor_learning_rate": 1e-4,
+    "anchor_until": 0,
 }
 LOSSES = ("mse", "l1")
 """The regression losses a clone is fitted with: squared and absolute error."""
@@ -155,7 +158,13 @@ def check_pretrain(env_id: str, value: Any) -> None:
         if key in value and value["reference"] != "dfs":
             raise ValueError(f"{where}.{key} is for reference 'dfs' only, not {value['reference']!r}")
     wholes = (("samples", 1, MAX_SAMPLES), ("envs", 1, 4096), ("epochs", 1, 10**4), ("batch_size", 1, 2**20))
-    ranges = (("replan_every", 0, 10**6), ("dagger", 0, 20), ("critic_warmup", 0, 10**12), ("anchor_steps", 0, 10**4))
+    ranges = (
+        ("replan_every", 0, 10**6),
+        ("dagger", 0, 20),
+        ("critic_warmup", 0, 10**12),
+        ("anchor_steps", 0, 10**4),
+        ("anchor_until", 0, 10**12),
+    )
     for key, low, high in (*wholes, *ranges):
         if key == "samples" or key in value:
             number = value.get(key)
@@ -163,6 +172,13 @@ def check_pretrain(env_id: str, value: Any) -> None:
                 number = int(number)
             if isinstance(number, bool) or not isinstance(number, int) or not low <= number <= high:
                 raise ValueError(f"{where}.{key} must be a whole number from {low} to {high:g}, got {number!r:.80}")
+    until, warmup = value.get("anchor_until", 0), value.get("critic_warmup", 0)
+    if until and not value.get("anchor_steps"):
+        raise ValueError(f"{where}.anchor_until ends an anchor: set anchor_steps too, got anchor_until {until}")
+    if until and until <= warmup:
+        raise ValueError(
+            f"{where}.anchor_until must be past critic_warmup ({warmup}), when the anchor starts, got {until}"
+        )
     if "freeze_normalization" in value and not isinstance(value["freeze_normalization"], bool):
         got = value["freeze_normalization"]
         raise ValueError(f"{where}.freeze_normalization must be true or false, got {got!r:.80}")
@@ -445,8 +461,9 @@ def clone_anchor(
     ``options["critic_warmup"]`` steps (counted from its start, so a resumed run keeps the
     schedule), fits the model's deterministic action to ``labels`` on ``observations`` (raw:
     normalized with the model's VecNormalize at each call) for ``options["anchor_steps"]``
-    minibatches of the clone's weighted loss, at ``anchor_learning_rate`` x the share of the run
-    left: ``pretrain.anchor_steps``. Before a rollout, so that PPO's rollout and its update are
+    minibatches of the clone's weighted loss, at ``anchor_learning_rate`` x the share left of the
+    run, or of its first ``options["anchor_until"]`` steps where that is set (none after them):
+    ``pretrain.anchor_steps``. Before a rollout, so that PPO's rollout and its update are
     both of the anchored policy: it stays on-policy."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
@@ -458,6 +475,7 @@ def clone_anchor(
     steps, start = int(options["anchor_steps"]), int(options["critic_warmup"])
     balance, absolute = float(options["balance"]), options["loss"] == "l1"
     batch, rate = int(options["batch_size"]), float(options["anchor_learning_rate"])
+    end = min(int(options["anchor_until"]) or total, total)
     y = torch.as_tensor(np.asarray(labels_in_policy_units(algo, model.policy, labels), dtype=np.float32))
     w = torch.as_tensor(label_weights(labels, balance), dtype=torch.float32)
     generator = torch.Generator().manual_seed(seed)
@@ -468,13 +486,13 @@ def clone_anchor(
 
         def _on_rollout_start(self) -> None:
             done = self.model.num_timesteps
-            if not steps or done <= start or done >= total:
+            if not steps or done <= start or done >= end:
                 return
             venv = self.model.get_vec_normalize_env()
             inputs = venv.normalize_obs(observations) if venv is not None and venv.norm_obs else observations
             x = torch.as_tensor(np.asarray(inputs, dtype=np.float32))
             for group in self.optimizer.param_groups:
-                group["lr"] = rate * (1.0 - done / total)
+                group["lr"] = rate * (1.0 - done / end)
             policy = self.model.policy
             policy.set_training_mode(True)
             for _ in range(steps):

@@ -153,8 +153,9 @@ def report_terrain_words(report: dict) -> str:
     difficulty 0.3``), from its env kwargs and the env's defaults."""
     kwargs = {**_env_defaults(report["env"]), **report.get("env_kwargs", {})}
     terrain = kwargs.get("terrain")
-    if terrain in _RANDOM_WORDS:
-        kind = _RANDOM_WORDS[terrain]
+    generators = terrain if isinstance(terrain, (list, tuple)) else [terrain]  # a list: a mix of them
+    if generators and all(isinstance(name, str) and name in _RANDOM_WORDS for name in generators):
+        kind = " or ".join(dict.fromkeys(_RANDOM_WORDS[name] for name in generators))
         words = f"random rough {kind}"
         difficulty = kwargs.get("difficulty")
         if isinstance(difficulty, (list, tuple)) and len(difficulty) == 2:

@@ -126,8 +126,27 @@ def _finite(value: float) -> float:
 
 
 def _is_random(spec: Any) -> bool:
-    """Whether a terrain spec asks for a random profile at each reset."""
-    return isinstance(spec, str) and spec in RANDOM_GENERATORS
+    """Whether a terrain spec asks for a random profile at each reset: a generator's name, or a
+    list of them (:func:`_generator_mix`)."""
+    return (isinstance(spec, str) and spec in RANDOM_GENERATORS) or isinstance(spec, tuple)
+
+
+MAX_GENERATOR_MIX = 100
+"""Most names in a ``terrain`` list of generators."""
+
+
+def _generator_mix(spec: Any) -> Any:
+    """``spec``, with a list of random generators' names made a tuple: the generators a
+    profile is drawn from at each reset, each name as likely as any other (repeat a name to
+    weight it). Anything else is returned as it is."""
+    if not isinstance(spec, (list, tuple)):
+        return spec
+    if not 1 <= len(spec) <= MAX_GENERATOR_MIX:
+        raise ValueError(f"a terrain list names 1 to {MAX_GENERATOR_MIX} generators, got {len(spec)}")
+    for name in spec:
+        if not isinstance(name, str) or name not in RANDOM_GENERATORS:
+            raise ValueError(f"a terrain list names random generators {list(RANDOM_GENERATORS)}, got {name!r:.80}")
+    return tuple(spec)
 
 
 def _difficulty_setting(value: Any) -> float | tuple[float, float]:
@@ -243,7 +262,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
 
     | Parameter | Type | Default | Description |
     |-----------|------|---------|-------------|
-    | ``terrain`` | str, dict or TerrainProfile | ``"single_hill"`` | a profile (below) |
+    | ``terrain`` | str, list, dict or TerrainProfile | ``"single_hill"`` | a profile (below) |
     | ``vehicle_set`` | str | ``"passenger"`` | ``"passenger"`` (Table 1) or ``"mars_rover"`` or a YAML path |
     | ``vehicle`` | dict or None | None | overrides of single vehicle values |
     | ``task`` | str | ``"max_velocity"`` | or ``"min_velocity"`` |
@@ -266,9 +285,10 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
     with, at a random place, a big hill, take-off ramps, a ledge and ditch or a climb, sized
     around the library's own: a training distribution; ``ledges`` the same with four profiles in
     ten holding a ledge and ditch sized around ``hill_ditch``'s; ``ledges_long_climbs`` that with
-    its climbs 10-60 m long instead of 10-30 m, as long as the library's inclines),
-    ``{"x": [...], "y": [...]}``, or a CSV path with columns x,y; it must contain the start,
-    x = 0, and put its goal past it.
+    its climbs 10-60 m long instead of 10-30 m, as long as the library's inclines), a list of
+    those generators' names, such as ``["ledges", "rough"]``, to draw each reset's profile from
+    one of them, each name as likely (repeat a name to weight it), ``{"x": [...], "y": [...]}``,
+    or a CSV path with columns x,y; it must contain the start, x = 0, and put its goal past it.
     ``reset(options={"terrain": ...})`` takes the same forms.
 
     Numbers are Python's or numpy's (not bools); flags are bools. ``dt`` must also keep the
@@ -290,7 +310,8 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
       as a pair ``(low, high)``, and ``lookahead_m`` and ``lookahead_spacing_m`` (the defaults, 10
       and 1, are the observation as it was). Later, the same way: ``terrain="ledges"`` and the
       ``ledges:SEED:DIFFICULTY`` profiles (``features`` profiles are unchanged), and then
-      ``terrain="ledges_long_climbs"`` and its profiles (``ledges`` profiles are unchanged).
+      ``terrain="ledges_long_climbs"`` and its profiles (``ledges`` profiles are unchanged),
+      and ``terrain`` as a list of generators (a name alone draws as it did).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
@@ -371,7 +392,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         self.terrain_split = terrain_split
         self.start_suspension_noise = float(start_suspension_noise)
         self.time_weight = float(time_weight)
-        self.terrain_spec = terrain
+        self.terrain_spec = terrain = _generator_mix(terrain)
         if not _is_random(terrain):
             self._fixed_profile = _startable(make_profile(terrain))
         self.render_mode = render_mode
@@ -393,8 +414,10 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         unknown = sorted(set(options) - {"terrain"})
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; HighSpeedTraverse takes 'terrain'")
-        spec = options.get("terrain", self.terrain_spec)
+        spec = _generator_mix(options.get("terrain", self.terrain_spec))
         if _is_random(spec):
+            if isinstance(spec, tuple):
+                spec = spec[int(self.np_random.integers(len(spec)))]
             seeds = TRAIN_SEEDS if self.terrain_split == "train" else TEST_SEEDS
             seed_drawn = int(self.np_random.integers(seeds.start, seeds.stop))
             if isinstance(self.difficulty, tuple):

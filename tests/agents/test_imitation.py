@@ -46,6 +46,12 @@ def goal_x(env: gym.Env) -> float:
         ({"reference": "cg", "samples": 10, "anchor_steps": -1}, "anchor_steps must be a whole number from 0"),
         ({"reference": "cg", "samples": 10, "anchor_steps": 2.5}, "anchor_steps must be a whole number"),
         ({"reference": "cg", "samples": 10, "anchor_learning_rate": 0}, "anchor_learning_rate must be a number"),
+        ({"reference": "cg", "samples": 10, "anchor_until": -5}, "anchor_until must be a whole number from 0"),
+        ({"reference": "cg", "samples": 10, "anchor_until": 500}, "set anchor_steps too, got anchor_until 500"),
+        (
+            {"reference": "cg", "samples": 10, "anchor_steps": 4, "anchor_until": 100, "critic_warmup": 100},
+            "anchor_until must be past critic_warmup (100)",
+        ),
         ({"reference": "cg", "samples": 1e7}, "samples must be a whole number from 1 to 5e+06"),
         ({"reference": "cg", "samples": 2.5}, "samples must be a whole number"),
         ([1], "must be a mapping"),
@@ -386,6 +392,23 @@ def test_the_anchor_fits_the_reference_before_a_rollout_past_the_warm_up_at_a_fa
     # It moves the actor alone: the critic and PPO's exploration are the learner's.
     changed = {n for (n, p), w in zip(model.policy.named_parameters(), weights) if not torch.equal(p.detach(), w)}
     assert changed and all(n.startswith(("mlp_extractor.policy_net", "action_net")) for n in changed), changed
+
+
+def test_an_anchor_until_a_step_falls_to_zero_there_and_leaves_the_rest_of_the_run_alone():
+    model, obs, labels = _srr_model_and_cg_data(500)
+    options = {"reference": "cg", "anchor_steps": 5, "anchor_learning_rate": 1e-3, "anchor_until": 4000}
+    anchor = imitation.clone_anchor(model, obs, labels, options, 0, total=10_000)
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    anchor.init_callback(model)
+    anchor.on_training_start({}, {})
+    model.num_timesteps = 1000
+    anchor.on_rollout_start()
+    assert anchor.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3 * 0.75)  # of the 4,000 steps, not 10,000
+    weights = [p.detach().clone() for p in model.policy.parameters()]
+    for after in (4000, 6000):
+        model.num_timesteps = after
+        anchor.on_rollout_start()
+        assert all(torch.equal(a, b.detach()) for a, b in zip(weights, model.policy.parameters()))
 
 
 def test_a_run_with_an_anchor_logs_its_loss_and_a_resumed_one_collects_its_data_again(tmp_path, monkeypatch):

@@ -279,6 +279,8 @@ def test_report_terrain_words_read_a_difficulty_range():
     assert plots.report_terrain_words(report) == "random rough profiles with features, difficulty 0 to 0.7"
     report["env_kwargs"] = {"terrain": "rough", "difficulty": 0.3}
     assert plots.report_terrain_words(report) == "random rough profiles, difficulty 0.3"
+    report["env_kwargs"] = {"terrain": ["ledges", "rough", "rough"], "difficulty": [0.0, 0.7]}
+    assert plots.report_terrain_words(report) == "random rough profiles with ledges or profiles, difficulty 0 to 0.7"
 
 
 def test_policy_labels_are_short_wrapped_and_still_distinct():

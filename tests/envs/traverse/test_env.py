@@ -424,6 +424,40 @@ def test_a_fixed_difficulty_draws_as_before():
     assert env.unwrapped.profile.name == f"rough:{int(rng.integers(TRAIN_SEEDS.start, TRAIN_SEEDS.stop))}:0.3"
 
 
+def test_a_list_of_generators_draws_each_reset_from_one_of_them_as_often():
+    env = gym.make(ENV_ID, terrain=["ledges", "rough", "rough"], difficulty=0.3)
+    heads = [env.reset(seed=seed)[1] and env.unwrapped.profile.name.split(":")[0] for seed in range(300)]
+    assert set(heads) == {"ledges", "rough"}
+    assert 0.25 < heads.count("ledges") / len(heads) < 0.42  # a third, by the repeated name
+    # Drawn from the env's own RNG: one seed, one profile; the one named drawn as it would be alone.
+    env.reset(seed=5)
+    first = env.unwrapped.profile
+    env.reset(seed=5)
+    assert env.unwrapped.profile.name == first.name
+    rng = np.random.default_rng(5)
+    pick = ["ledges", "rough", "rough"][int(rng.integers(3))]
+    assert first.name == f"{pick}:{int(rng.integers(TRAIN_SEEDS.start, TRAIN_SEEDS.stop))}:0.3"
+    obs, _ = env.reset(seed=1, options={"terrain": ["features"]})
+    assert env.unwrapped.profile.name.startswith("features:") and env.observation_space.contains(obs)
+
+
+@pytest.mark.parametrize(
+    ("terrain", "message"),
+    [
+        ([], "names 1 to 100 generators, got 0"),
+        (["ledges", "hill_ditch"], "names random generators .* got 'hill_ditch'"),
+        (["rough", 3], "got 3"),
+        (["rough"] * 101, "got 101"),
+    ],
+)
+def test_a_bad_list_of_generators_is_refused_by_name(terrain, message):
+    with pytest.raises(ValueError, match=message):
+        HighSpeedTraverseEnv(terrain=terrain)
+    env = HighSpeedTraverseEnv(terrain="rough")
+    with pytest.raises(ValueError, match=message):
+        env.reset(seed=0, options={"terrain": terrain})
+
+
 def test_the_default_observation_is_the_ten_metre_one():
     from rough_terrain_gym.envs.traverse import env as module
 
