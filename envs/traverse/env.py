@@ -414,7 +414,7 @@ class HighSpeedTraverseEnv(OwnsRenderer, gym.Env):
         unknown = sorted(set(options) - {"terrain"})
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; HighSpeedTraverse takes 'terrain'")
-        spec = _generator_mix(options.get("terrain", self.terrain_spec))
+        spec = _generator_mix(options["terrain"]) if "terrain" in options else self.terrain_spec
         if _is_random(spec):
             if isinstance(spec, tuple):
                 spec = spec[int(self.np_random.integers(len(spec)))]
