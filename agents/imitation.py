@@ -47,6 +47,13 @@ A config asks for it under ``rtg: {ENV_ID: {pretrain: {...}}}``:
   hundred thousand steps; the anchor pulls the actor back toward the reference's actions
   while the returns move it. 0 (the default): no anchor. The anchor fits the first
   collection's states, not DAgger's;
+* ``reference_weights`` (``cg`` only): eq 12's weights for the teacher's objective in place of
+  the rover's, a mapping of ``stability_weights`` (K_1..K_4), ``shoulder_weight`` (K_5, K_6) and
+  ``arm_weight``. The env's reward, and the ``cg`` reference it is scored beside, keep the
+  rover's. CG minimizes its index, which prices clearance as well as stability, so a clone of
+  it ties CG's mean stability and wins or loses it by a hair seed to seed; a teacher that
+  prices the shoulders' clearance a little lower and the arm's higher holds more margin and
+  moves its joints less, at a small cost in return (README, *The SRR recipe*);
 * ``env_kwargs``: the collecting envs' own kwargs, merged over the run's (``rtg.env_kwargs``):
   clone on one distribution and train on another. They may not change what the policy senses
   (:data:`envs.SENSING_KWARGS`) or its actions (``per_wheel_torque``);
@@ -90,9 +97,13 @@ PRETRAIN_KEYS = {
     "anchor_steps",
     "anchor_learning_rate",
     "anchor_until",
+    "reference_weights",
 }
 PLANNED_ONLY = ("replan_every", "dagger", "balance")
 """The keys of the ``dfs`` reference alone."""
+REFERENCE_WEIGHTS = ("stability_weights", "shoulder_weight", "arm_weight")
+"""The rover parameters that ``reference_weights`` may set for the ``cg`` teacher: eq 12's
+weights, which say what the optimizer trades for what, never the rover's geometry or mass."""
 REFERENCES = {"SRRReconfig-v0": ("cg",), "HighSpeedTraverse-v0": ("dfs",)}
 """The references each env id can clone."""
 MAX_SAMPLES = 5_000_000
@@ -157,6 +168,8 @@ def check_pretrain(env_id: str, value: Any) -> None:
     for key in PLANNED_ONLY:
         if key in value and value["reference"] != "dfs":
             raise ValueError(f"{where}.{key} is for reference 'dfs' only, not {value['reference']!r}")
+    if "reference_weights" in value:
+        _check_reference_weights(where, value)
     wholes = (("samples", 1, MAX_SAMPLES), ("envs", 1, 4096), ("epochs", 1, 10**4), ("batch_size", 1, 2**20))
     ranges = (
         ("replan_every", 0, 10**6),
@@ -192,15 +205,58 @@ def check_pretrain(env_id: str, value: Any) -> None:
                 raise ValueError(f"{where}.{key} must be a number from {low:g} to {high:g}, got {number!r:.80}")
 
 
+def _check_reference_weights(where: str, value: dict[str, Any]) -> None:
+    weights = value["reference_weights"]
+    if value["reference"] != "cg":
+        raise ValueError(f"{where}.reference_weights is for reference 'cg' only, not {value['reference']!r}")
+    if not isinstance(weights, dict) or not weights:
+        raise ValueError(f"{where}.reference_weights must be a non-empty mapping, got {weights!r:.80}")
+    unknown = sorted(set(weights) - set(REFERENCE_WEIGHTS), key=str)
+    if unknown:
+        raise ValueError(
+            f"{where}.reference_weights: unknown key {unknown[0]!r}; choose from {list(REFERENCE_WEIGHTS)}"
+        )
+    from rough_terrain_gym.envs.srr.rover import RoverParams
+
+    try:
+        _teacher_params(RoverParams(), weights)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{where}.reference_weights: {error}") from None
+
+
+def _teacher_params(params: Any, weights: dict[str, Any]) -> Any:
+    """``params`` with eq 12's weights replaced by ``weights`` (validated as rover parameters)."""
+    import dataclasses
+
+    values = dict(weights)
+    if "stability_weights" in values:
+        stability = values["stability_weights"]
+        if isinstance(stability, (str, bytes)) or not hasattr(stability, "__len__"):
+            raise ValueError(f"rover parameter 'stability_weights' must be 4 numbers, got {stability!r:.80}")
+        values["stability_weights"] = tuple(stability)
+    for name in ("shoulder_weight", "arm_weight"):
+        if isinstance(values.get(name), bool):  # a YAML yes/no is not a weight
+            raise ValueError(f"rover parameter {name!r} must be a non-negative number, got {values[name]!r}")
+    return dataclasses.replace(params, **values)
+
+
 def settings(value: dict[str, Any]) -> dict[str, Any]:
     """The pre-training settings with their defaults filled in."""
     return {**DEFAULTS, **value}
 
 
-def _reference(name: str, env: Any) -> Any:
+def reference_policy(options: dict[str, Any], env: Any) -> Any:
+    """The teacher: the named reference, for ``cg`` with ``reference_weights`` in its objective."""
     from rough_terrain_gym.agents.evaluation import make_policy
 
-    return make_policy(name, env)
+    weights = options.get("reference_weights")
+    if not weights:
+        return make_policy(options["reference"], env)
+    from rough_terrain_gym.planners.policies import CGReconfigPolicy
+
+    base = env.unwrapped
+    params = _teacher_params(base.params, weights)
+    return CGReconfigPolicy(params, base.reconfigure, base.max_step, base.force, base.moment, base.normalization)
 
 
 COLLECTION_KEYS = ("reference", "samples", "envs", "noise", "replan_every")
@@ -231,10 +287,13 @@ def collection_key(
     the seed, the action wrapper and this package's version."""
     from importlib.metadata import version
 
+    collected = {key: settings(options).get(key) for key in COLLECTION_KEYS}
+    if options.get("reference_weights"):  # only where set, so that the keys made before it stay
+        collected["reference_weights"] = options["reference_weights"]
     payload = {
         "env_id": env_id,
         "env_kwargs": env_kwargs,
-        "options": {key: settings(options).get(key) for key in COLLECTION_KEYS},
+        "options": collected,
         "seed": seed,
         "env_wrapper": env_wrapper,
         "version": version("rough-terrain-gym"),
@@ -279,7 +338,7 @@ def _collect_fresh(
     n_envs = min(int(options["envs"]), int(options["samples"]))
     one = make_env(env_id, env_kwargs)
     try:
-        reference = _reference(options["reference"], one)
+        reference = reference_policy(options, one)
         mapping = action_map(env_wrapper, one)
     finally:
         one.close()
@@ -527,6 +586,8 @@ def pretrain(model: Any, config: Any, seed: int) -> tuple[dict[str, Any], tuple[
     observations, labels = first = collected(config, seed)
     losses = clone(model, observations, labels, options, seed)
     done = {"reference": options["reference"], "samples": len(labels), "mse_first": losses[0], "mse_last": losses[-1]}
+    if options.get("reference_weights"):
+        done["reference_weights"] = dict(options["reference_weights"])
     for round_ in range(1, int(options["dagger"]) + 1):
         # Each round's envs start on other training terrains: seed + round * the env count.
         more = _collect_planned(

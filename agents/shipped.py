@@ -46,13 +46,14 @@ class ShippedModel:
 SHIPPED: dict[str, ShippedModel] = {
     "SRRReconfig-v0": ShippedModel(
         env_id="SRRReconfig-v0",
-        model_sha256="9460ce02a48d151102bda952551f4f0373e0c55c8e25f639459d56adb61e9f86",
-        normalization_sha256="bc3d94451874af2f7ae1a879939d6f56fc0abfc9bf702ea35d9f680665854c79",
-        sidecar_sha256="6fa4ed04105a158b71e33cee3dd0a9df8facb6c635411ebbcb65422c9ae8a74c",
-        # The clone of CG (configs/ppo.yml), the median of the srr-recipes sweep's five bc seeds
-        # by return. This command gives the same weights and statistics as its sweep run (the
-        # zip differs only in stable-baselines3's start time and episode wall times).
-        command="rtg train SRRReconfig-v0 --seed 4",
+        model_sha256="6670de3e5a93f7c3f9576ecd62b3acad76aa101b7c2bf973c873df7d462775c8",
+        normalization_sha256="d49102a2161461abb35e07487134e406f8c4b7a5e80a89f7a91ef2535ec0c555",
+        sidecar_sha256="1a9c2a539b25cd1fe738f6609a1bd76aa236f7fa373eab22ce0bfdb53decc0cd",
+        # The clone of a reweighted CG (configs/ppo.yml), the median of the srr-reweighted
+        # sweep's five bc_teacher_s8_a15 seeds by return. This command gives the same weights and
+        # statistics as its sweep run (the zip differs only in stable-baselines3's start time and
+        # episode wall times).
+        command="rtg train SRRReconfig-v0 --seed 3",
         stem="model",
     ),
     "HighSpeedTraverse-v0": ShippedModel(

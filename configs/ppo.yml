@@ -46,7 +46,7 @@ default: &default
 
 SRRReconfig-v0:
   <<: *default
-  # Behaviour cloning of CG (rtg's pretrain below), kept as it is: PPO runs one rollout at
+  # Behaviour cloning of a reweighted CG (rtg's pretrain below), kept as it is: PPO runs one rollout at
   # learning rate 0, so its update moves nothing and the run saves the clone. The clone meets
   # issue 14's targets on every seed; going on with PPO (learning_rate lin_5e-5 for 1e5 steps,
   # the srr-recipes sweep's bc_ppo) moves the joints 3 % more than CG and loses mean margin on
@@ -74,9 +74,13 @@ rtg:
     checkpoint_freq: 50000
   SRRReconfig-v0:
     env_kwargs: {reconfigure: both}
-    # 200,000 states of CG with noise on its moves, labelled with CG's moves (agents/imitation.py).
-    # The zoo has no such step: its trainer starts from a random policy.
-    pretrain: {reference: cg, samples: 200000, epochs: 30, noise: 0.3}
+    # 200,000 states of CG with noise on its moves, labelled with CG's moves (agents/imitation.py),
+    # CG's objective pricing the shoulders' clearance at 8 instead of 10 and the arm's at 1.5
+    # instead of 1: a clone of CG itself ties CG's mean margin and loses it by a hair on one seed
+    # of five; this teacher holds 3 % more and moves the joints 28 % less, for 0.4 % of the return
+    # (configs/sweeps/srr-reweighted.yml; the README's "The SRR recipe"). The env's reward keeps
+    # the rover's weights. The zoo has no such step: its trainer starts from a random policy.
+    pretrain: {reference: cg, samples: 200000, epochs: 30, noise: 0.3, reference_weights: {shoulder_weight: 8.0, arm_weight: 1.5}}
   HighSpeedTraverse-v0:
     # The held-out comparison's terrain (agents/compare.py): rough profiles that the DFS
     # planner can cross; the default reward's price of time. Issue 14 tried training on

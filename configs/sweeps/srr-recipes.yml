@@ -12,7 +12,8 @@
 #   bc_ppo_frozen  bc_ppo with the observation normalization held as the clone was fitted on it
 #              (pretrain.freeze_normalization; bc_ppo's VecNormalize goes on updating it)
 # (Run when ppo.yml's entry was bc_ppo's, as the variant {} and bc as these overrides: the same
-# configs, and so, training being deterministic, the same runs.)
+# configs, and so, training being deterministic, the same runs. bc and bc_ppo spell out the
+# clone of CG itself since configs/ppo.yml's entry clones a reweighted CG: srr-reweighted.yml.)
 # The ablations without cloning are srr-ablations.yml.
 name: srr-recipes
 algos: [ppo]
@@ -21,9 +22,13 @@ variants:
   bc_ppo:
     learning_rate: lin_5e-5
     n_timesteps: 100000
+    rtg:
+      pretrain: {reference: cg, samples: 200000, epochs: 30, noise: 0.3}
   bc:
     learning_rate: 0.0
     n_timesteps: 2048
+    rtg:
+      pretrain: {reference: cg, samples: 200000, epochs: 30, noise: 0.3}
   bc_ppo_frozen:
     learning_rate: lin_5e-5
     n_timesteps: 100000

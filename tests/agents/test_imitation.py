@@ -2,6 +2,8 @@
 checked, the labels are the reference's actions in the policy's coordinates, and the cloned
 policy acts as the reference does on states it was not fitted on."""
 
+import dataclasses
+import hashlib
 import json
 import re
 
@@ -52,6 +54,36 @@ def goal_x(env: gym.Env) -> float:
             {"reference": "cg", "samples": 10, "anchor_steps": 4, "anchor_until": 100, "critic_warmup": 100},
             "anchor_until must be past critic_warmup (100)",
         ),
+        ({"reference": "cg", "samples": 10, "reference_weights": {}}, "reference_weights must be a non-empty mapping"),
+        ({"reference": "cg", "samples": 10, "reference_weights": [8.0]}, "reference_weights must be a non-empty"),
+        (
+            {"reference": "cg", "samples": 10, "reference_weights": {"wheel_radius": 0.2}},
+            "reference_weights: unknown key 'wheel_radius'; choose from ['stability_weights'",
+        ),
+        (
+            {"reference": "cg", "samples": 10, "reference_weights": {"shoulder_weight": -1.0}},
+            "rover parameter 'shoulder_weight' must be a non-negative number, got -1.0",
+        ),
+        (
+            {"reference": "cg", "samples": 10, "reference_weights": {"arm_weight": True}},
+            "rover parameter 'arm_weight' must be a non-negative number, got True",
+        ),
+        (
+            {"reference": "cg", "samples": 10, "reference_weights": {"shoulder_weight": float("nan")}},
+            "rover parameter 'shoulder_weight' must be a non-negative number, got nan",
+        ),
+        (
+            {"reference": "cg", "samples": 10, "reference_weights": {"stability_weights": [1, 1, 1]}},
+            "'stability_weights' must be 4 finite numbers",
+        ),
+        (
+            {"reference": "cg", "samples": 10, "reference_weights": {"stability_weights": "1111"}},
+            "'stability_weights' must be 4 numbers, got '1111'",
+        ),
+        (
+            {"reference": "cg", "samples": 10, "reference_weights": {"stability_weights": [1, 1, 0, 1]}},
+            "'stability_weights' must be positive",
+        ),
         ({"reference": "cg", "samples": 1e7}, "samples must be a whole number from 1 to 5e+06"),
         ({"reference": "cg", "samples": 2.5}, "samples must be a whole number"),
         ([1], "must be a mapping"),
@@ -79,6 +111,10 @@ def test_yamls_float_form_of_a_whole_number_and_the_package_prefix_are_taken():
         ({"reference": "dfs", "samples": 10, "env_kwargs": {"per_wheel_torque": True}}, "may not set 'per_wheel"),
         ({"reference": "dfs", "samples": 10, "env_kwargs": {"bogus": 1}}, "'bogus' is not an argument"),
         ({"reference": "dfs", "samples": 10, "env_kwargs": [1]}, "env_kwargs must be a mapping"),
+        (
+            {"reference": "dfs", "samples": 10, "reference_weights": {"arm_weight": 2.0}},
+            "reference_weights is for reference 'cg' only, not 'dfs'",
+        ),
     ],
 )
 def test_bad_traverse_settings_are_refused_by_name(value, message):
@@ -277,10 +313,61 @@ def test_the_labels_are_cgs_moves_and_the_clone_acts_as_cg_on_fresh_states():
     assert residual < 0.3, residual
 
 
+TEACHER_WEIGHTS = {"shoulder_weight": 8.0, "arm_weight": 1.5}
+
+
+def test_with_reference_weights_the_labels_are_the_reweighted_cgs_moves_and_the_env_keeps_its_own():
+    options = imitation.settings({"reference": "cg", "samples": 640, "envs": 32, "reference_weights": TEACHER_WEIGHTS})
+    obs, labels = imitation.collect("SRRReconfig-v0", {}, options, 0, JOINT_DELTA_WRAPPER)
+    env = gym.make(ENV_ID)
+    base = env.unwrapped
+    delta_map = DeltaMap.from_env(env)
+    params = dataclasses.replace(base.params, **TEACHER_WEIGHTS)
+    teacher = CGReconfigPolicy(params, base.reconfigure, base.max_step, base.force, base.moment, base.normalization)
+    np.testing.assert_allclose(labels[:32], delta_map.moves(obs[:32], teacher.predict(obs[:32])[0]), atol=1e-6)
+    cg_moves = delta_map.moves(obs, CGReconfigPolicy.from_env(env).predict(obs)[0])
+    assert np.abs(labels - cg_moves).max() > 0.05, "the weights must change what the teacher does"
+    assert base.params.shoulder_weight == 10.0 and base.params.arm_weight == 1.0
+
+
+def test_a_teacher_that_prices_shoulder_clearance_lower_holds_more_margin_than_cg():
+    # Eq 12 trades each joint's distance from its nominal pose against the stability angles:
+    # with the shoulders' price lowered the optimum leans further into the slope, so the
+    # minimum stability angle, which the price does not enter, rises on every terrain.
+    from rough_terrain_gym.agents.evaluation import run_episode
+
+    env = gym.make(ENV_ID, reconfigure="both")
+    cg = CGReconfigPolicy.from_env(env)
+    teacher = imitation.reference_policy({"reference": "cg", "reference_weights": {"shoulder_weight": 5.0}}, env)
+    for seed in (1000, 1001, 1002):
+        ours, theirs = run_episode(env, teacher, seed), run_episode(env, cg, seed)
+        assert np.mean(ours.min_stability_deg) > np.mean(theirs.min_stability_deg) + 0.1
+
+
+def test_reference_weights_key_their_own_collection_and_leave_the_others_keys_as_they_were():
+    options = imitation.settings({"reference": "cg", "samples": 5})
+    plain = imitation.collection_key(ENV_ID, {}, options, 0, None)
+    weighted = imitation.collection_key(ENV_ID, {}, {**options, "reference_weights": TEACHER_WEIGHTS}, 0, None)
+    other = imitation.collection_key(ENV_ID, {}, {**options, "reference_weights": {"arm_weight": 2.0}}, 0, None)
+    assert len({plain, weighted, other}) == 3
+    # The payload of a collection without weights names none, as it did before the option.
+    from importlib.metadata import version
+
+    payload = {
+        "env_id": ENV_ID,
+        "env_kwargs": {},
+        "options": {key: options.get(key) for key in imitation.COLLECTION_KEYS},
+        "seed": 0,
+        "env_wrapper": None,
+        "version": version("rough-terrain-gym"),
+    }
+    assert plain == hashlib.sha256(json.dumps(payload, sort_keys=True, default=repr).encode()).hexdigest()
+
+
 def test_a_run_with_pretraining_records_it(tmp_path):
     config = tmp_path / "ppo.yml"
     data = yaml.safe_load(training.default_config_path().read_text())
-    data["rtg"]["SRRReconfig-v0"]["pretrain"] = {"reference": "cg", "samples": 512, "envs": 16, "epochs": 2}
+    data["rtg"]["SRRReconfig-v0"]["pretrain"].update(samples=512, envs=16, epochs=2)
     config.write_text(yaml.safe_dump(data))
     argv = ["train", "SRRReconfig-v0", "--timesteps", "512", "--n-envs", "2", "--out", str(tmp_path / "runs")]
     assert main([*argv, "--config", str(config)]) == 0
@@ -288,6 +375,7 @@ def test_a_run_with_pretraining_records_it(tmp_path):
     record = json.loads((run_dir / "run.json").read_text())
     assert record["pretrain"]["reference"] == "cg" and record["pretrain"]["samples"] == 512
     assert record["status"] == "finished"
+    assert record["pretrain"]["reference_weights"] == {"shoulder_weight": 8.0, "arm_weight": 1.5}, "the shipped teacher"
 
 
 def test_a_run_cut_short_while_cloning_clones_when_resumed(tmp_path, monkeypatch):
