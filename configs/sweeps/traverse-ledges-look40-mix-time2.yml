@@ -1,6 +1,7 @@
 # traverse-ledges-look40-mix.yml's run (PPO's profiles half `ledges`, half plain `rough`, after the
 # balance-1 clone of DFS on `ledges`) with a price of time twice as high: time_weight 2.0, 2 of
-# reward lost per second instead of 1 (issue 14), five seeds, on traverse-ledges-look40's
+# reward lost per second instead of 1 (issue 14), one seed (a probe: the price of 5 in
+# traverse-ledges-look40-mix-time5.yml is the five-seed run), on traverse-ledges-look40's
 # collections:
 #   rtg sweep configs/sweeps/traverse-ledges-look40-mix-time2.yml --out sweeps/traverse-ledges-look40-mix-time2
 #   python scripts/traverse-targets.py sweeps/traverse-ledges-look40-mix-time2 --robustness
@@ -11,7 +12,7 @@
 # reward, so the scores compare with the mix's.
 name: traverse-ledges-look40-mix-time2
 algos: [ppo]
-seeds: [0, 1, 2, 3, 4]
+seeds: [0]
 variants:
   bc_ledges_look40_balance1_frozen_warm_ppo_g999_ledges_rough_tw2_std1_1m:
     learning_rate: lin_1e-4

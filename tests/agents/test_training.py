@@ -416,7 +416,15 @@ def test_ctrl_c_or_sigterm_to_the_command_saves_and_says_how_to_resume(tmp_path,
         # Long enough that the signal lands inside learn(): the recipe's own 2,048 steps may not be.
         str(_shipped_config_quick_to_clone(tmp_path, n_timesteps=100_000)),
     ]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # A suite started in the background by a shell (nohup ... &) ignores SIGINT, and a child
+    # inherits that: Python then installs no Ctrl-C handler. The child gets the default back.
+    proc = subprocess.Popen(
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.monotonic() + 120
     while not list(out.glob("*/progress.csv")) and time.monotonic() < deadline:
         time.sleep(0.05)
