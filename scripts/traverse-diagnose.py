@@ -9,6 +9,7 @@
     python scripts/traverse-diagnose.py fit ppo:RUN/model.zip --samples 20000 --seed 7
     python scripts/traverse-diagnose.py crash-price --gamma 0.99 --gamma 0.999
     python scripts/traverse-diagnose.py climbs ppo:RUN/model.zip --angle 20 --run 20 --run 45 --run 60
+    python scripts/traverse-diagnose.py time-loss sweeps/traverse-ledges-look40-mix --top 12
 
 ``failures``: for each traverse-test-v0 episode named, the policy's end (failure, x, speed) and
 its speed and DFS's at that x and 10 and 20 m before it: whether a failure DFS avoids comes
@@ -42,6 +43,10 @@ to 100 m (:func:`incline_going_on`): whether a climb is missed for its length, p
 training climbs', or for the incline's ending at the goal. Past a profile's end the lookahead
 reads level ground, so that at the foot of the library's incline, 50 m from its end, a
 policy that sees 40 m ahead sees its top come into view 10 m up the slope.
+
+``time-loss``: where a sweep's runs lose time to DFS: per traverse-test-v0 profile that both
+cross, the runs crossing it, their mean time and DFS's, and the seconds over DFS's summed over
+those runs, largest first; read from the sweep's results, nothing is run.
 
 ``crash-price``: what the env's reward (``max_velocity``, the default ``time_weight``) pays for
 speed against a crash, at each discount: a car holds a speed to the goal, L m ahead, and earns
@@ -295,6 +300,30 @@ def climbs(policy: str, angle_deg: float, runs_m: list[float]) -> None:
         print(f"{profile.name}: {ends[0]}; DFS {ends[1]}")
 
 
+def time_loss(folders: list[str], top: int) -> None:
+    from rough_terrain_gym.agents.sweep import latest_records, read_results
+
+    for folder in folders:
+        crossed: dict[str, list[tuple[float, float]]] = {}
+        for record in latest_records(read_results(folder)).values():
+            if record["params"]["kind"] != "train" or record["status"] != "done":
+                continue
+            for episode in record["suites"]["traverse-test-v0"]["episodes"]:
+                if episode["time_ratio_to_dfs"] is not None:
+                    crossed.setdefault(episode["id"], []).append((episode["time_s"], episode["dfs_time_s"]))
+        rows = []
+        for profile, times in crossed.items():
+            ours, dfs = np.array(times).T
+            rows.append((float(np.sum(ours - dfs)), profile, len(times), float(ours.mean()), float(dfs[0])))
+        rows.sort(reverse=True)
+        print(f"{folder}: {sum(r[0] for r in rows):.1f} s over DFS's, summed over runs and profiles both cross")
+        print("| profile | runs crossing | mean time (s) | DFS's (s) | ratio | s over DFS's, all runs |")
+        print("|---|---|---|---|---|---|")
+        for extra, profile, runs, ours_mean, dfs_time in rows[:top]:
+            ratio = ours_mean / dfs_time
+            print(f"| {profile} | {runs} | {ours_mean:.2f} | {dfs_time:.2f} | {ratio:.3f} | {extra:.1f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -320,6 +349,9 @@ def main() -> None:
     p.add_argument("policy", help="ALGO:PATH (a trained bundle) or a reference's name")
     p.add_argument("--angle", type=float, default=20.0, help="deg (default 20)")
     p.add_argument("--run", type=float, action="append", help="m of slope (repeatable; default 20, 30, 45, 60)")
+    p = sub.add_parser("time-loss")
+    p.add_argument("folders", nargs="+", help="sweep folders (rtg sweep --out)")
+    p.add_argument("--top", type=int, default=12, help="profiles listed per folder (default 12)")
     p = sub.add_parser("crash-price")
     p.add_argument("--gamma", type=float, action="append", help="discount (repeatable; default 0.99 and 0.999)")
     p.add_argument("--speed", type=float, default=10.0, help="m/s (default 10)")
@@ -328,6 +360,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.command == "crash-price":
         crash_price(args.gamma or [0.99, 0.999], args.speed, args.fast, args.remaining or [80.0, 160.0])
+    elif args.command == "time-loss":
+        time_loss(args.folders, args.top)
     elif args.command == "failures":
         failures(args.policy, args.episode)
     elif args.command == "torques":
