@@ -254,9 +254,7 @@ def reference_policy(options: dict[str, Any], env: Any) -> Any:
         return make_policy(options["reference"], env)
     from rough_terrain_gym.planners.policies import CGReconfigPolicy
 
-    base = env.unwrapped
-    params = _teacher_params(base.params, weights)
-    return CGReconfigPolicy(params, base.reconfigure, base.max_step, base.force, base.moment, base.normalization)
+    return CGReconfigPolicy.from_env(env, _teacher_params(env.unwrapped.params, weights))
 
 
 COLLECTION_KEYS = ("reference", "samples", "envs", "noise", "replan_every")

@@ -76,9 +76,11 @@ class CGReconfigPolicy:
         self.moment = np.zeros(3) if moment is None else np.asarray(moment, dtype=np.float64)
 
     @classmethod
-    def from_env(cls, env: Any) -> CGReconfigPolicy:
+    def from_env(cls, env: Any, params: RoverParams | None = None) -> CGReconfigPolicy:
+        """CG for ``env``'s rover; with ``params``, minimizing eq 12 with those parameters' weights."""
         base = env.unwrapped
-        return cls(base.params, base.reconfigure, base.max_step, base.force, base.moment, base.normalization)
+        params = base.params if params is None else params
+        return cls(params, base.reconfigure, base.max_step, base.force, base.moment, base.normalization)
 
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True

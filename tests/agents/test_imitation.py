@@ -322,8 +322,7 @@ def test_with_reference_weights_the_labels_are_the_reweighted_cgs_moves_and_the_
     env = gym.make(ENV_ID)
     base = env.unwrapped
     delta_map = DeltaMap.from_env(env)
-    params = dataclasses.replace(base.params, **TEACHER_WEIGHTS)
-    teacher = CGReconfigPolicy(params, base.reconfigure, base.max_step, base.force, base.moment, base.normalization)
+    teacher = CGReconfigPolicy.from_env(env, dataclasses.replace(base.params, **TEACHER_WEIGHTS))
     np.testing.assert_allclose(labels[:32], delta_map.moves(obs[:32], teacher.predict(obs[:32])[0]), atol=1e-6)
     cg_moves = delta_map.moves(obs, CGReconfigPolicy.from_env(env).predict(obs)[0])
     assert np.abs(labels - cg_moves).max() > 0.05, "the weights must change what the teacher does"
